@@ -1,0 +1,187 @@
+"""Figures of the FM2 core: the paper's Figs. 1-2 (FM against FM2 in 2-D) and Fig. 3 (a 3-D FM2 path).
+
+Each function plans on a fixed demo scene, draws with matplotlib's Agg backend (no display needed), writes a
+PNG into ``out_dir`` and returns its path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from fm2gym import fm2
+from fm2gym.grid import Box, Sphere, VoxelGrid
+
+__all__ = ["demo_scene_2d", "demo_scene_3d", "fm2_2d", "fm2_3d"]
+
+
+def demo_scene_2d():
+    """A 10 m x 6 m room at 5 cm: a wall with a doorway, two pillars, walls around.
+
+    Returns ``(grid, occupancy, start, goal)`` with start and goal in metres.
+    """
+    grid = VoxelGrid.from_bounds((0.0, 0.0), (10.0, 6.0), 0.05)
+    obstacles = [
+        Box((4.0, 1.9), (0.25, 1.9)),  # wall from the bottom ...
+        Box((4.0, 5.3), (0.25, 0.7)),  # ... and from the top, leaving a 0.8 m doorway
+        Sphere((6.8, 2.2), 0.9),
+        Box((7.6, 4.8), (0.6, 0.35), rotation=0.5),
+        Box((1.8, 4.2), (0.8, 0.3), rotation=-0.3),
+    ]
+    occupancy = grid.rasterize(obstacles, border=1)
+    return grid, occupancy, np.array([0.8, 0.8]), np.array([9.2, 5.2])
+
+
+def demo_scene_3d():
+    """A 1.6 m cube at 2.5 cm with a box, a ball and a slab to fly around.
+
+    Returns ``(grid, occupancy, start, goal, primitives)``.
+    """
+    grid = VoxelGrid.from_bounds((0.0, 0.0, 0.0), (1.6, 1.6, 1.6), 0.025)
+    prims = [
+        Box((0.8, 0.8, 0.6), (0.25, 0.5, 0.6)),
+        Sphere((0.45, 1.15, 1.1), 0.25),
+        Box((1.2, 0.45, 1.05), (0.3, 0.3, 0.08), rotation=(0.0, 0.0, 0.3826834, 0.9238795)),
+    ]
+    occupancy = grid.rasterize(prims, border=1)
+    return grid, occupancy, np.array([0.2, 0.2, 0.25]), np.array([1.4, 1.4, 1.2]), prims
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _extent(grid: VoxelGrid):
+    (x0, y0), (x1, y1) = grid.lower, grid.upper
+    hx, hy = 0.5 * np.asarray(grid.spacing)
+    return (x0 - hx, x1 + hx, y0 - hy, y1 + hy)
+
+
+def fm2_2d(out_dir) -> FilePath:
+    """FM and FM2 paths over the map, their arrival times and the velocity map (paper Figs. 1-2)."""
+    plt = _plt()
+    grid, occ, start, goal = demo_scene_2d()
+    paths = {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m) for m in ("fm", "fm2")}
+    velocity = fm2.velocity_map(occ, grid.spacing)
+    times = {
+        "fm": fm2.arrival_time((~occ).astype(float), goal, grid.spacing, grid.origin),
+        "fm2": fm2.arrival_time(velocity, goal, grid.spacing, grid.origin),
+    }
+    colours = {"fm": "tab:orange", "fm2": "tab:red"}
+    ext = _extent(grid)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.6), constrained_layout=True)
+
+    def show(ax, image, title, cmap, label):
+        im = ax.imshow(image.T, origin="lower", extent=ext, cmap=cmap)
+        fig.colorbar(im, ax=ax, shrink=0.85, label=label)
+        ax.set_title(title)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+
+    def draw(ax, method):
+        m = paths[method].metrics()
+        ax.plot(
+            *paths[method].points.T,
+            color=colours[method],
+            lw=2,
+            label=f"{method.upper()}: {m['length']:.2f} m, min clearance {m['min_clearance']:.2f} m",
+        )
+
+    show(axes[0, 0], occ.astype(float), "Map with the FM and FM2 paths", "gray_r", "occupied")
+    draw(axes[0, 0], "fm")
+    draw(axes[0, 0], "fm2")
+    axes[0, 0].legend(loc="lower right", fontsize=8)
+    show(axes[0, 1], velocity, "FM2 velocity map W (first wave)", "gray", "W")
+    draw(axes[0, 1], "fm2")
+    for ax, method in ((axes[1, 0], "fm"), (axes[1, 1], "fm2")):
+        t = times[method]
+        show(
+            ax,
+            t.filled(np.nan),
+            f"{method.upper()} arrival time T from the goal",
+            "viridis",
+            "T (s at 1 m/s)",
+        )
+        ax.contour(
+            *np.meshgrid(
+                *[grid.lower[a] + grid.spacing[a] * np.arange(grid.shape[a]) for a in (0, 1)], indexing="ij"
+            ),
+            t.filled(np.nan),
+            levels=25,
+            colors="white",
+            linewidths=0.4,
+        )
+        draw(ax, method)
+    for ax in axes.flat:
+        ax.plot(*start, "go", ms=8)
+        ax.plot(*goal, "b*", ms=12)
+    out = FilePath(out_dir) / "fm2_2d.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _draw_box(ax, box: Box, **kw):
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    corners = np.asarray(box.centre) + (signs * np.asarray(box.half_extents)) @ box._rot.T
+    faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
+    ax.add_collection3d(Poly3DCollection([corners[f] for f in faces], **kw))
+
+
+def _draw_sphere(ax, sphere: Sphere, **kw):
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(0, np.pi, 15))
+    c, r = np.asarray(sphere.centre), sphere.radius
+    ax.plot_surface(
+        c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v), **kw
+    )
+
+
+def fm2_3d(out_dir) -> FilePath:
+    """A 3-D FM2 path around obstacles, with the FM path for comparison (paper Fig. 3)."""
+    plt = _plt()
+    grid, occ, start, goal, prims = demo_scene_3d()
+    paths = {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m) for m in ("fm", "fm2")}
+    fig = plt.figure(figsize=(12, 6), constrained_layout=True)
+    for i, (elev, azim) in enumerate(((25, -60), (70, -120))):
+        ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+        for prim in prims:
+            style = dict(color="0.6", alpha=0.35, edgecolor="0.3", linewidth=0.3)
+            (_draw_box if isinstance(prim, Box) else _draw_sphere)(ax, prim, **style)
+        for method, colour in (("fm", "tab:orange"), ("fm2", "tab:red")):
+            m = paths[method].metrics()
+            ax.plot(
+                *paths[method].points.T,
+                color=colour,
+                lw=2.5,
+                label=f"{method.upper()}: {m['length']:.2f} m, min clearance {m['min_clearance']:.3f} m",
+            )
+        ax.scatter(*start, color="green", s=40)
+        ax.scatter(*goal, color="blue", marker="*", s=90)
+        lo, hi = grid.lower, grid.upper
+        ax.set(
+            xlim=(lo[0], hi[0]),
+            ylim=(lo[1], hi[1]),
+            zlim=(lo[2], hi[2]),
+            xlabel="x (m)",
+            ylabel="y (m)",
+            zlabel="z (m)",
+        )
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev=elev, azim=azim)
+        if i == 0:
+            ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle("FM2 in 3-D: the path keeps clear of the obstacles and turns smoothly")
+    out = FilePath(out_dir) / "fm2_3d.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

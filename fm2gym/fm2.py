@@ -1,0 +1,337 @@
+"""Fast Marching Square (FM2) path planning in n dimensions.
+
+The method of the paper's section II, in three steps on a boolean occupancy grid:
+
+1. :func:`velocity_map` -- the first wave: the distance from every cell to the nearest obstacle, normalised
+   to ``[0, 1]`` (0 on obstacles). The paper calls its value the "grey level"; here it is ``W``.
+2. :func:`arrival_time` -- the second wave: Fast Marching from the goal with speed ``W`` (scikit-fmm's
+   ``travel_time``). The paper's "distances map" of this wave is the arrival time ``T`` (seconds for a unit
+   top speed of 1 m/s).
+3. :func:`descend` -- the path: gradient descent on the interpolated ``T`` from the start to the goal.
+
+:func:`plan` runs all three between world points and returns a :class:`Path`. ``T`` has a single minimum (the
+goal), so the descent has no local minima, and when no path exists :class:`NoPathError` says why (the
+paper's completeness). ``method="fm"`` is plain Fast Marching (binary speed) for comparison.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from itertools import product
+
+import numpy as np
+import skfmm
+
+from fm2gym.grid import PointSampler, VoxelGrid, as_spacing
+from fm2gym.metrics import path_metrics
+
+__all__ = [
+    "NoPathError",
+    "Path",
+    "distance_map",
+    "velocity_map",
+    "arrival_time",
+    "descend",
+    "plan",
+    "DISTANCE_METHODS",
+]
+
+DISTANCE_METHODS = ("edt", "scipy", "fmm")
+
+
+class NoPathError(ValueError):
+    """No path exists: the start or goal is outside the grid or in an obstacle, or the goal is unreachable."""
+
+
+def _check_occupancy(occupancy) -> np.ndarray:
+    if not isinstance(occupancy, np.ndarray) or occupancy.dtype != bool:
+        dtype = getattr(occupancy, "dtype", type(occupancy).__name__)
+        raise ValueError(f"occupancy must be a numpy array of dtype bool (True = obstacle), got {dtype}")
+    if occupancy.ndim < 1 or min(occupancy.shape) < 2:
+        raise ValueError(
+            f"occupancy must have at least 2 cells along every axis, got shape {occupancy.shape}"
+        )
+    return occupancy
+
+
+def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.ndarray:
+    """Distance (m) from every cell centre to the nearest obstacle; 0 on obstacles, ``inf`` with none.
+
+    ``method``: ``"edt"`` (the ``edt`` package's exact Euclidean distance transform, the fastest),
+    ``"scipy"`` (scipy's exact transform, same values) or ``"fmm"`` (scikit-fmm's first-order distance from
+    the obstacle boundary, as the paper computes its first wave; half a cell smaller than the exact ones).
+    """
+    occupancy = _check_occupancy(occupancy)
+    spacing = as_spacing(spacing, occupancy.ndim)
+    if method not in DISTANCE_METHODS:
+        raise ValueError(f"method must be one of {DISTANCE_METHODS}, got {method!r}")
+    if not occupancy.any():
+        return np.full(occupancy.shape, np.inf)
+    free = ~occupancy
+    if method == "edt":
+        import edt
+
+        dist = edt.edt(
+            np.ascontiguousarray(free, dtype=np.uint8), anisotropy=tuple(spacing), black_border=False
+        )
+        dist = np.asarray(dist, dtype=float)
+    elif method == "scipy":
+        from scipy.ndimage import distance_transform_edt
+
+        dist = distance_transform_edt(free, sampling=spacing)
+    else:
+        if occupancy.all():
+            return np.zeros(occupancy.shape)
+        dist = skfmm.distance(np.where(occupancy, -1.0, 1.0), dx=spacing)
+        dist = np.maximum(np.asarray(dist, dtype=float), 0.0)
+    dist[occupancy] = 0.0
+    return dist
+
+
+def velocity_map(occupancy: np.ndarray, spacing=1.0, saturation: float | None = None, method: str = "edt"):
+    """The FM2 velocity map ``W`` in ``[0, 1]``: 0 on obstacles, growing with the distance to them.
+
+    ``saturation`` (m): the distance beyond which the speed is 1, ``W = min(d / saturation, 1)``; ``None``
+    normalises by the largest distance in the grid. With no obstacle at all, ``W`` is 1 everywhere.
+    """
+    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
+        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    return _normalise(distance_map(occupancy, spacing, method), saturation)
+
+
+def _normalise(dist: np.ndarray, saturation: float | None) -> np.ndarray:
+    if np.isinf(dist).all():
+        return np.ones(dist.shape)
+    scale = saturation if saturation is not None else dist.max()
+    if scale <= 0:
+        return np.zeros(dist.shape)
+    return np.minimum(dist / scale, 1.0)
+
+
+def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None = None) -> np.ndarray:
+    """A world point as an array; NoPathError when it is outside the grid or in an obstacle cell."""
+    p = np.asarray(point, dtype=float)
+    if p.shape != (grid.ndim,):
+        raise ValueError(f"{name} must have {grid.ndim} coordinates, like the grid, got {point!r}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"{name} must be finite, got {point!r}")
+    if not grid.contains(p):
+        raise NoPathError(
+            f"{name} {tuple(p.round(6))} is outside the grid, which spans {tuple(grid.lower.round(6))} to "
+            f"{tuple(grid.upper.round(6))}"
+        )
+    if occupancy is not None:
+        cell = tuple(grid.nearest_index(p))
+        if occupancy[cell]:
+            raise NoPathError(f"{name} {tuple(p.round(6))} lies in an obstacle (cell {cell})")
+    return p
+
+
+def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.MaskedArray:
+    """The second wave: arrival time (s) of a wave leaving ``goal`` (world point, m) at speed ``velocity``.
+
+    Cells with zero speed (obstacles) and cells the wave cannot reach are masked. ``T`` is 0 at the goal and
+    equals the distance to the goal divided by the speed where the speed is uniform.
+    """
+    velocity = np.asarray(velocity, dtype=float)
+    if velocity.ndim < 1 or not np.all(np.isfinite(velocity)) or np.any(velocity < 0):
+        raise ValueError("velocity must be a finite, non-negative array (a velocity map in [0, 1])")
+    spacing = as_spacing(spacing, velocity.ndim)
+    grid = VoxelGrid(np.zeros(velocity.ndim) if origin is None else origin, spacing, velocity.shape)
+    goal = _check_point(grid, goal, "goal", velocity <= 0)
+    blocked = velocity <= 0
+    # The initial front is a small sphere around the goal, so the goal need not sit on a cell centre.
+    radius = 0.5 * float(spacing.min())
+    dist2 = np.zeros(())
+    for axis, (o, s, n, g) in enumerate(zip(grid.origin, spacing, velocity.shape, goal, strict=True)):
+        shape = [1] * velocity.ndim
+        shape[axis] = n
+        dist2 = dist2 + ((o + s * np.arange(n) - g) ** 2).reshape(shape)
+    dist = np.sqrt(dist2)
+    speed = np.where(blocked, 1.0, velocity)
+    v_goal = max(grid.sample(velocity, goal), 1e-12)
+    travel = skfmm.travel_time(np.ma.MaskedArray(dist - radius, mask=blocked), speed, dx=spacing)
+    unreached = np.ma.getmaskarray(travel) | blocked
+    inside = dist < radius
+    # skfmm measures from the initial front; add the front's own travel time so T(goal) = 0.
+    out = np.where(inside, dist / v_goal, np.ma.getdata(travel) + radius / v_goal)
+    return np.ma.MaskedArray(out, mask=unreached & ~inside)
+
+
+def _neighbour_offsets(ndim: int) -> np.ndarray:
+    """The cell itself and its 3**ndim - 1 neighbours, as index offsets."""
+    return np.array(list(product((-1, 0, 1), repeat=ndim)))
+
+
+def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0.5, max_steps=None):
+    """The path from ``start`` down the arrival time ``arrival`` to its minimum (the goal), world points (m).
+
+    Classic fourth-order Runge-Kutta on the unit descent direction ``-grad T / |grad T|`` (central
+    differences, n-linearly interpolated), in steps of ``step`` cells. Each step must lower ``T`` and land in a reached
+    cell; where it does not (a saddle, a plateau, a corner of an obstacle) the descent takes a discrete step
+    to the neighbouring cell of least ``T`` instead, which always exists on a Fast Marching solution, so the
+    descent ends at the goal. Returns an (N, D) array, start first and the goal last.
+    """
+    arrival = np.ma.asarray(arrival)
+    ndim = arrival.ndim
+    spacing = as_spacing(spacing, ndim)
+    if not 0 < step <= 1:
+        raise ValueError(f"step must be in (0, 1] cells, got {step!r}")
+    grid = VoxelGrid(np.zeros(ndim) if origin is None else origin, spacing, arrival.shape)
+    blocked = np.ma.getmaskarray(arrival)
+    finite = np.asarray(arrival.filled(np.inf), dtype=float)
+    start = _check_point(grid, start, "start", blocked)
+    if goal is None:
+        goal = grid.index_to_world(np.array(np.unravel_index(np.argmin(finite), finite.shape), dtype=float))
+    goal = _check_point(grid, goal, "goal")
+    # Blocked cells get a high arrival time, so the interpolated gradient leads away from them.
+    filled = np.where(blocked, finite[~blocked].max() * 1.5 + 1.0, finite)
+    h = step * float(spacing.min())
+    stop = float(spacing.max())
+    offsets = _neighbour_offsets(ndim)
+    shape = np.asarray(arrival.shape)
+    if max_steps is None:
+        max_steps = int(20 * shape.sum() / step)
+
+    field = PointSampler(grid, filled)
+    lower, upper = grid.lower, shape - 1
+
+    def direction(p):
+        g = field.gradient(p)
+        n = np.linalg.norm(g)
+        return -g / n if n > 0 else np.zeros(ndim)
+
+    def free(p):
+        cell = np.rint((p - lower) / spacing).astype(int)
+        return bool(np.all((cell >= 0) & (cell <= upper))) and not blocked[tuple(cell)]
+
+    path = [start]
+    p = start
+    t = field.value(p)
+    for _ in range(max_steps):
+        if np.linalg.norm(p - goal) <= stop:
+            break
+        k1 = direction(p)
+        k2 = direction(p + 0.5 * h * k1)
+        k3 = direction(p + 0.5 * h * k2)
+        k4 = direction(p + h * k3)
+        d = k1 + 2 * k2 + 2 * k3 + k4
+        n = np.linalg.norm(d)
+        q = p + h * d / n if n > 0 else p
+        tq = field.value(q) if n > 0 else np.inf
+        if not (tq < t and free(q)):
+            # Discrete fallback: the neighbouring cell centre of least arrival time.
+            cell = grid.nearest_index(p)
+            cand = cell + offsets
+            ok = np.all((cand >= 0) & (cand < shape), axis=1)
+            cand = cand[ok]
+            values = filled[tuple(cand.T)]
+            values[blocked[tuple(cand.T)]] = np.inf
+            best = cand[np.argmin(values)]
+            q = grid.index_to_world(best.astype(float))
+            tq = field.value(q)
+            if not tq < t:
+                # Already at a cell centre whose neighbours are all higher: that cell holds the goal.
+                break
+        path.append(q)
+        p, t = q, tq
+    else:
+        raise RuntimeError(f"descent did not reach the goal within {max_steps} steps")
+    if np.linalg.norm(path[-1] - goal) > 0:
+        path.append(goal)
+    return np.asarray(path)
+
+
+@dataclass
+class Path:
+    """A planned path: ``points`` (N, D) in metres, start first and goal last, with what lies along it.
+
+    ``clearance`` is the distance (m) from each point to the nearest obstacle, ``velocity`` the velocity map
+    there, ``arrival`` the arrival time, and ``timings`` the seconds spent in each planning stage.
+    """
+
+    points: np.ndarray
+    clearance: np.ndarray
+    velocity: np.ndarray
+    arrival: np.ndarray
+    method: str
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def length(self) -> float:
+        """Length of the polyline (m)."""
+        return float(np.linalg.norm(np.diff(self.points, axis=0), axis=1).sum())
+
+    def metrics(self) -> dict[str, float]:
+        """Length, clearance, smoothness and planning times (see :func:`fm2gym.metrics.path_metrics`)."""
+        return path_metrics(self.points, self.clearance, self.timings)
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.points[0]
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.points[-1]
+
+
+def plan(
+    occupancy: np.ndarray,
+    start,
+    goal,
+    spacing=1.0,
+    origin=None,
+    saturation: float | None = None,
+    method: str = "fm2",
+    distance: str = "edt",
+    step: float = 0.5,
+) -> Path:
+    """Plan a path from ``start`` to ``goal`` (world points, m) on a boolean occupancy grid.
+
+    ``origin`` is the world position of cell 0's centre (zeros by default) and ``spacing`` the cell size
+    (m). ``method="fm2"`` moves at the velocity map's speed (smooth paths that keep clear of obstacles);
+    ``method="fm"`` at unit speed in free space (shortest paths, which graze obstacles). ``distance`` picks
+    the distance transform (see :func:`distance_map`). Raises :class:`NoPathError` when the start or goal is
+    outside the grid or in an obstacle, or the goal cannot be reached from the start.
+    """
+    occupancy = _check_occupancy(occupancy)
+    spacing = as_spacing(spacing, occupancy.ndim)
+    if method not in ("fm2", "fm"):
+        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
+    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
+        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    grid = VoxelGrid(np.zeros(occupancy.ndim) if origin is None else origin, spacing, occupancy.shape)
+    start = _check_point(grid, start, "start", occupancy)
+    goal = _check_point(grid, goal, "goal", occupancy)
+    timings = {}
+
+    t0 = time.perf_counter()
+    dist = distance_map(occupancy, spacing, distance)
+    speed = _normalise(dist, saturation) if method == "fm2" else (~occupancy).astype(float)
+    timings["velocity_map"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    arrival = arrival_time(speed, goal, spacing, grid.origin)
+    timings["arrival_time"] = time.perf_counter() - t0
+    if arrival.mask[tuple(grid.nearest_index(start))]:
+        raise NoPathError(
+            f"goal {tuple(goal.round(6))} is unreachable from start {tuple(start.round(6))}: "
+            "no free corridor joins them"
+        )
+
+    t0 = time.perf_counter()
+    points = descend(arrival, start, spacing, grid.origin, goal=goal, step=step)
+    timings["descent"] = time.perf_counter() - t0
+
+    finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
+    return Path(
+        points=points,
+        clearance=grid.sample(finite_dist, points)
+        if np.isfinite(dist).any()
+        else np.full(len(points), np.inf),
+        velocity=grid.sample(speed, points),
+        arrival=grid.sample(arrival.filled(arrival.max()), points),
+        method=method,
+        timings=timings,
+    )
