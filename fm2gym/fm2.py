@@ -141,8 +141,9 @@ def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.
     grid = VoxelGrid(np.zeros(velocity.ndim) if origin is None else origin, spacing, velocity.shape)
     goal = _check_point(grid, goal, "goal", velocity <= 0)
     blocked = velocity <= 0
-    # The initial front is a small sphere around the goal, so the goal need not sit on a cell centre.
-    radius = 0.5 * float(spacing.min())
+    # The initial front is a small sphere around the goal, so the goal need not sit on a cell centre; half a
+    # cell diagonal, so at least one cell centre lies inside it wherever the goal is.
+    radius = 0.5 * float(np.linalg.norm(spacing)) * (1 + 1e-6)
     dist2 = np.zeros(())
     for axis, (o, s, n, g) in enumerate(zip(grid.origin, spacing, velocity.shape, goal, strict=True)):
         shape = [1] * velocity.ndim
@@ -203,8 +204,9 @@ def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0
         return -g / n if n > 0 else np.zeros(ndim)
 
     def free(p):
-        cell = np.rint((p - lower) / spacing).astype(int)
-        return bool(np.all((cell >= 0) & (cell <= upper))) and not blocked[tuple(cell)]
+        idx = (p - lower) / spacing
+        inside = bool(np.all((idx >= 0) & (idx <= upper)))
+        return inside and not blocked[tuple(np.rint(idx).astype(int))]
 
     path = [start]
     p = start
