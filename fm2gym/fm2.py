@@ -169,10 +169,10 @@ def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0
     """The path from ``start`` down the arrival time ``arrival`` to its minimum (the goal), world points (m).
 
     Classic fourth-order Runge-Kutta on the unit descent direction ``-grad T / |grad T|`` (central
-    differences, n-linearly interpolated), in steps of ``step`` cells. Each step must lower ``T`` and land in a reached
-    cell; where it does not (a saddle, a plateau, a corner of an obstacle) the descent takes a discrete step
-    to the neighbouring cell of least ``T`` instead, which always exists on a Fast Marching solution, so the
-    descent ends at the goal. Returns an (N, D) array, start first and the goal last.
+    differences, n-linearly interpolated), in steps of ``step`` cells. Each step must lower ``T`` and land
+    in a reached cell; where it does not (a saddle, a plateau, a corner of an obstacle) the descent takes
+    a discrete step to the neighbouring cell of least ``T`` instead, which always exists on a Fast Marching
+    solution, so the descent ends at the goal. Returns an (N, D) array, start first and the goal last.
     """
     arrival = np.ma.asarray(arrival)
     ndim = arrival.ndim

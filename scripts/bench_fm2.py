@@ -75,24 +75,37 @@ def table(results: dict[int, dict[str, float]], repeats: int) -> str:
         "",
         f"3-D grids of a 1 m cube with 12 obstacles; median of {repeats} runs; "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d')}. Ratio: time / one bare `skfmm.travel_time` on the same grid, same run.",
+        f"{time.strftime('%Y-%m-%d')}. Ratio: time / one bare `skfmm.travel_time` on the same grid, "
+        "same run.",
         "",
     ]
     for n, res in results.items():
         cells = n**3
         bare = res["bare skfmm.travel_time"]
-        lines += [f"### {n}³ = {cells:,} cells (path of {res['_path_points']} points)", "",
-                  "| stage | time (s) | cells / s | ratio to bare travel_time |", "|---|---:|---:|---:|"]
+        lines += [
+            f"### {n}³ = {cells:,} cells (path of {res['_path_points']} points)",
+            "",
+            "| stage | time (s) | cells / s | ratio to bare travel_time |",
+            "|---|---:|---:|---:|",
+        ]
         for stage, sec in res.items():
             if not stage.startswith("_"):
                 lines.append(f"| {stage} | {sec:.3f} | {cells / sec:,.0f} | {sec / bare:.2f} |")
-        lines += ["", f"Whole plan / bare travel_time: **{res['whole plan'] / bare:.2f}×** (target ≤ 1.3×)", ""]
+        lines += [
+            "",
+            f"Whole plan / bare travel_time: **{res['whole plan'] / bare:.2f}×** (target ≤ 1.3×)",
+            "",
+        ]
     lines.append(END)
     return "\n".join(lines)
 
 
 def write(md: Path, section: str):
-    text = md.read_text() if md.exists() else "# Benchmarks\n\nMade by `make bench`; each section by its script.\n"
+    text = (
+        md.read_text()
+        if md.exists()
+        else "# Benchmarks\n\nMade by `make bench`; each section by its script.\n"
+    )
     if BEGIN in text and END in text:
         text = text[: text.index(BEGIN)] + section + text[text.index(END) + len(END) :]
     else:

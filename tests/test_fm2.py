@@ -100,7 +100,9 @@ def test_random_scenes_paths_avoid_obstacles_and_end_at_goal(seed, ndim, method)
 
 def _gap_metrics(scene):
     grid, occ, start, goal = scene[:4]
-    return {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m).metrics() for m in ("fm", "fm2")}
+    return {
+        m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m).metrics() for m in ("fm", "fm2")
+    }
 
 
 @pytest.mark.parametrize("scene", [demo_scene_2d, demo_scene_3d], ids=["2d", "3d"])
@@ -130,8 +132,17 @@ def test_path_fields_and_metrics():
     assert path.arrival[0] > path.arrival[-1] and path.arrival[-1] == pytest.approx(0, abs=0.2)
     assert np.all(np.diff(path.arrival) < 1e-9), "arrival time must fall along the path"
     m = path.metrics()
-    for key in ("length", "min_clearance", "mean_clearance", "turning_per_metre", "max_turning_per_metre",
-                "time_velocity_map", "time_arrival_time", "time_descent", "time_total"):
+    for key in (
+        "length",
+        "min_clearance",
+        "mean_clearance",
+        "turning_per_metre",
+        "max_turning_per_metre",
+        "time_velocity_map",
+        "time_arrival_time",
+        "time_descent",
+        "time_total",
+    ):
         assert np.isfinite(m[key]), key
     assert m["length"] == pytest.approx(path.length)
 

@@ -24,11 +24,22 @@ def _package_files() -> set[str]:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     src = tmp_path_factory.mktemp("src")
-    ignore = shutil.ignore_patterns(".venv", ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".*cache")
+    ignore = shutil.ignore_patterns(
+        ".venv", ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".*cache"
+    )
     shutil.copytree(ROOT, src / "fm2gym", ignore=ignore)
     out = tmp_path_factory.mktemp("dist")
     subprocess.run(
-        [sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", str(out), str(src / "fm2gym")],
+        [
+            sys.executable,
+            "-m",
+            "build",
+            "--wheel",
+            "--no-isolation",
+            "--outdir",
+            str(out),
+            str(src / "fm2gym"),
+        ],
         check=True,
         capture_output=True,
     )
@@ -61,7 +72,11 @@ def test_wheel_installs_and_imports_outside_the_source_tree(wheel, tmp_path):
     )
     code = "import fm2gym, fm2gym.envs, fm2gym.fm2; print(fm2gym.__file__)"
     out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(target)}, capture_output=True, text=True
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(target)},
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().startswith(str(target))
