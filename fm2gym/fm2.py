@@ -128,6 +128,21 @@ def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None
     return p
 
 
+def goal_front(grid: VoxelGrid, goal) -> tuple[np.ndarray, float]:
+    """The second wave's initial front: each cell centre's distance to ``goal`` (m) and the front's radius (m).
+
+    The front is a small sphere around the goal, so the goal need not sit on a cell centre; its radius is
+    half a cell diagonal, so at least one cell centre lies inside it wherever the goal is.
+    """
+    radius = 0.5 * float(np.linalg.norm(grid.spacing)) * (1 + 1e-6)
+    dist2 = np.zeros(())
+    for axis, (o, s, n, g) in enumerate(zip(grid.origin, grid.spacing, grid.shape, goal, strict=True)):
+        shape = [1] * grid.ndim
+        shape[axis] = n
+        dist2 = dist2 + ((o + s * np.arange(n) - g) ** 2).reshape(shape)
+    return np.sqrt(dist2), radius
+
+
 def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.MaskedArray:
     """The second wave: arrival time (s) of a wave leaving ``goal`` (world point, m) at speed ``velocity``.
 
@@ -141,20 +156,17 @@ def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.
     grid = VoxelGrid(np.zeros(velocity.ndim) if origin is None else origin, spacing, velocity.shape)
     goal = _check_point(grid, goal, "goal", velocity <= 0)
     blocked = velocity <= 0
-    # The initial front is a small sphere around the goal, so the goal need not sit on a cell centre; half a
-    # cell diagonal, so at least one cell centre lies inside it wherever the goal is.
-    radius = 0.5 * float(np.linalg.norm(spacing)) * (1 + 1e-6)
-    dist2 = np.zeros(())
-    for axis, (o, s, n, g) in enumerate(zip(grid.origin, spacing, velocity.shape, goal, strict=True)):
-        shape = [1] * velocity.ndim
-        shape[axis] = n
-        dist2 = dist2 + ((o + s * np.arange(n) - g) ** 2).reshape(shape)
-    dist = np.sqrt(dist2)
+    dist, radius = goal_front(grid, goal)
     speed = np.where(blocked, 1.0, velocity)
     v_goal = max(grid.sample(velocity, goal), 1e-12)
-    travel = skfmm.travel_time(np.ma.MaskedArray(dist - radius, mask=blocked), speed, dx=spacing)
-    unreached = np.ma.getmaskarray(travel) | blocked
     inside = dist < radius
+    try:
+        travel = skfmm.travel_time(np.ma.MaskedArray(dist - radius, mask=blocked), speed, dx=spacing)
+    except ValueError as err:  # the front touches no free cell outside it: the goal's pocket is that small
+        if "zero contour" not in str(err):
+            raise
+        travel = np.ma.MaskedArray(np.zeros(velocity.shape), mask=True)
+    unreached = np.ma.getmaskarray(travel) | blocked
     # skfmm measures from the initial front; add the front's own travel time so T(goal) = 0.
     out = np.where(inside, dist / v_goal, np.ma.getdata(travel) + radius / v_goal)
     return np.ma.MaskedArray(out, mask=unreached & ~inside)

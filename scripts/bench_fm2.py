@@ -60,10 +60,22 @@ def bench(n: int, repeats: int) -> dict[str, float]:
     out["velocity map"], w = timed(lambda: fm2.velocity_map(occ, sp), repeats)
     out["arrival time"], t = timed(lambda: fm2.arrival_time(w, goal, sp, grid.origin), repeats)
     out["descent"], _ = timed(lambda: fm2.descend(t, start, sp, grid.origin, goal=goal), repeats)
-    out["whole plan"], path = timed(lambda: fm2.plan(occ, start, goal, sp, grid.origin), repeats)
-    phi = np.ma.MaskedArray(np.linalg.norm(grid.cell_centres() - goal, axis=-1) - 0.5 * sp[0], mask=occ)
+    dist, radius = fm2.goal_front(grid, goal)
+    phi = np.ma.MaskedArray(dist - radius, mask=occ)
     speed = np.where(occ, 1.0, w)
-    out["bare skfmm.travel_time"], _ = timed(lambda: skfmm.travel_time(phi, speed, dx=sp), repeats)
+    # The plan and the bare call alternate, so that both see the same load on a shared machine; the
+    # target is the median of the per-pair ratios.
+    plans, bares, ratios = [], [], []
+    for _ in range(repeats):
+        t_plan, path = timed(lambda: fm2.plan(occ, start, goal, sp, grid.origin), 1)
+        t_bare, _ = timed(lambda: skfmm.travel_time(phi, speed, dx=sp), 1)
+        plans.append(t_plan)
+        bares.append(t_bare)
+        ratios.append(t_plan / t_bare)
+    out["whole plan"] = statistics.median(plans)
+    out["bare skfmm.travel_time"] = statistics.median(bares)
+    out["_ratio"] = statistics.median(ratios)
+    out["_ratios"] = ratios
     out["_path_points"] = len(path.points)
     return out
 
@@ -91,9 +103,11 @@ def table(results: dict[int, dict[str, float]], repeats: int) -> str:
         for stage, sec in res.items():
             if not stage.startswith("_"):
                 lines.append(f"| {stage} | {sec:.3f} | {cells / sec:,.0f} | {sec / bare:.2f} |")
+        pairs = ", ".join(f"{r:.2f}" for r in res["_ratios"])
         lines += [
             "",
-            f"Whole plan / bare travel_time: **{res['whole plan'] / bare:.2f}×** (target ≤ 1.3×)",
+            f"Whole plan / bare travel_time, median of {len(res['_ratios'])} alternated pairs: "
+            f"**{res['_ratio']:.2f}×** (target ≤ 1.3×; pairs: {pairs})",
             "",
         ]
     lines.append(END)
@@ -116,7 +130,7 @@ def write(md: Path, section: str):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[64, 128])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
     results = {n: bench(n, args.repeats) for n in args.sizes}

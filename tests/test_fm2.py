@@ -174,6 +174,16 @@ def test_no_path_errors_say_why(ndim):
     assert issubclass(fm2.NoPathError, ValueError)
 
 
+def test_goal_in_a_one_cell_pocket_is_unreachable_not_a_crash():
+    occ = np.ones((9, 9), bool)
+    occ[1:4, 1:4] = False
+    occ[6, 6] = False
+    with pytest.raises(fm2.NoPathError, match="unreachable"):
+        fm2.plan(occ, (2.0, 2.0), (6.0, 6.0))
+    t = fm2.arrival_time((~occ).astype(float), (6.0, 6.0))
+    assert t[6, 6] == 0 and np.ma.getmaskarray(t).sum() == occ.size - 1
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
