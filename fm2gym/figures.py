@@ -109,9 +109,7 @@ def fm2_2d(out_dir) -> FilePath:
             "T (s at 1 m/s)",
         )
         ax.contour(
-            *np.meshgrid(
-                *[grid.lower[a] + grid.spacing[a] * np.arange(grid.shape[a]) for a in (0, 1)], indexing="ij"
-            ),
+            *np.meshgrid(*[grid.lower[a] + grid.spacing[a] * np.arange(grid.shape[a]) for a in (0, 1)], indexing="ij"),
             t.filled(np.nan),
             levels=25,
             colors="white",
@@ -140,9 +138,7 @@ def _draw_box(ax, box: Box, **kw):
 def _draw_sphere(ax, sphere: Sphere, **kw):
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(0, np.pi, 15))
     c, r = np.asarray(sphere.centre), sphere.radius
-    ax.plot_surface(
-        c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v), **kw
-    )
+    ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v), **kw)
 
 
 def fm2_3d(out_dir) -> FilePath:

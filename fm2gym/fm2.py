@@ -49,9 +49,7 @@ def _check_occupancy(occupancy) -> np.ndarray:
         dtype = getattr(occupancy, "dtype", type(occupancy).__name__)
         raise ValueError(f"occupancy must be a numpy array of dtype bool (True = obstacle), got {dtype}")
     if occupancy.ndim < 1 or min(occupancy.shape) < 2:
-        raise ValueError(
-            f"occupancy must have at least 2 cells along every axis, got shape {occupancy.shape}"
-        )
+        raise ValueError(f"occupancy must have at least 2 cells along every axis, got shape {occupancy.shape}")
     return occupancy
 
 
@@ -72,9 +70,7 @@ def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.
     if method == "edt":
         import edt
 
-        dist = edt.edt(
-            np.ascontiguousarray(free, dtype=np.uint8), anisotropy=tuple(spacing), black_border=False
-        )
+        dist = edt.edt(np.ascontiguousarray(free, dtype=np.uint8), anisotropy=tuple(spacing), black_border=False)
         dist = np.asarray(dist, dtype=float)
     elif method == "scipy":
         from scipy.ndimage import distance_transform_edt
@@ -341,9 +337,7 @@ def plan(
     finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
     return Path(
         points=points,
-        clearance=grid.sample(finite_dist, points)
-        if np.isfinite(dist).any()
-        else np.full(len(points), np.inf),
+        clearance=grid.sample(finite_dist, points) if np.isfinite(dist).any() else np.full(len(points), np.inf),
         velocity=grid.sample(speed, points),
         arrival=grid.sample(arrival.filled(arrival.max()), points),
         method=method,

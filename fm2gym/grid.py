@@ -294,9 +294,7 @@ class Cylinder:
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         local = (points - np.asarray(self.centre, dtype=float)) @ self._rot
-        d = np.stack(
-            [np.linalg.norm(local[:, :2], axis=1) - self.radius, np.abs(local[:, 2]) - self.half_height], 1
-        )
+        d = np.stack([np.linalg.norm(local[:, :2], axis=1) - self.radius, np.abs(local[:, 2]) - self.half_height], 1)
         return np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
 
 

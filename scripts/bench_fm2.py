@@ -115,11 +115,7 @@ def table(results: dict[int, dict[str, float]], repeats: int) -> str:
 
 
 def write(md: Path, section: str):
-    text = (
-        md.read_text()
-        if md.exists()
-        else "# Benchmarks\n\nMade by `make bench`; each section by its script.\n"
-    )
+    text = md.read_text() if md.exists() else "# Benchmarks\n\nMade by `make bench`; each section by its script.\n"
     if BEGIN in text and END in text:
         text = text[: text.index(BEGIN)] + section + text[text.index(END) + len(END) :]
     else:

@@ -16,7 +16,5 @@ def test_figures_fm2_writes_the_pngs(tmp_path, capsys):
 
 
 def test_console_script_reports_bad_arguments():
-    out = subprocess.run(
-        [sys.executable, "-m", "fm2gym.cli", "figures", "nope"], capture_output=True, text=True
-    )
+    out = subprocess.run([sys.executable, "-m", "fm2gym.cli", "figures", "nope"], capture_output=True, text=True)
     assert out.returncode == 2 and "invalid choice: 'nope'" in out.stderr

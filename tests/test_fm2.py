@@ -100,9 +100,7 @@ def test_random_scenes_paths_avoid_obstacles_and_end_at_goal(seed, ndim, method)
 
 def _gap_metrics(scene):
     grid, occ, start, goal = scene[:4]
-    return {
-        m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m).metrics() for m in ("fm", "fm2")
-    }
+    return {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m).metrics() for m in ("fm", "fm2")}
 
 
 @pytest.mark.parametrize("scene", [demo_scene_2d, demo_scene_3d], ids=["2d", "3d"])

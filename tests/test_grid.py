@@ -43,9 +43,7 @@ def test_point_sampler_matches_vectorised_sampling_inside(grid3):
     sampler = PointSampler(grid3, field)
     pts = grid3.index_to_world(rng.uniform(1, np.array(grid3.shape) - 2, size=(100, 3)))
     np.testing.assert_allclose([sampler.value(p) for p in pts], grid3.sample(field, pts), atol=1e-12)
-    np.testing.assert_allclose(
-        [sampler.gradient(p) for p in pts], grid3.sample_gradient(field, pts), atol=1e-9
-    )
+    np.testing.assert_allclose([sampler.gradient(p) for p in pts], grid3.sample_gradient(field, pts), atol=1e-9)
 
 
 def _inside_box(points, centre, half, rot):

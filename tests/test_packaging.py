@@ -24,9 +24,7 @@ def _package_files() -> set[str]:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     src = tmp_path_factory.mktemp("src")
-    ignore = shutil.ignore_patterns(
-        ".venv", ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".*cache"
-    )
+    ignore = shutil.ignore_patterns(".venv", ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".*cache")
     shutil.copytree(ROOT, src / "fm2gym", ignore=ignore)
     out = tmp_path_factory.mktemp("dist")
     subprocess.run(

@@ -1,0 +1,133 @@
+"""Off-line analysis of the fingers' workspaces (the paper's section III-B), cached in memory and on disk.
+
+A finger's reachable fingertip set is its planar chain's reach ``P`` (the (u, v) points of all beta, alpha
+within limits, in the finger plane) swept about the closing direction ``c`` by gamma. The distance from a
+point to that set is therefore the smallest, over gamma, of the point's distance off the finger plane and
+its in-plane distance to ``P``; the in-plane distance comes from one 2-D Euclidean distance transform of
+``P`` rasterised at a twentieth of the voxel size. A voxel is in the mask when its centre is within one
+voxel spacing of the set.
+
+:func:`standoff_range` answers the approach phase's question: how far along the approach axis may the palm
+stand from given contact points, so that every contact is reachable by its finger.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from scipy import ndimage
+
+from fm2gym.grid import VoxelGrid
+from fm2gym.hand import HandSpec, Workspace, cache_dir
+
+__all__ = ["finger_workspace", "standoff_range"]
+
+
+def _planar_distance(finger, res: float):
+    """The in-plane distance field to the planar reach P: a 2-D grid (u, v) and the distances (m)."""
+    lo, hi = finger.lower(), finger.upper()
+    L1, L2, L3 = finger.lengths
+    reach = finger.reach
+    step = res / reach  # a joint step that moves the fingertip by at most ``res``
+    betas = np.arange(lo[1], hi[1] + step, step)
+    alphas = np.arange(lo[2], hi[2] + step, step)
+    b, a = np.meshgrid(np.minimum(betas, hi[1]), np.minimum(alphas, hi[2]), indexing="ij")
+    tip = np.exp(1j * b) * (L1 + L2 * np.exp(-1j * a) + L3 * np.exp(-1j * (1 + finger.coupling) * a))
+    span = 1.6 * reach + 4 * res
+    grid = VoxelGrid.from_bounds((-span, -span), (span, span), res)
+    hit = np.zeros(grid.shape, dtype=bool)
+    idx = grid.nearest_index(np.stack([tip.real.ravel(), tip.imag.ravel()], axis=1))
+    hit[tuple(idx.T)] = True
+    hit = ndimage.binary_closing(hit, iterations=1) | hit
+    dist = ndimage.distance_transform_edt(~hit, sampling=res)
+    return grid, dist
+
+
+def _compute(spec: HandSpec, index: int, spacing: float) -> Workspace:
+    finger = spec.fingers[index]
+    res = spacing / 20
+    plane_grid, plane_dist = _planar_distance(finger, res)
+    margin = finger.reach + 2 * spacing
+    base = np.asarray(finger.base, dtype=float)
+    grid = VoxelGrid.from_bounds(base - margin, base + margin, spacing)
+    centres = grid.cell_centres().reshape(-1, 3)
+    d = (centres - base) @ finger.frame  # components along c, y, z
+    u, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    lo, hi = finger.lower()[0], finger.upper()[0]
+    n_gamma = int(np.ceil((hi - lo) * finger.reach / res)) + 1
+    best = np.full(len(centres), np.inf)
+    # Only voxels near the reach need the sweep; the rest are farther than the reach plus one voxel.
+    near = np.abs(np.linalg.norm(d, axis=1)) <= finger.reach + 1.5 * spacing
+    un, dyn, dzn = u[near], dy[near], dz[near]
+    near_best = np.full(near.sum(), np.inf)
+    for gamma in np.linspace(lo, hi, n_gamma):
+        v = np.cos(gamma) * dzn - np.sin(gamma) * dyn
+        off = np.cos(gamma) * dyn + np.sin(gamma) * dzn
+        inplane = plane_grid.sample(plane_dist, np.stack([un, v], axis=1))
+        near_best = np.minimum(near_best, off**2 + inplane**2)
+    best[near] = np.sqrt(near_best)
+    # Less the planar raster's own error, so that no mask voxel lies farther than one spacing from the set.
+    mask = (best <= spacing - np.sqrt(2) * res).reshape(grid.shape)
+    return Workspace(grid=grid, mask=mask, finger=finger.name)
+
+
+@functools.lru_cache(maxsize=32)
+def _cached(spec: HandSpec, index: int, spacing: float, disk: bool) -> Workspace:
+    if not disk:
+        return _compute(spec, index, spacing)
+    path = cache_dir() / "workspaces" / f"{spec.key()}_{spec.fingers[index].name}_{spacing:.6f}.npz"
+    if path.exists():
+        try:
+            with np.load(path) as data:
+                grid = VoxelGrid(tuple(data["origin"]), tuple(data["spacing"]), tuple(data["shape"]))
+                return Workspace(grid=grid, mask=data["mask"].astype(bool), finger=spec.fingers[index].name)
+        except (OSError, KeyError, ValueError):
+            pass  # a broken cache file is recomputed and overwritten
+    ws = _compute(spec, index, spacing)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, origin=ws.grid.origin, spacing=ws.grid.spacing, shape=ws.grid.shape, mask=ws.mask)
+    tmp.replace(path)
+    return ws
+
+
+def finger_workspace(spec: HandSpec, index: int, spacing: float = 0.005, cache: bool = True) -> Workspace:
+    """The workspace mask of finger ``index`` at ``spacing`` (m), computed once per spec and spacing.
+
+    With ``cache`` the mask is kept in memory and in ``cache_dir()/workspaces`` keyed by the spec's hash.
+    """
+    if not (np.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be a positive voxel size in metres, got {spacing!r}")
+    return _cached(spec, index, float(spacing), bool(cache))
+
+
+def standoff_range(spec: HandSpec, contacts, step: float = 0.001) -> tuple[float, float] | None:
+    """The palm stand-offs (m) from which every contact point is reachable by its finger.
+
+    ``contacts`` is (n_fingers, 3): contact ``i`` for finger ``i``, relative to the object's centre in axes
+    aligned with the palm frame (z is the approach direction). A palm whose centre stands ``h`` behind the
+    object's centre along the approach axis sees contact ``i`` at ``contacts[i] + (0, 0, h)``. Scans ``h``
+    at ``step`` from 0 to the longest reach and returns the longest run of feasible stand-offs as
+    ``(h_min, h_max)``, every scanned ``h`` in it feasible, or None when no stand-off is feasible.
+    """
+    pts = np.asarray(contacts, dtype=float)
+    if pts.shape != (spec.n_fingers, 3):
+        raise ValueError(f"contacts must have shape ({spec.n_fingers}, 3), got {pts.shape}")
+    if not (np.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a positive distance in metres, got {step!r}")
+    top = max(f.reach for f in spec.fingers) + float(np.abs(pts[:, 2]).max())
+    heights = np.arange(0.0, top + step, step)
+    ok = np.array(
+        [
+            all(spec.inverse(i, pts[i] + (0.0, 0.0, h), closest=False).reachable for i in range(len(pts)))
+            for h in heights
+        ]
+    )
+    if not ok.any():
+        return None
+    # Runs of consecutive feasible stand-offs: starts where ok rises, ends where it falls.
+    edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+    longest = int(np.argmax(ends - starts))
+    return float(heights[starts[longest]]), float(heights[ends[longest]])
