@@ -28,6 +28,7 @@ test-slow: setup
 
 bench: setup
 	$(BIN)/python scripts/bench_fm2.py
+	$(BIN)/python scripts/bench_hand.py
 
 lint: setup
 	$(BIN)/ruff check .

@@ -1,4 +1,4 @@
-"""The ``fm2gym`` command line: ``fm2gym demo`` and ``fm2gym figures fm2``."""
+"""The ``fm2gym`` command line: ``fm2gym demo`` and ``fm2gym figures {fm2,hand}``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-FIGURES = {"fm2": ("fm2_2d", "fm2_3d")}
+FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
 
 
 def _figures(names, out: Path) -> list[Path]:

@@ -181,3 +181,119 @@ def fm2_3d(out_dir) -> FilePath:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+# --- the hand ---------------------------------------------------------------------------------------------
+FINGER_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
+
+
+def hand_poses(spec) -> dict[str, np.ndarray]:
+    """Open (the paper's), half-closed and closed configurations of ``spec``, (n_fingers, 3) each, radians."""
+    from fm2gym.hand import DEG
+
+    open_ = spec.open_angles()
+    closed = open_.copy()
+    closed[:, 0] *= 0.5
+    closed[:, 1] = 60 * DEG
+    closed[:, 2] = 60 * DEG
+    return {"open": open_, "half-closed": 0.5 * (open_ + closed), "closed": closed}
+
+
+def _draw_palm(ax, spec, colour="0.5"):
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    hx, hy, _ = spec.palm_half_extents
+    corners = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]])
+    ax.add_collection3d(Poly3DCollection([corners], color=colour, alpha=0.3, edgecolor="0.3"))
+
+
+def _draw_formation(ax, spec, angles):
+    """The hand as the paper's formation: links as green lines, followers as black dots, the leader red."""
+    points = spec.forward(angles).points
+    for f in range(spec.n_fingers):
+        ax.plot([0, points[f, 0, 0]], [0, points[f, 0, 1]], [0, points[f, 0, 2]], color="0.6", lw=1, ls="--")
+        ax.plot(*points[f].T, color="tab:green", lw=3)
+        ax.scatter(*points[f, :3].T, color="black", s=18, depthshade=False)
+        ax.scatter(*points[f, 3], color=FINGER_COLOURS[f % 5], s=40, depthshade=False)
+    ax.scatter(0, 0, 0, color="red", s=60, marker="s", depthshade=False)
+
+
+def _hand_axes(ax, spec, title):
+    r = max(f.reach for f in spec.fingers) + 0.01
+    ax.set(xlim=(-r, r), ylim=(-r, r), zlim=(-0.02, 2 * r - 0.02), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_title(title)
+    ax.view_init(elev=18, azim=-35)
+
+
+def hand_stick(out_dir, spec=None) -> FilePath:
+    """The hand as a stick-figure formation in open, half-closed and closed poses (paper Fig. 4)."""
+    from fm2gym.hand import HandSpec
+
+    plt = _plt()
+    spec = spec or HandSpec.three_finger()
+    poses = hand_poses(spec)
+    fig = plt.figure(figsize=(14, 5), constrained_layout=True)
+    for i, (name, angles) in enumerate(poses.items()):
+        ax = fig.add_subplot(1, 3, i + 1, projection="3d")
+        _draw_palm(ax, spec)
+        _draw_formation(ax, spec, angles)
+        deg = np.degrees(angles)
+        label = "\n".join(
+            f"{f.name}: γ {g:+.0f}°  β {b:.0f}°  α {a:.0f}°" for f, (g, b, a) in zip(spec.fingers, deg, strict=True)
+        )
+        _hand_axes(ax, spec, name)
+        ax.text2D(0.0, 0.9, label, transform=ax.transAxes, fontsize=8, family="monospace")
+    fig.suptitle(f"{spec.name}: leader (red square) at the palm centre, followers (dots) at the joints")
+    out = FilePath(out_dir) / f"hand_{spec.name}.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def hand_workspaces(out_dir, spec=None, spacing: float = 0.005) -> FilePath:
+    """Each finger's workspace mask around the open hand: its surface voxels in 3-D, and its extent seen
+    along the palm's x axis (the y-z plane in which the thumb opposes the fingers)."""
+    from scipy import ndimage
+
+    from fm2gym.hand import HandSpec
+
+    plt = _plt()
+    spec = spec or HandSpec.three_finger()
+    fig = plt.figure(figsize=(13, 6), constrained_layout=True)
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    side = fig.add_subplot(1, 2, 2)
+    _draw_palm(ax, spec)
+    _draw_formation(ax, spec, spec.open_angles())
+    hx, hy, hz = spec.palm_half_extents
+    side.add_patch(plt.Rectangle((-hy, -2 * hz), 2 * hy, 2 * hz, color="0.6", alpha=0.6))
+    for f, finger in enumerate(spec.fingers):
+        ws = spec.workspace(f, spacing)
+        colour = FINGER_COLOURS[f % 5]
+        surface = ws.mask & ~ndimage.binary_erosion(ws.mask)
+        pts = ws.grid.cell_centres()[surface]
+        ax.scatter(*pts.T, s=4, alpha=0.25, color=colour, label=f"{finger.name}: {ws.mask.sum()} voxels")
+        extent = ws.mask.any(axis=0)  # seen along x
+        g = ws.grid
+        ys = g.origin[1] + g.spacing[1] * np.arange(g.shape[1])
+        zs = g.origin[2] + g.spacing[2] * np.arange(g.shape[2])
+        side.contourf(ys, zs, extent.T.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.2)
+        side.contour(ys, zs, extent.T.astype(float), levels=[0.5], colors=[colour])
+        tip = spec.forward(spec.open_angles()).points[f]
+        side.plot(tip[:, 1], tip[:, 2], "o-", color=colour, lw=2, label=finger.name)
+    _hand_axes(ax, spec, f"surface voxels ({spacing * 1000:.0f} mm) of each finger's workspace")
+    ax.legend(loc="upper left", fontsize=8, markerscale=3)
+    side.set(
+        xlabel="y (m)",
+        ylabel="z (m, along the palm normal)",
+        aspect="equal",
+        title="workspaces seen along x; the open fingers drawn",
+    )
+    side.legend(fontsize=8)
+    fig.suptitle("Finger workspaces in the palm frame: the walls of the grasp phase")
+    out = FilePath(out_dir) / f"workspaces_{spec.name}.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

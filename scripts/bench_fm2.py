@@ -114,10 +114,11 @@ def table(results: dict[int, dict[str, float]], repeats: int) -> str:
     return "\n".join(lines)
 
 
-def write(md: Path, section: str):
+def write(md: Path, section: str, begin: str = BEGIN, end: str = END):
+    """Replace the section between ``begin`` and ``end`` in ``md`` (or append it)."""
     text = md.read_text() if md.exists() else "# Benchmarks\n\nMade by `make bench`; each section by its script.\n"
-    if BEGIN in text and END in text:
-        text = text[: text.index(BEGIN)] + section + text[text.index(END) + len(END) :]
+    if begin in text and end in text:
+        text = text[: text.index(begin)] + section + text[text.index(end) + len(end) :]
     else:
         text = text.rstrip() + "\n\n" + section + "\n"
     md.write_text(text)
