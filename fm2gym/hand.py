@@ -298,6 +298,7 @@ class HandSpec:
         palm_rotation=None,
         tol: float = 1e-6,
         closest=True,
+        seed=None,
     ) -> IKResult:
         """Joint angles (gamma, beta, alpha) that put one fingertip at ``target`` (m), within the limits.
 
@@ -307,6 +308,8 @@ class HandSpec:
         the limits, a bounded least-squares search returns the closest reachable configuration with
         ``reachable=False``; no solver error escapes. ``closest=False`` skips that search (a fast
         reachability test): the result is then the best analytic candidate, or the open configuration.
+        ``seed`` (a configuration near the answer, such as the previous step's) replaces that search by damped
+        least squares from the seed: fast, and local.
         """
         i = self.finger_index(finger)
         t = np.asarray(target, dtype=float)
@@ -315,7 +318,7 @@ class HandSpec:
         rot = rotation_matrix(palm_rotation)
         pos = np.zeros(3) if palm_position is None else np.asarray(palm_position, dtype=float)
         local = rot.T @ (t - pos)
-        return _finger_ik(self, i).solve(local, tol, closest)
+        return _finger_ik(self, i).solve(local, tol, closest, seed)
 
     def workspace(self, finger: int | str, spacing: float = 0.005, cache: bool = True) -> Workspace:
         """The finger's reachable fingertip region as a voxel mask in the palm frame (see :class:`Workspace`)."""
@@ -400,7 +403,7 @@ class _FingerIK:
         u, v = tip.real, tip.imag
         return self.base + self.frame @ np.array([u, -v * math.sin(gamma), v * math.cos(gamma)])
 
-    def solve(self, local: np.ndarray, tol: float, closest: bool = True) -> IKResult:
+    def solve(self, local: np.ndarray, tol: float, closest: bool = True, seed=None) -> IKResult:
         d = self.frame.T @ (local - self.base)  # components along c, y, z
         u, dy, dz = float(d[0]), float(d[1]), float(d[2])
         r = math.hypot(dy, dz)
@@ -419,6 +422,9 @@ class _FingerIK:
                         best = IKResult(q, res, res <= tol)
         if best is not None and best.reachable:
             return best
+        if seed is not None:
+            tracked = self.track(local, seed, tol)
+            return tracked if best is None or tracked.residual < best.residual else best
         if not closest:
             if best is None:
                 q = np.asarray(self.finger.open, dtype=float)
@@ -430,11 +436,7 @@ class _FingerIK:
         """Bounded least squares from a few starts: the closest configuration within the limits."""
         from scipy.optimize import least_squares
 
-        starts = [
-            np.asarray(self.finger.open),
-            0.5 * (self.lo + self.hi),
-            self.lo + 0.25 * (self.hi - self.lo),
-        ]
+        starts = [np.asarray(self.finger.open), 0.5 * (self.lo + self.hi), self.lo + 0.25 * (self.hi - self.lo)]
         if best is not None:
             starts.insert(0, best.angles)
         for q0 in starts:
@@ -449,6 +451,29 @@ class _FingerIK:
             if best is None or res < best.residual:
                 best = IKResult(q, res, res <= tol)
         return best
+
+    def track(self, local: np.ndarray, seed: np.ndarray, tol: float) -> IKResult:
+        """Damped least squares projected on the limits from ``seed``: a fast local closest configuration,
+        for following a path step by step (a fraction of a millisecond where :meth:`_closest` takes tens)."""
+        q = np.clip(np.asarray(seed, dtype=float), self.lo, self.hi)
+        r = self._fk(q) - local
+        for _ in range(30):
+            jac = np.empty((3, 3))
+            for k in range(3):
+                dq = q.copy()
+                dq[k] += 1e-6
+                jac[:, k] = (self._fk(dq) - local - r) / 1e-6
+            try:
+                step = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(3), -jac.T @ r)
+            except np.linalg.LinAlgError:
+                break
+            q_new = np.clip(q + step, self.lo, self.hi)
+            r_new = self._fk(q_new) - local
+            if np.linalg.norm(r_new) >= np.linalg.norm(r) - 1e-12:
+                break
+            q, r = q_new, r_new
+        res = float(np.linalg.norm(r))
+        return IKResult(q, res, res <= tol)
 
 
 _finger_ik = functools.lru_cache(maxsize=64)(_FingerIK)

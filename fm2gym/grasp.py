@@ -1,0 +1,127 @@
+"""Precision-grasp contacts: three points on the object whose triangle's barycentre is its centre of mass,
+and their quality (force closure, Ferrari-Canny epsilon) with point contacts with friction.
+
+Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
+pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:
+the thumb on the object's -y side, the two fingers on the +y side or on the +-x faces, so the triangle
+encloses the centre of mass (the paper's section III-C).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+__all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure"]
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Contact ``points`` (F, 3) and inward surface ``normals`` (F, 3), in palm axes about the object centre."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    label: str = ""
+
+    @property
+    def barycentre(self) -> np.ndarray:
+        return self.points.mean(axis=0)
+
+
+def _box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
+    """Thumb on the -y face, index on +x, middle on -x, fingers' y chosen so the barycentre is the centre."""
+    if n_fingers != 3:
+        return
+    for y_split, dz in itertools.product((0.5, 0.35, 0.65), (0.0, -0.25, 0.25)):
+        y1 = hy * y_split  # index y; the middle gets hy - y1, so the mean y is (-hy + y1 + y2) / 3 = 0
+        y2 = hy - y1
+        if not (-hy < y1 < hy and -hy < y2 < hy):
+            continue
+        z = dz * hz
+        pts = np.array([[0.0, -hy, -2 * z], [hx, y1, z], [-hx, y2, z]])
+        normals = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+        yield Contacts(pts, normals, f"box y1={y1:.4f} dz={z:.4f}")
+
+
+def _round_candidates(radius: float, height_span: float, n_fingers: int):
+    """Equal angular spacing around the vertical axis, the thumb toward -y: the barycentre is on the axis."""
+    for offset, dz in itertools.product((0.0, -10.0, 10.0), (0.0, -0.2, 0.2)):
+        # Thumb at -90 deg; the fingers spread evenly over the +y side.
+        angles = [-90.0 + offset] + [-90.0 + offset + 360.0 * (i + 1) / n_fingers for i in range(n_fingers - 1)]
+        z = dz * height_span
+        rad = np.radians(angles)
+        zs = np.full(n_fingers, z)
+        zs[0] = -(n_fingers - 1) * z  # keeps the mean height at the centre
+        pts = np.stack([radius * np.cos(rad), radius * np.sin(rad), zs], axis=1)
+        normals = -np.stack([np.cos(rad), np.sin(rad), np.zeros(n_fingers)], axis=1)
+        if height_span == radius:  # a sphere: points on its surface, normals radial
+            pts = pts / np.linalg.norm(pts, axis=1, keepdims=True) * radius
+            normals = -pts / radius
+        yield Contacts(pts, normals, f"round offset={offset:.0f}deg dz={z:.4f}")
+
+
+def contact_candidates(kind: str, size, n_fingers: int = 3) -> list[Contacts]:
+    """Candidate contact sets for an object of ``kind`` and ``size`` (see :class:`fm2gym.scene.GraspObject`),
+    every one with its barycentre at the object's centre (in palm axes), best-guess first."""
+    if kind == "box":
+        hx, hy, hz = size
+        cands = list(_box_candidates(hx, hy, hz, n_fingers))
+    elif kind == "cylinder":
+        cands = list(_round_candidates(size[0], size[1], n_fingers))
+    elif kind == "sphere":
+        cands = list(_round_candidates(size[0], size[0], n_fingers))
+    else:
+        raise ValueError(f"object kind must be box, cylinder or sphere, got {kind!r}")
+    return [c for c in cands if np.linalg.norm(c.barycentre) < 1e-9]
+
+
+def _wrenches(points, normals, friction: float, edges: int, torque_scale: float) -> np.ndarray:
+    """Unit-normal-force wrenches of the linearised friction cones' edges, (F * edges, 6)."""
+    out = []
+    for p, n in zip(points, normals, strict=True):
+        n = n / np.linalg.norm(n)
+        t1 = np.cross(n, [1.0, 0.0, 0.0])
+        if np.linalg.norm(t1) < 1e-6:
+            t1 = np.cross(n, [0.0, 1.0, 0.0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        for k in range(edges):
+            phi = 2 * math.pi * k / edges
+            f = n + friction * (math.cos(phi) * t1 + math.sin(phi) * t2)
+            out.append(np.concatenate([f, np.cross(p, f) / torque_scale]))
+    return np.array(out)
+
+
+def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: int = 8, torque_scale=None) -> float:
+    """The Ferrari-Canny epsilon (L1 metric) of point contacts with friction: the radius of the largest
+    ball about the origin inside the convex hull of the contact wrenches; > 0 exactly for force closure.
+
+    ``points`` (F, 3) and inward ``normals`` (F, 3) in any frame, ``centre`` the centre of mass (origin by
+    default), ``friction`` the Coulomb coefficient, ``edges`` the sides of each linearised cone. Torques are
+    divided by ``torque_scale`` (m; default the largest contact distance from the centre) so epsilon is
+    unitless. A degenerate hull (coplanar wrenches) has epsilon 0.
+    """
+    pts = np.asarray(points, dtype=float)
+    nrm = np.asarray(normals, dtype=float)
+    if pts.shape != nrm.shape or pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points and normals must both be (F, 3), got {pts.shape} and {nrm.shape}")
+    if not (np.isfinite(friction) and friction >= 0):
+        raise ValueError(f"friction must be a non-negative coefficient, got {friction!r}")
+    rel = pts - (np.zeros(3) if centre is None else np.asarray(centre, dtype=float))
+    scale = float(torque_scale) if torque_scale else float(np.linalg.norm(rel, axis=1).max())
+    w = _wrenches(rel, nrm, friction, edges, max(scale, 1e-9))
+    try:
+        hull = ConvexHull(w)
+    except (QhullError, ValueError):
+        return 0.0
+    # Facet equations a.x + b <= 0 inside, |a| = 1: the origin's distance to a facet is -b.
+    return float(max(0.0, (-hull.equations[:, -1]).min()))
+
+
+def force_closure(points, normals, centre=None, friction: float = 0.8, edges: int = 8) -> bool:
+    """Whether the contacts hold the object against any wrench (epsilon > 1e-6, above round-off)."""
+    return grasp_quality(points, normals, centre, friction, edges) > 1e-6  # above round-off

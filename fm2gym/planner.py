@@ -1,0 +1,512 @@
+"""The paper's two-phase FM2 grasp planner, kinematic: scene -> :class:`Plan`.
+
+1. Contacts and pre-grasp: a contact triangle with its barycentre at the object's centre
+   (:mod:`fm2gym.grasp`), and a palm stand-off from the fingers' workspace analysis
+   (:func:`fm2gym.workspace.standoff_range`) at which every contact is reachable and the hand, closed on
+   the contacts, touches nothing else.
+2. Approach (section III-B): an FM2 path for the leader (the palm centre) on the scene grid, in the
+   configuration space of the open hand (obstacles grown by the hand's half width and swept back along the
+   approach by the fingers' length), to a point above the pre-grasp pose, then straight down the approach
+   axis onto it. The formation laws of :mod:`fm2gym.formation` open the hand while the velocity map at the
+   leader does not decrease, then close each finger toward its local maximum of the velocity map. The laws
+   read the velocity map of the scene itself (distance to the real solids, saturated at
+   ``PlannerConfig.saturation``).
+3. Grasp (section III-C): the palm fixed, each fingertip a leader: the cells outside its finger's workspace
+   become walls, both FM2 waves are recomputed around it, and its path runs to its contact point; the three
+   paths are timed to arrive together and followed by the fingers' inverse kinematics.
+
+The palm's orientation is fixed throughout (the paper moves the leader only): the palm faces the approach
+direction, its x axis along the object's.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fm2gym import fm2, formation
+from fm2gym.grasp import Contacts, contact_candidates, grasp_quality
+from fm2gym.grid import PointSampler, VoxelGrid
+from fm2gym.hand import DEG, HandSpec
+from fm2gym.metrics import path_metrics
+from fm2gym.scene import Scene
+from fm2gym.workspace import standoff_range
+
+__all__ = ["PlannerConfig", "Plan", "GraspPlanningError", "plan_grasp", "hand_points", "PHASES"]
+
+PHASES = ("open", "close", "grasp")
+
+
+class GraspPlanningError(ValueError):
+    """No feasible precision grasp: no contact set is reachable from a collision-free palm stand-off."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planner settings; lengths in metres, angles in radians.
+
+    ``approach_spacing`` and ``grasp_spacing`` are the cell sizes of the approach grid and of the fingers'
+    grids; ``saturation`` the distance beyond which the palm path's velocity map is 1, and
+    ``laws_saturation`` the same for the map whose value at the leader switches the approach from opening to
+    closing (longer than the fingers, so the hand starts closing before its fingertips reach the table), and
+    ``tip_saturation`` for the map the fingertips climb while closing (short, so a fingertip moves only when a
+    solid is near it); ``palm_step`` and ``close_step`` the palm's
+    advance per plan step while the hand opens and while it closes, and ``dt`` the time of one step;
+    ``open_rate`` the largest joint change per step while opening; ``preshape_reach`` how far from its
+    contact (m) a fingertip's closing target may lie; ``grasp_steps`` the steps of the grasp phase;
+    ``open_tol`` how close to the open angles counts as open; ``margin`` the room around the scene.
+    """
+
+    approach_spacing: float = 0.015
+    grasp_spacing: float = 0.004
+    saturation: float = 0.06
+    laws_saturation: float = 0.15
+    tip_saturation: float = 0.04
+    palm_step: float = 0.004
+    close_step: float = 0.002
+    dt: float = 0.02
+    open_rate: float = 3 * DEG
+    preshape_reach: float = 0.04
+    grasp_steps: int = 50
+    open_tol: float = 1 * DEG
+    margin: float = 0.05
+
+    def __post_init__(self):
+        positive = (
+            "approach_spacing",
+            "grasp_spacing",
+            "saturation",
+            "laws_saturation",
+            "tip_saturation",
+            "palm_step",
+            "close_step",
+            "preshape_reach",
+        )
+        for name in positive + ("dt", "open_rate", "margin"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"PlannerConfig.{name} must be positive, got {v!r}")
+        if int(self.grasp_steps) != self.grasp_steps or self.grasp_steps < 2:
+            raise ValueError(f"PlannerConfig.grasp_steps must be an integer >= 2, got {self.grasp_steps!r}")
+
+
+@dataclass
+class Plan:
+    """A kinematic grasp plan, one row per step of ``dt`` seconds.
+
+    ``palm_positions`` (N, 3) and the fixed ``palm_rotation`` (3, 3); ``angles`` (N, F, 3) in radians;
+    ``phase`` (N,) of "open", "close" (the approach's two stages) and "grasp"; ``followers`` (N, F, 4, 3)
+    every joint and fingertip in the world. ``contacts`` and ``normals`` (F, 3, world; normals inward),
+    ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp position and
+    ``standoff`` its distance behind the object's centre. ``metrics`` holds the path and grasp measures and
+    the planning time per stage (s).
+    """
+
+    scene: Scene
+    times: np.ndarray
+    palm_positions: np.ndarray
+    palm_rotation: np.ndarray
+    angles: np.ndarray
+    phase: np.ndarray
+    followers: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    tip_targets: np.ndarray
+    pregrasp: np.ndarray
+    standoff: float
+    palm_path: fm2.Path
+    finger_paths: list[np.ndarray]
+    metrics: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.times)
+
+    def phase_slice(self, name: str) -> slice:
+        idx = np.nonzero(self.phase == name)[0]
+        return slice(int(idx[0]), int(idx[-1]) + 1) if len(idx) else slice(0, 0)
+
+
+def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotation, link_step: float = 0.005):
+    """Points on the hand's centre lines, for one plan step or a batch of them.
+
+    ``followers`` is (..., F, 4, 3) and ``palm_position`` (..., 3). Points run along every phalanx every
+    ``link_step`` (m) or less and over the palm's front and back faces. Returns ``points`` (..., M, 3), the
+    link ``radius`` of each (M,) (0 on the palm, whose faces are its surface) and ``is_tip`` (M,).
+    """
+    fol = np.asarray(followers, dtype=float)
+    longest = max(max(f.lengths) for f in spec.fingers)
+    n = max(2, int(np.ceil(longest / link_step)) + 1)
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    a, b = fol[..., :-1, None, :], fol[..., 1:, None, :]  # (..., F, 3 links, 1, 3)
+    links = (a + s * (b - a)).reshape(fol.shape[:-3] + (-1, 3))  # (..., F*3*n, 3)
+    radii = np.repeat([f.radius for f in spec.fingers], 3 * n)
+    is_tip = np.zeros(len(radii), bool)
+    is_tip[3 * n - 1 :: 3 * n] = True
+    hx, hy, hz = spec.palm_half_extents
+    gx, gy = np.meshgrid(np.linspace(-hx, hx, 5), np.linspace(-hy, hy, 5), indexing="ij")
+    faces = np.concatenate([np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1) for z in (0.0, -2 * hz)])
+    palm = faces @ np.asarray(palm_rotation).T + np.asarray(palm_position, dtype=float)[..., None, :]
+    points = np.concatenate([links, palm], axis=-2)
+    return points, np.concatenate([radii, np.zeros(len(faces))]), np.concatenate([is_tip, np.zeros(len(faces), bool)])
+
+
+def _resample(points: np.ndarray, step: float) -> np.ndarray:
+    """A polyline resampled at equal arc length ``step`` (m), ends kept."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return points[:1].copy()
+    n = max(2, int(np.ceil(s[-1] / step)) + 1)
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, points[:, k]) for k in range(points.shape[1])], axis=1)
+
+
+def _final_clearance(spec, scene, palm, rot, angles, targets_world) -> float:
+    """Smallest surface clearance (m) of the hand closed on its contacts, fingertips excluded."""
+    fol = spec.forward(angles, palm, rot).points
+    pts, radii, tips = hand_points(spec, fol, palm, rot)
+    # Points within a fingertip radius of the tip are part of the fingertip's contact, not a second contact.
+    near_tip = np.zeros(len(pts), bool)
+    for f, finger in enumerate(spec.fingers):
+        near_tip |= np.linalg.norm(pts - targets_world[f], axis=1) < 1.5 * finger.radius
+    keep = ~(tips | near_tip)
+    return float((scene.signed_distance(pts[keep]) - radii[keep]).min())
+
+
+def _hand_clearance(spec, scene, palm, rot, angles) -> float:
+    """Smallest surface clearance (m) of the hand at ``angles`` with its palm at ``palm``."""
+    fol = spec.forward(angles, palm, rot).points
+    pts, radii, _ = hand_points(spec, fol, palm, rot)
+    return float((scene.signed_distance(pts) - radii).min())
+
+
+def _retreats(normals_palm: np.ndarray) -> np.ndarray:
+    """Directions (F, 3, 3) in which a fingertip may back off its contact: outward and back toward the palm,
+    outward, back."""
+    out, back = -normals_palm, np.array([0.0, 0.0, -1.0])
+    rays = np.stack([out + 0.7 * back, out, np.broadcast_to(back, out.shape)], axis=1)
+    return rays / np.linalg.norm(rays, axis=2, keepdims=True)
+
+
+def _tip_velocity(scene: Scene, palm, rot, saturation: float):
+    """W at fingertips (..., 3) in the frame of a palm at ``palm``, from the exact distance to the scene's
+    solids and to the palm plane (a solid for the fingertips too)."""
+
+    def w(tips_palm):
+        world = tips_palm @ rot.T + palm
+        d = scene.signed_distance(world.reshape(-1, 3)).reshape(world.shape[:-1])
+        return np.clip(np.minimum(d, tips_palm[..., 2]) / saturation, 0.0, 1.0)
+
+    return w
+
+
+def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerConfig, timings: dict):
+    """The first candidate contact set (best guess first) with force closure and a stand-off from which the
+    contacts are reachable, the closed hand touches nothing else, and every finger has a collision-free
+    pre-shape (its closing target, :func:`fm2gym.formation.closing_target`). Returns (contacts world,
+    tip targets world, stand-off, final angles, pre-shape angles, epsilon)."""
+    t0 = time.perf_counter()
+    obj = scene.object
+    centre = np.asarray(obj.position)
+    approach = rot[:, 2]
+    extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
+    radii = np.array([f.radius for f in spec.fingers])
+    reasons = []
+    size = obj.size
+    if obj.kind == "box":  # the box's half extents along the palm's axes (the palm may be turned a quarter)
+        size = tuple(np.abs(rot.T @ obj.rotation) @ np.asarray(obj.size))
+    for cand in contact_candidates(obj.kind, size, spec.n_fingers):
+        targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
+        rng_h = standoff_range(spec, targets_axes, step=0.002)
+        if rng_h is None:
+            reasons.append(f"{cand.label}: no stand-off reaches every contact")
+            continue
+        lo, hi = rng_h
+        lo = max(lo, extent + 0.005)  # the palm stays clear of the object
+        best, touching, no_preshape = None, 0, 0
+        for h in np.linspace(lo, hi, 7) if hi >= lo else []:
+            palm = centre - h * approach
+            targets_world = centre + targets_axes @ rot.T
+            sols = [spec.inverse(i, targets_world[i], palm, rot) for i in range(spec.n_fingers)]
+            if not all(s.reachable for s in sols):
+                continue
+            angles = np.stack([s.angles for s in sols])
+            clearance = _final_clearance(spec, scene, palm, rot, angles, targets_world)
+            targets_palm = (targets_world - palm) @ rot
+            tip_w = _tip_velocity(scene, palm, rot, cfg.tip_saturation)
+            preshape = formation.closing_target(spec, targets_palm, _retreats(cand.normals), tip_w, cfg.preshape_reach)
+            pre_clear = _hand_clearance(spec, scene, palm, rot, preshape)
+            if clearance < 0.0002:
+                touching += 1
+            elif pre_clear < 0.0002:
+                no_preshape += 1
+            elif best is None or min(clearance, pre_clear) > best[0]:
+                best = (min(clearance, pre_clear), h, angles, preshape, targets_world)
+        if best is None:
+            why = "the closed hand would touch the object or the table" if touching else "no collision-free pre-shape"
+            reasons.append(f"{cand.label}: {why if touching or no_preshape else 'no stand-off clear of the object'}")
+            continue
+        eps = grasp_quality(cand.points, cand.normals, friction=obj.friction)
+        if eps <= 1e-3:
+            reasons.append(f"{cand.label}: no force closure")
+            continue
+        timings["contacts"] = time.perf_counter() - t0
+        _, h, angles, preshape, targets_world = best
+        contacts = Contacts(centre + cand.points @ rot.T, cand.normals @ rot.T, cand.label)
+        return contacts, targets_world, h, angles, preshape, eps
+    raise GraspPlanningError("no feasible precision grasp: " + "; ".join(reasons))
+
+
+def _half_extents(obj) -> np.ndarray:
+    if obj.kind == "box":
+        return np.asarray(obj.size)
+    if obj.kind == "cylinder":
+        return np.array([obj.size[0], obj.size[0], obj.size[1]])
+    return np.full(3, obj.size[0])
+
+
+def _hand_extent(spec: HandSpec) -> tuple[float, float]:
+    """The open hand's half width across the approach and its length along it (m)."""
+    fol = spec.forward(spec.open_angles()).points
+    radius = max(f.radius for f in spec.fingers)
+    lateral = max(np.linalg.norm(fol[..., :2], axis=-1).max() + radius, np.hypot(*spec.palm_half_extents[:2]))
+    length = fol[..., 2].max() + radius
+    return float(lateral), float(length)
+
+
+def _approach_grid(scene, spec, rot, pre, cfg):
+    """The scene grid and the occupancy of the palm's configuration space (open hand, fixed orientation)."""
+    lateral, length = _hand_extent(spec)
+    pts = np.array([scene.palm_start, pre, scene.object.position])
+    lower = pts.min(axis=0) - lateral - cfg.margin
+    upper = pts.max(axis=0) + lateral + cfg.margin
+    if scene.table_height is not None:
+        lower[2] = scene.table_height - 2 * cfg.approach_spacing
+    grid = VoxelGrid.from_bounds(lower, upper, cfg.approach_spacing)
+    centres = grid.cell_centres().reshape(-1, 3)
+    sdf = scene.signed_distance(centres).reshape(grid.shape)
+    solid = sdf <= 0
+    grown = sdf <= lateral + cfg.approach_spacing  # a cell's worth of margin: paths run between cell centres
+    # Sweep the grown solids back along the approach by the fingers' length: a palm there would put its
+    # fingers into them.
+    cspace = grown.copy()
+    shift = -rot[:, 2] / np.asarray(grid.spacing)
+    n = int(np.ceil(length / cfg.approach_spacing))
+    for k in range(1, n + 1):
+        off = np.rint(k * shift).astype(int)
+        src = tuple(slice(max(0, -o), s - max(0, o)) for o, s in zip(off, grid.shape, strict=True))
+        dst = tuple(slice(max(0, o), s - max(0, -o)) for o, s in zip(off, grid.shape, strict=True))
+        cspace[dst] |= grown[src]
+    return grid, solid, sdf, cspace
+
+
+def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
+    """Plan the whole grasp of ``scene``: approach with the formation laws, then the precision grasp.
+
+    Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
+    obstacle, or the object enclosed) and :class:`GraspPlanningError` when no contact set is feasible.
+    """
+    cfg = config or PlannerConfig()
+    spec = scene.hand
+    timings: dict[str, float] = {}
+    # The palm faces the approach with its x axis along the object's, or turned a quarter, whichever grasps.
+    base = scene.palm_rotation
+    errors = []
+    for rot in (base, base @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])):
+        try:
+            contacts, tip_targets, standoff, final_angles, preshape, _ = _choose_grasp(scene, spec, rot, cfg, timings)
+            break
+        except GraspPlanningError as err:
+            errors.append(str(err))
+    else:
+        raise GraspPlanningError(" | ".join(errors))
+    approach = rot[:, 2]
+    centre = np.asarray(scene.object.position)
+    pregrasp = centre - standoff * approach
+
+    # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
+    t0 = time.perf_counter()
+    lateral, length = _hand_extent(spec)
+    grid, solid, sdf, cspace = _approach_grid(scene, spec, rot, pregrasp, cfg)
+    start = np.asarray(scene.palm_start, dtype=float)
+    if scene.signed_distance(start[None])[0] <= 0:
+        raise fm2.NoPathError(f"start {tuple(np.round(start, 4))} of the palm lies inside an obstacle")
+    # The FM2 goal: the first free configuration back along the approach axis from the pre-grasp pose.
+    pre_approach = None
+    for d in np.arange(0.0, 0.6, cfg.approach_spacing / 2):
+        p = pregrasp - d * approach
+        if not grid.contains(p):
+            break
+        cell = tuple(grid.nearest_index(p))
+        if not cspace[cell]:
+            pre_approach = p - 2 * cfg.approach_spacing * approach
+            break
+    if pre_approach is None or not grid.contains(pre_approach) or cspace[tuple(grid.nearest_index(pre_approach))]:
+        raise fm2.NoPathError(
+            f"goal: no collision-free pre-approach pose above the object at {tuple(np.round(centre, 4))}"
+        )
+    timings["approach_grid"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    palm_path = fm2.plan(cspace, start, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    timings["approach_fm2"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    route = np.vstack([palm_path.points, pregrasp[None]])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+    w = PointSampler(grid, np.minimum(np.maximum(sdf, 0.0) / cfg.laws_saturation, 1.0))
+
+    q = np.asarray(scene.start_angles, dtype=float)
+    positions, angles, phases = [], [], []
+    stage = "open"
+    w_prev = w.value(route[0])
+    s_along = 0.0
+    while True:
+        p = np.array([np.interp(s_along, arc, route[:, k]) for k in range(3)])
+        w_here = w.value(p)
+        if stage == "open":
+            if formation.is_open(spec, q, cfg.open_tol) and w_here < w_prev - 1e-9:
+                stage = "close"
+                close_from, s_close = q.copy(), s_along
+                close_to = preshape
+            else:
+                q = formation.opening_step(spec, q, w_here, cfg.open_rate)
+        if stage == "close":
+            fraction = (s_along - s_close) / max(arc[-1] - s_close, 1e-9)
+            q = formation.interpolate(close_from, close_to, fraction)
+        w_prev = w_here
+        positions.append(p)
+        angles.append(q.copy())
+        phases.append(stage)
+        if s_along >= arc[-1]:
+            break
+        s_along = min(arc[-1], s_along + (cfg.palm_step if stage == "open" else cfg.close_step))
+    palm_positions = np.array(positions)
+    timings["approach_laws"] = time.perf_counter() - t0
+
+    # --- grasp: one FM2 path per fingertip inside its workspace, the palm fixed ---------------------------
+    t0 = time.perf_counter()
+    finger_paths = []
+    tips_now = spec.fingertips(q, pregrasp, rot)
+    for f, finger in enumerate(spec.fingers):
+        finger_paths.append(_finger_path(scene, spec, f, pregrasp, rot, tips_now[f], tip_targets[f], cfg))
+    timings["grasp_fm2"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    n = cfg.grasp_steps
+    sampled = [_resample_n(path, n) for path in finger_paths]
+    for k in range(1, n):
+        q = q.copy()
+        for f in range(spec.n_fingers):
+            target = tip_targets[f] if k == n - 1 else sampled[f][k]
+            sol = spec.inverse(f, target, pregrasp, rot, seed=q[f])
+            q[f] = sol.angles
+        angles.append(q)
+        phases.append("grasp")
+    timings["grasp_ik"] = time.perf_counter() - t0
+
+    n_total = len(angles)
+    palm_all = np.vstack([palm_positions, np.repeat(pregrasp[None], n - 1, axis=0)])
+    angles = np.stack(angles)
+    followers = spec.forward(angles, None, None).points @ rot.T + palm_all[:, None, None, :]
+    plan = Plan(
+        scene=scene,
+        times=np.arange(n_total) * cfg.dt,
+        palm_positions=palm_all,
+        palm_rotation=rot,
+        angles=angles,
+        phase=np.array(phases),
+        followers=followers,
+        contacts=contacts.points,
+        normals=contacts.normals,
+        tip_targets=tip_targets,
+        pregrasp=pregrasp,
+        standoff=float(standoff),
+        palm_path=palm_path,
+        finger_paths=finger_paths,
+    )
+    t0 = time.perf_counter()
+    plan.metrics = _metrics(plan, cfg)
+    timings["metrics"] = time.perf_counter() - t0
+    plan.metrics.update({f"time_{k}": v for k, v in timings.items()})
+    plan.metrics["time_total"] = float(sum(timings.values()))
+    return plan
+
+
+def _resample_n(points: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points at equal arc-length fractions of a polyline (so paths of any length arrive together)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return np.repeat(points[:1], n, axis=0)
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, points[:, k]) for k in range(3)], axis=1)
+
+
+def _finger_path(scene, spec, f, palm, rot, start_world, target_world, cfg) -> np.ndarray:
+    """FM2 path (world points) of fingertip ``f`` to its target, walled in by the finger's workspace."""
+    finger = spec.fingers[f]
+    ws = spec.workspace(f, cfg.grasp_spacing)
+    start = rot.T @ (start_world - palm)
+    goal = rot.T @ (target_world - palm)
+    # Only the part of the workspace around the two ends matters; cropping keeps the waves small.
+    lo_i = np.floor(ws.grid.world_to_index(np.minimum(start, goal) - 0.025)).astype(int)
+    hi_i = np.ceil(ws.grid.world_to_index(np.maximum(start, goal) + 0.025)).astype(int)
+    lo_i = np.clip(lo_i, 0, np.array(ws.grid.shape) - 2)
+    hi_i = np.clip(hi_i, lo_i + 1, np.array(ws.grid.shape) - 1)
+    sl = tuple(slice(a, b + 1) for a, b in zip(lo_i, hi_i, strict=True))
+    sub = VoxelGrid(tuple(ws.grid.index_to_world(lo_i.astype(float))), ws.grid.spacing, tuple(hi_i - lo_i + 1))
+    centres = sub.cell_centres().reshape(-1, 3)
+    world = centres @ rot.T + palm
+    obj_sdf = scene.object.primitive().signed_distance(world)
+    others = [p.signed_distance(world) for p in scene.primitives(include_object=False)]
+    blocked = obj_sdf <= max(0.0, finger.radius - cfg.grasp_spacing)
+    for d in others:
+        blocked |= d <= finger.radius
+    blocked |= centres[:, 2] < finger.radius  # in front of the palm plane
+    walls = ~ws.mask[sl]
+    occupancy = blocked.reshape(sub.shape) | walls
+    # The ends are free by construction (reachable, clear of solids); keep their cells open for the waves.
+    for p in (start, goal):
+        occupancy[tuple(sub.nearest_index(p))] = False
+    path = fm2.plan(occupancy, start, goal, sub.spacing, sub.origin, saturation=0.02)
+    return path.points @ rot.T + palm
+
+
+def _metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:
+    spec, scene = plan.scene.hand, plan.scene
+    out = {}
+    approach = plan.phase != "grasp"
+    palm = path_metrics(plan.palm_positions[approach])
+    out.update({f"palm_{k}": v for k, v in palm.items()})
+    pts, radii, _ = hand_points(spec, plan.followers, plan.palm_positions, plan.palm_rotation)
+    d = scene.signed_distance(pts.reshape(-1, 3)).reshape(pts.shape[:2])  # (N, M)
+    grasp = plan.phase == "grasp"
+    tips = plan.followers[:, :, -1]  # (N, F, 3)
+    radius = np.array([f.radius for f in spec.fingers])
+    near_tip = (np.linalg.norm(pts[:, :, None, :] - tips[:, None, :, :], axis=-1) < 1.5 * radius).any(axis=-1)
+    surface = d - radii
+    min_point = float(d.min())
+    min_surface = float(surface[~grasp].min()) if (~grasp).any() else np.inf
+    min_link_grasp = float(np.where(near_tip, np.inf, surface)[grasp].min()) if grasp.any() else np.inf
+    out["min_point_distance"] = min_point  # > 0: no hand point inside a solid, at any step
+    out["approach_min_clearance"] = min_surface
+    out["grasp_min_link_clearance"] = min_link_grasp
+    tips = plan.followers[-1, :, -1]
+    errors = np.linalg.norm(tips - plan.tip_targets, axis=1)
+    out["contact_error_max"] = float(errors.max())
+    out["contact_error_mean"] = float(errors.mean())
+    radii = np.array([f.radius for f in spec.fingers])
+    reached = tips + radii[:, None] * plan.normals
+    out["epsilon"] = grasp_quality(reached, plan.normals, np.asarray(scene.object.position), scene.object.friction)
+    out["standoff"] = plan.standoff
+    out["steps"] = plan.n_steps
+    out["duration"] = float(plan.times[-1])
+    closing = plan.phase_slice("close")
+    out["open_error_at_close_deg"] = (
+        float(np.degrees(np.abs(plan.angles[closing.start - 1] - spec.open_angles()).max())) if closing.stop else np.nan
+    )
+    out["success"] = float(out["min_point_distance"] > 0 and out["contact_error_max"] <= 0.002 and out["epsilon"] > 0)
+    return out

@@ -1,0 +1,204 @@
+"""Scenes: what is where, sampled from a seeded ``numpy.random.Generator``.
+
+A :class:`Scene` holds the object to grasp, the table, optional clutter, and the hand's start (palm
+position and partially closed joint angles), as the paper's simulations randomise them. The same scene
+builds the planner's occupancy grids and, later, the PyBullet world: one geometry for both.
+
+World frame: z up, the table top at ``table_height``. The hand approaches from above by default: the palm
+normal (its z axis) points down, and the palm's x axis follows the object's yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fm2gym.grid import Box, Cylinder, HalfSpace, Sphere
+from fm2gym.hand import DEG, HandSpec
+
+__all__ = ["GraspObject", "Scene", "sample_scene", "OBJECT_KINDS", "yaw_quaternion", "palm_rotation_for"]
+
+OBJECT_KINDS = ("box", "cylinder", "sphere")
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """The quaternion (x, y, z, w) of a rotation by ``yaw`` (rad) about the world z axis."""
+    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+
+
+@dataclass(frozen=True)
+class GraspObject:
+    """The object to grasp, standing upright on the table with a yaw (rad) about the vertical.
+
+    ``size`` is ``(hx, hy, hz)`` half extents for a box, ``(radius, half_height)`` for a cylinder (axis
+    vertical), ``(radius,)`` for a sphere; metres. ``mass`` in kg; ``friction`` the Coulomb coefficient.
+    """
+
+    kind: str
+    size: tuple[float, ...]
+    position: tuple[float, float, float]
+    yaw: float = 0.0
+    mass: float = 0.1
+    friction: float = 0.8
+
+    def __post_init__(self):
+        sizes = {"box": 3, "cylinder": 2, "sphere": 1}
+        if self.kind not in sizes:
+            raise ValueError(f"object kind must be one of {OBJECT_KINDS}, got {self.kind!r}")
+        if len(self.size) != sizes[self.kind] or not all(np.isfinite(s) and s > 0 for s in self.size):
+            raise ValueError(f"a {self.kind}'s size must be {sizes[self.kind]} positive values (m), got {self.size!r}")
+        if not (self.mass > 0 and self.friction > 0):
+            raise ValueError(f"mass and friction must be positive, got {self.mass!r}, {self.friction!r}")
+
+    @property
+    def quaternion(self) -> tuple[float, float, float, float]:
+        return yaw_quaternion(self.yaw)
+
+    @property
+    def half_height(self) -> float:
+        """Half the object's vertical extent (m)."""
+        return float(self.size[-1] if self.kind != "sphere" else self.size[0])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def primitive(self):
+        """The object as a grid primitive (world frame)."""
+        if self.kind == "box":
+            return Box(self.position, self.size, rotation=self.rotation)
+        if self.kind == "cylinder":
+            return Cylinder(self.position, self.size[0], self.size[1], rotation=self.rotation)
+        return Sphere(self.position, self.size[0])
+
+
+def palm_rotation_for(obj: GraspObject, approach=(0.0, 0.0, -1.0)) -> np.ndarray:
+    """The palm's rotation (columns x, y, z in the world) for approaching ``obj`` along ``approach``.
+
+    The palm's z axis is the approach direction; its x axis is the object's x axis made orthogonal to it,
+    so the thumb (on the palm's -y side) faces one of the object's y faces.
+    """
+    z = np.asarray(approach, dtype=float)
+    z = z / np.linalg.norm(z)
+    x = obj.rotation[:, 0] - (obj.rotation[:, 0] @ z) * z
+    if np.linalg.norm(x) < 1e-6:
+        x = obj.rotation[:, 1] - (obj.rotation[:, 1] @ z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A grasping scene: ``object``, ``table_height`` (m, or None for no table), ``obstacles`` (clutter, grid
+    primitives), the hand's start ``palm_start`` (m) and ``start_angles`` (n_fingers, 3; rad), the
+    ``approach`` direction, and the ``seed`` it was sampled from (None when built by hand)."""
+
+    object: GraspObject
+    palm_start: tuple[float, float, float]
+    start_angles: tuple[tuple[float, float, float], ...]
+    table_height: float | None = 0.0
+    obstacles: tuple = ()
+    approach: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    seed: int | None = None
+    hand: HandSpec = field(default_factory=HandSpec.three_finger)
+
+    def __post_init__(self):
+        if np.shape(self.start_angles) != (self.hand.n_fingers, 3):
+            raise ValueError(
+                f"start_angles must have shape ({self.hand.n_fingers}, 3), got {np.shape(self.start_angles)}"
+            )
+        if not self.hand.within_limits(np.asarray(self.start_angles)):
+            raise ValueError(f"start_angles {np.round(self.start_angles, 3).tolist()} are outside the hand's limits")
+        a = np.asarray(self.approach, dtype=float)
+        if a.shape != (3,) or not np.isfinite(a).all() or np.linalg.norm(a) == 0:
+            raise ValueError(f"approach must be a non-zero 3-vector, got {self.approach!r}")
+
+    @property
+    def palm_rotation(self) -> np.ndarray:
+        """The palm's orientation throughout the plan (the approach keeps it; the paper moves the leader only)."""
+        return palm_rotation_for(self.object, self.approach)
+
+    def primitives(self, include_object: bool = True) -> list:
+        """Every solid of the scene as grid primitives: the object, the table (a half-space), the clutter."""
+        prims = [self.object.primitive()] if include_object else []
+        if self.table_height is not None:
+            prims.append(HalfSpace((0.0, 0.0, 1.0), self.table_height))
+        return prims + list(self.obstacles)
+
+    def signed_distance(self, points, include_object: bool = True) -> np.ndarray:
+        """Exact distance (m) from points (N, 3) to the nearest solid; negative inside one."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        return np.min([p.signed_distance(pts) for p in self.primitives(include_object)], axis=0)
+
+
+def _sample_object(rng: np.random.Generator, kind: str, table: float) -> GraspObject:
+    yaw = float(rng.uniform(-math.pi / 6, math.pi / 6))
+    xy = rng.uniform(-0.04, 0.04, 2)
+    if kind == "box":
+        size = (rng.uniform(0.014, 0.02), rng.uniform(0.015, 0.022), rng.uniform(0.02, 0.035))
+    elif kind == "cylinder":
+        size = (rng.uniform(0.015, 0.022), rng.uniform(0.02, 0.035))
+    else:
+        size = (rng.uniform(0.018, 0.025),)
+    size = tuple(round(float(s), 4) for s in size)
+    half = size[-1] if kind != "sphere" else size[0]
+    mass = float(rng.uniform(0.05, 0.2))
+    return GraspObject(kind, size, (float(xy[0]), float(xy[1]), table + half), yaw, mass, 0.8)
+
+
+def sample_scene(
+    rng: np.random.Generator,
+    object: str = "box",
+    clutter: int = 0,
+    table: bool = True,
+    hand: HandSpec | None = None,
+) -> Scene:
+    """A random scene, as the paper randomises its simulations: the object's place, size and yaw, the palm's
+    start above the table, and start angles within limits that leave the hand partially closed.
+
+    ``object`` is ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"random"``; ``clutter`` the number of extra
+    box obstacles on the table (the paper's "more complex environments"), kept clear of the object.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if object != "random" and object not in OBJECT_KINDS:
+        raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
+    if int(clutter) != clutter or clutter < 0:
+        raise ValueError(f"clutter must be a non-negative number of obstacles, got {clutter!r}")
+    hand = hand or HandSpec.three_finger()
+    kind = str(rng.choice(OBJECT_KINDS)) if object == "random" else object
+    table_height = 0.0 if table else None
+    base = table_height if table else 0.0
+    obj = _sample_object(rng, kind, base)
+    obstacles = []
+    centre = np.asarray(obj.position[:2])
+    while len(obstacles) < clutter:
+        xy = rng.uniform(-0.2, 0.2, 2)
+        if np.linalg.norm(xy - centre) < 0.14:
+            continue  # keep the hand's room around the object
+        half = rng.uniform((0.015, 0.015, 0.02), (0.035, 0.035, 0.07))
+        obstacles.append(Box((float(xy[0]), float(xy[1]), base + float(half[2])), tuple(half), rotation=None))
+    # Start: above the table and away from the object, partially closed (as in the paper).
+    radius, bearing = rng.uniform(0.08, 0.16), rng.uniform(-math.pi, math.pi)
+    start = (
+        float(centre[0] + radius * math.cos(bearing)),
+        float(centre[1] + radius * math.sin(bearing)),
+        float(base + rng.uniform(0.28, 0.34)),
+    )
+    lo, hi = hand.lower(), hand.upper()
+    partial_lo = np.stack([lo[:, 0] * 0.3, np.full(hand.n_fingers, 55 * DEG), np.full(hand.n_fingers, 15 * DEG)], 1)
+    partial_hi = np.stack([hi[:, 0] * 0.3, np.full(hand.n_fingers, 80 * DEG), np.full(hand.n_fingers, 45 * DEG)], 1)
+    angles = rng.uniform(partial_lo, partial_hi)
+    seed = None
+    return Scene(
+        object=obj,
+        palm_start=start,
+        start_angles=tuple(tuple(float(v) for v in row) for row in angles),
+        table_height=table_height,
+        obstacles=tuple(obstacles),
+        seed=seed,
+        hand=hand,
+    )
