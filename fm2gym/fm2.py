@@ -105,6 +105,11 @@ def _normalise(dist: np.ndarray, saturation: float | None) -> np.ndarray:
     return np.minimum(dist / scale, 1.0)
 
 
+def fmt_point(values) -> str:
+    """A point or cell for an error message: ``(0.1, 0.25, 0.3)``."""
+    return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(values)) + ")"
+
+
 def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None = None) -> np.ndarray:
     """A world point as an array; NoPathError when it is outside the grid or in an obstacle cell."""
     p = np.asarray(point, dtype=float)
@@ -114,13 +119,12 @@ def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None
         raise ValueError(f"{name} must be finite, got {point!r}")
     if not grid.contains(p):
         raise NoPathError(
-            f"{name} {tuple(p.round(6))} is outside the grid, which spans {tuple(grid.lower.round(6))} to "
-            f"{tuple(grid.upper.round(6))}"
+            f"{name} {fmt_point(p)} is outside the grid, which spans {fmt_point(grid.lower)} to {fmt_point(grid.upper)}"
         )
     if occupancy is not None:
         cell = tuple(grid.nearest_index(p))
         if occupancy[cell]:
-            raise NoPathError(f"{name} {tuple(p.round(6))} lies in an obstacle (cell {cell})")
+            raise NoPathError(f"{name} {fmt_point(p)} lies in an obstacle (cell {fmt_point(cell)})")
     return p
 
 
@@ -326,8 +330,7 @@ def plan(
     timings["arrival_time"] = time.perf_counter() - t0
     if arrival.mask[tuple(grid.nearest_index(start))]:
         raise NoPathError(
-            f"goal {tuple(goal.round(6))} is unreachable from start {tuple(start.round(6))}: "
-            "no free corridor joins them"
+            f"goal {fmt_point(goal)} is unreachable from start {fmt_point(start)}: no free corridor joins them"
         )
 
     t0 = time.perf_counter()

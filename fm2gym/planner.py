@@ -10,7 +10,7 @@
    axis onto it. The formation laws of :mod:`fm2gym.formation` open the hand while the velocity map at the
    leader does not decrease, then close each finger toward its local maximum of the velocity map. The laws
    read the velocity map of the scene itself (distance to the real solids, saturated at
-   ``PlannerConfig.saturation``).
+   ``PlannerConfig.laws_saturation`` at the leader and ``tip_saturation`` at the fingertips).
 3. Grasp (section III-C): the palm fixed, each fingertip a leader: the cells outside its finger's workspace
    become walls, both FM2 waves are recomputed around it, and its path runs to its contact point; the three
    paths are timed to arrive together and followed by the fingers' inverse kinematics.
@@ -288,7 +288,6 @@ def _approach_grid(scene, spec, rot, pre, cfg):
     grid = VoxelGrid.from_bounds(lower, upper, cfg.approach_spacing)
     centres = grid.cell_centres().reshape(-1, 3)
     sdf = scene.signed_distance(centres).reshape(grid.shape)
-    solid = sdf <= 0
     grown = sdf <= lateral + cfg.approach_spacing  # a cell's worth of margin: paths run between cell centres
     # Sweep the grown solids back along the approach by the fingers' length: a palm there would put its
     # fingers into them.
@@ -300,7 +299,7 @@ def _approach_grid(scene, spec, rot, pre, cfg):
         src = tuple(slice(max(0, -o), s - max(0, o)) for o, s in zip(off, grid.shape, strict=True))
         dst = tuple(slice(max(0, o), s - max(0, -o)) for o, s in zip(off, grid.shape, strict=True))
         cspace[dst] |= grown[src]
-    return grid, solid, sdf, cspace
+    return grid, sdf, cspace
 
 
 def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
@@ -317,7 +316,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
     errors = []
     for rot in (base, base @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])):
         try:
-            contacts, tip_targets, standoff, final_angles, preshape, _ = _choose_grasp(scene, spec, rot, cfg, timings)
+            contacts, tip_targets, standoff, _, preshape, _ = _choose_grasp(scene, spec, rot, cfg, timings)
             break
         except GraspPlanningError as err:
             errors.append(str(err))
@@ -329,11 +328,11 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
 
     # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
     t0 = time.perf_counter()
-    lateral, length = _hand_extent(spec)
-    grid, solid, sdf, cspace = _approach_grid(scene, spec, rot, pregrasp, cfg)
+    _, length = _hand_extent(spec)
+    grid, sdf, cspace = _approach_grid(scene, spec, rot, pregrasp, cfg)
     start = np.asarray(scene.palm_start, dtype=float)
     if scene.signed_distance(start[None])[0] <= 0:
-        raise fm2.NoPathError(f"start {tuple(np.round(start, 4))} of the palm lies inside an obstacle")
+        raise fm2.NoPathError(f"start {fm2.fmt_point(start)} of the palm lies inside an obstacle")
     # The FM2 goal: the first free configuration back along the approach axis from the pre-grasp pose.
     pre_approach = None
     for d in np.arange(0.0, 0.6, cfg.approach_spacing / 2):
@@ -345,9 +344,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
             pre_approach = p - 2 * cfg.approach_spacing * approach
             break
     if pre_approach is None or not grid.contains(pre_approach) or cspace[tuple(grid.nearest_index(pre_approach))]:
-        raise fm2.NoPathError(
-            f"goal: no collision-free pre-approach pose above the object at {tuple(np.round(centre, 4))}"
-        )
+        raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     palm_path = fm2.plan(cspace, start, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
@@ -367,7 +364,10 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
         p = np.array([np.interp(s_along, arc, route[:, k]) for k in range(3)])
         w_here = w.value(p)
         if stage == "open":
-            if formation.is_open(spec, q, cfg.open_tol) and w_here < w_prev - 1e-9:
+            # Close once open and W at the leader falls -- or, open, once the fingertips are a finger's
+            # length from the end of the path, should W not have fallen by then.
+            falling = w_here < w_prev - 1e-9 or arc[-1] - s_along <= length + cfg.margin
+            if formation.is_open(spec, q, cfg.open_tol) and falling:
                 stage = "close"
                 close_from, s_close = q.copy(), s_along
                 close_to = preshape
@@ -388,10 +388,10 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
 
     # --- grasp: one FM2 path per fingertip inside its workspace, the palm fixed ---------------------------
     t0 = time.perf_counter()
-    finger_paths = []
     tips_now = spec.fingertips(q, pregrasp, rot)
-    for f, finger in enumerate(spec.fingers):
-        finger_paths.append(_finger_path(scene, spec, f, pregrasp, rot, tips_now[f], tip_targets[f], cfg))
+    finger_paths = [
+        _finger_path(scene, spec, f, pregrasp, rot, tips_now[f], tip_targets[f], cfg) for f in range(spec.n_fingers)
+    ]
     timings["grasp_fm2"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

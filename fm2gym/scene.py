@@ -138,7 +138,7 @@ def _sample_object(rng: np.random.Generator, kind: str, table: float) -> GraspOb
     yaw = float(rng.uniform(-math.pi / 6, math.pi / 6))
     xy = rng.uniform(-0.04, 0.04, 2)
     if kind == "box":
-        size = (rng.uniform(0.014, 0.02), rng.uniform(0.015, 0.022), rng.uniform(0.02, 0.035))
+        size = (rng.uniform(0.012, 0.0175), rng.uniform(0.014, 0.02), rng.uniform(0.02, 0.035))
     elif kind == "cylinder":
         size = (rng.uniform(0.015, 0.022), rng.uniform(0.02, 0.035))
     else:
@@ -150,7 +150,7 @@ def _sample_object(rng: np.random.Generator, kind: str, table: float) -> GraspOb
 
 
 def sample_scene(
-    rng: np.random.Generator,
+    rng: np.random.Generator | int,
     object: str = "box",
     clutter: int = 0,
     table: bool = True,
@@ -159,11 +159,17 @@ def sample_scene(
     """A random scene, as the paper randomises its simulations: the object's place, size and yaw, the palm's
     start above the table, and start angles within limits that leave the hand partially closed.
 
-    ``object`` is ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"random"``; ``clutter`` the number of extra
-    box obstacles on the table (the paper's "more complex environments"), kept clear of the object.
+    ``rng`` is a ``numpy.random.Generator`` or an integer seed (recorded in ``Scene.seed``). ``object`` is
+    ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"random"``; ``clutter`` the number of extra box obstacles on
+    the table (the paper's "more complex environments"), kept clear of the object. Sizes are such that the
+    hand's 80 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
+    to 50 mm.
     """
+    seed = None
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        seed, rng = int(rng), np.random.default_rng(int(rng))
     if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        raise ValueError(f"rng must be a numpy.random.Generator or an integer seed, got {type(rng).__name__}")
     if object != "random" and object not in OBJECT_KINDS:
         raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
     if int(clutter) != clutter or clutter < 0:
@@ -192,7 +198,6 @@ def sample_scene(
     partial_lo = np.stack([lo[:, 0] * 0.3, np.full(hand.n_fingers, 55 * DEG), np.full(hand.n_fingers, 15 * DEG)], 1)
     partial_hi = np.stack([hi[:, 0] * 0.3, np.full(hand.n_fingers, 80 * DEG), np.full(hand.n_fingers, 45 * DEG)], 1)
     angles = rng.uniform(partial_lo, partial_hi)
-    seed = None
     return Scene(
         object=obj,
         palm_start=start,

@@ -1,0 +1,142 @@
+"""The two-phase FM2 grasp planner on seeded scenes: planned, collision-free, precise, deterministic."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fm2gym.fm2 import NoPathError
+from fm2gym.grasp import contact_candidates, force_closure, grasp_quality
+from fm2gym.grid import Box
+from fm2gym.hand import DEG
+from fm2gym.planner import GraspPlanningError, PlannerConfig, hand_points, plan_grasp
+from fm2gym.scene import GraspObject, sample_scene
+
+
+def _check(plan):
+    """Every acceptance point of one plan; returns whether the grasp is reported successful."""
+    spec, scene = plan.scene.hand, plan.scene
+    # No hand point (centre lines every 2 mm, palm faces) inside a solid at any step.
+    pts, _, _ = hand_points(spec, plan.followers, plan.palm_positions, plan.palm_rotation, link_step=0.002)
+    assert scene.signed_distance(pts.reshape(-1, 3)).min() > 0
+    # Each fingertip ends within 2 mm of its contact target.
+    assert np.linalg.norm(plan.followers[-1, :, -1] - plan.tip_targets, axis=1).max() <= 0.002
+    # The palm stays fixed while the fingers grasp.
+    grasp = plan.phase == "grasp"
+    assert grasp.any()
+    np.testing.assert_array_equal(plan.palm_positions[grasp], np.broadcast_to(plan.pregrasp, (grasp.sum(), 3)))
+    # Open (within 5 deg of the open angles) before the closing stage, closed after.
+    close = np.nonzero(plan.phase == "close")[0]
+    assert len(close), "the approach never reached its closing stage"
+    before = plan.angles[close[0] - 1]
+    assert np.degrees(np.abs(before - spec.open_angles()).max()) <= 5.0
+    assert np.abs(plan.angles[-1] - spec.open_angles()).max() > np.abs(before - spec.open_angles()).max()
+    # The phases come in order: open, close, grasp.
+    order = {"open": 0, "close": 1, "grasp": 2}
+    assert np.all(np.diff([order[p] for p in plan.phase]) >= 0)
+    success = bool(plan.metrics["success"])
+    if success:
+        assert plan.metrics["epsilon"] > 0
+        assert force_closure(plan.contacts, plan.normals, scene.object.position, scene.object.friction)
+    return success
+
+
+def _rate(kind, seeds, clutter=0):
+    ok = 0
+    for seed in seeds:
+        try:
+            ok += _check(plan_grasp(sample_scene(seed, kind, clutter=clutter)))
+        except (NoPathError, GraspPlanningError):
+            pass
+    return ok / len(seeds)
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere"])
+def test_planner_plans_and_grasps_seeded_scenes(kind):
+    assert _rate(kind, range(10)) >= 0.9
+
+
+def test_planner_with_clutter():
+    assert _rate("random", range(5), clutter=3) >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere"])
+def test_planner_95_percent_of_50_scenes(kind):
+    assert _rate(kind, range(50)) >= 0.95
+
+
+@pytest.mark.slow
+def test_planner_95_percent_of_20_cluttered_scenes():
+    assert _rate("random", range(20), clutter=3) >= 0.95
+
+
+def test_same_seed_same_plan():
+    a, b = (plan_grasp(sample_scene(7, "cylinder", clutter=2)) for _ in range(2))
+    np.testing.assert_array_equal(a.palm_positions, b.palm_positions)
+    np.testing.assert_array_equal(a.angles, b.angles)
+    np.testing.assert_array_equal(a.phase, b.phase)
+    by_seed, by_rng = sample_scene(7, "box"), sample_scene(np.random.default_rng(7), "box")
+    assert by_seed.seed == 7 and by_rng.seed is None
+    assert dataclasses.replace(by_rng, seed=7) == by_seed
+
+
+def test_planning_time_is_reported_by_stage():
+    m = plan_grasp(sample_scene(3, "box")).metrics
+    stages = ("contacts", "approach_grid", "approach_fm2", "approach_laws", "grasp_fm2", "grasp_ik")
+    assert all(m[f"time_{s}"] > 0 for s in stages)
+    assert m["time_total"] >= sum(m[f"time_{s}"] for s in stages)
+
+
+def test_start_inside_an_obstacle_raises_no_path_error():
+    scene = sample_scene(1, "box")
+    wall = Box(scene.palm_start, (0.03, 0.03, 0.03))
+    with pytest.raises(NoPathError, match="start"):
+        plan_grasp(dataclasses.replace(scene, obstacles=(wall,)))
+
+
+def test_enclosed_object_raises_no_path_error():
+    scene = sample_scene(2, "sphere")
+    x, y, _ = scene.object.position
+    walls = (  # four walls and a roof around the object, 18 cm inside: room for the hand, no way in
+        Box((x + 0.1, y, 0.12), (0.01, 0.11, 0.12)),
+        Box((x - 0.1, y, 0.12), (0.01, 0.11, 0.12)),
+        Box((x, y + 0.1, 0.12), (0.11, 0.01, 0.12)),
+        Box((x, y - 0.1, 0.12), (0.11, 0.01, 0.12)),
+        Box((x, y, 0.25), (0.11, 0.11, 0.01)),
+    )
+    outside = (x + 0.3, y, 0.3)
+    with pytest.raises(NoPathError, match="goal .* unreachable"):
+        plan_grasp(dataclasses.replace(scene, obstacles=walls, palm_start=outside))
+
+
+def test_too_big_an_object_raises_grasp_planning_error():
+    scene = sample_scene(4, "box")
+    big = GraspObject("box", (0.06, 0.06, 0.03), (0.0, 0.0, 0.03))
+    with pytest.raises(GraspPlanningError, match="no feasible precision grasp"):
+        plan_grasp(dataclasses.replace(scene, object=big))
+
+
+def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
+    for kind, size in (("box", (0.015, 0.018, 0.03)), ("cylinder", (0.02, 0.03)), ("sphere", (0.022,))):
+        cands = contact_candidates(kind, size)
+        assert cands
+        for c in cands:
+            np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-12)
+        assert force_closure(cands[0].points, cands[0].normals)
+    # Three contacts on one face cannot resist a pull away from it.
+    assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
+
+
+def test_bad_planner_config_and_scene_input():
+    with pytest.raises(ValueError, match="approach_spacing"):
+        PlannerConfig(approach_spacing=0.0)
+    with pytest.raises(ValueError, match="grasp_steps"):
+        PlannerConfig(grasp_steps=1)
+    with pytest.raises(ValueError, match="object must be one of"):
+        sample_scene(0, "teapot")
+    with pytest.raises(ValueError, match="size"):
+        GraspObject("cylinder", (0.02,), (0, 0, 0))
+    with pytest.raises(ValueError, match="start_angles"):
+        dataclasses.replace(sample_scene(0, "box"), start_angles=((0.0, 3.0, 0.0),) * 3)
+    assert PlannerConfig().open_rate == pytest.approx(3 * DEG)
