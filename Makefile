@@ -29,6 +29,7 @@ test-slow: setup
 bench: setup
 	$(BIN)/python scripts/bench_fm2.py
 	$(BIN)/python scripts/bench_hand.py
+	$(BIN)/python scripts/bench_planner.py
 
 lint: setup
 	$(BIN)/ruff check .

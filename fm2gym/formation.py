@@ -76,16 +76,17 @@ def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float
     for f in range(len(targets)):
         for ray in retreats[f]:
             pts = targets[f] + d[:, None] * ray
-            sols = [spec.inverse(f, p, closest=False) for p in pts]
-            idx = [k for k, sol in enumerate(sols) if sol.reachable]
-            if not idx:
-                continue
-            w = tip_velocity(pts[idx])
-            k = 0
-            while k < len(idx) - 1 and w[k + 1] > w[k] + 1e-12:
-                k += 1
-            out[f] = sols[idx[k]].angles
-            break
+            w = tip_velocity(pts)
+            best = None  # (W, angles) of the last reachable point while W rises
+            for k in range(len(d)):
+                if best is not None and w[k] <= best[0] + 1e-12:
+                    break  # W stopped rising: the local maximum is behind
+                sol = spec.inverse(f, pts[k], closest=False)
+                if sol.reachable:
+                    best = (w[k], sol.angles)
+            if best is not None:
+                out[f] = best[1]
+                break
     return out
 
 

@@ -227,7 +227,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         lo, hi = rng_h
         lo = max(lo, extent + 0.005)  # the palm stays clear of the object
         best, touching, no_preshape = None, 0, 0
-        for h in np.linspace(lo, hi, 7) if hi >= lo else []:
+        for h in np.linspace(lo, hi, 5) if hi >= lo else []:
             palm = centre - h * approach
             targets_world = centre + targets_axes @ rot.T
             sols = [spec.inverse(i, targets_world[i], palm, rot) for i in range(spec.n_fingers)]

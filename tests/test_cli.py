@@ -26,3 +26,30 @@ def test_figures_hand_writes_the_stick_figure_and_workspaces(tmp_path, capsys, m
     printed = capsys.readouterr().out.split()
     assert [p.rsplit("/", 1)[-1] for p in printed] == ["hand_three_finger_hand.png", "workspaces_three_finger_hand.png"]
     assert all((tmp_path / p.rsplit("/", 1)[-1]).stat().st_size > 10_000 for p in printed)
+
+
+def test_plan_writes_the_papers_figures_and_metrics(tmp_path, capsys):
+    import json
+
+    assert main(["plan", "--object", "cylinder", "--seed", "3", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    names = [p.rsplit("/", 1)[-1] for p in captured.out.split()]
+    assert names == [
+        "fig5_velocity_slice.png",
+        "fig6_7_approach.png",
+        "fig8_workspace_walls.png",
+        "fig9_10_grasp.png",
+        "metrics.json",
+    ]
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["scene"] == {"object": "cylinder", "seed": 3, "size": data["scene"]["size"]}
+    assert data["metrics"]["success"] == 1.0 and data["metrics"]["contact_error_max"] <= 0.002
+    assert "planned cylinder seed 3: success True" in captured.err
+
+
+def test_plan_rejects_a_negative_clutter(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--clutter", "-1"])
+    assert exc.value.code == 2 and "--clutter must be a non-negative" in capsys.readouterr().err
