@@ -1,5 +1,6 @@
 """Benchmark of the two-phase grasp planner: planning time of one episode by stage on the default scene
-(a box, seed 3), written into BENCHMARKS.md. Target: under 150 ms in all.
+(a box, seed 3; target under 150 ms in all), and the share of seeded scenes planned to a successful grasp
+(seeds 0-49 per object, 0-19 with three obstacles), written into BENCHMARKS.md.
 
 The finger workspaces are computed once per hand and cached (in memory and on disk); the first call pays
 for them and is left out, as every later episode of a run reuses them.
@@ -65,7 +66,20 @@ def main():
     for name, total, stages, m in rows:
         cells = " | ".join(f"{stages[s] * 1000:.1f}" for s in STAGES)
         lines.append(f"| {name} | {cells} | **{total * 1000:.0f}** | {m['steps']:.0f} | {bool(m['success'])} |")
-    lines += ["", "Target: under 150 ms in all for the default scene.", "", END]
+    lines += ["", "Target: under 150 ms in all for the default scene.", ""]
+    lines += ["| scenes | planned to a successful grasp | min surface clearance, approach (mm) |", "|---|---:|---:|"]
+    for kind, clutter, n in (("box", 0, 50), ("cylinder", 0, 50), ("sphere", 0, 50), ("random", 3, 20)):
+        ok, clearance = 0, []
+        for seed in range(n):
+            try:
+                m = plan_grasp(sample_scene(seed, kind, clutter=clutter), cfg).metrics
+            except ValueError:  # NoPathError, GraspPlanningError
+                continue
+            ok += bool(m["success"])
+            clearance.append(m["approach_min_clearance"])
+        label = f"{kind}, seeds 0-{n - 1}" + (f", {clutter} obstacles" if clutter else "")
+        lines.append(f"| {label} | {ok}/{n} | {min(clearance) * 1000:.2f} |")
+    lines += ["", END]
     section = "\n".join(lines)
     print(section)
     write(args.out, section, BEGIN, END)
