@@ -119,6 +119,11 @@ class Plan:
     palm_path: fm2.Path
     finger_paths: list[np.ndarray]
     metrics: dict[str, float] = field(default_factory=dict)
+    approach_grid: VoxelGrid | None = None  # the scene grid of the approach ...
+    approach_distance: np.ndarray | None = None  # ... the distance (m) to the scene's solids on it ...
+    approach_cspace: np.ndarray | None = None  # ... and the open hand's configuration-space obstacles
+    pre_approach: np.ndarray | None = None  # the FM2 goal of the palm, above the pre-grasp pose
+    preshape: np.ndarray | None = None  # the angles the closing stage ends at
 
     @property
     def n_steps(self) -> int:
@@ -426,6 +431,11 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
         standoff=float(standoff),
         palm_path=palm_path,
         finger_paths=finger_paths,
+        approach_grid=grid,
+        approach_distance=sdf,
+        approach_cspace=cspace,
+        pre_approach=pre_approach,
+        preshape=preshape,
     )
     t0 = time.perf_counter()
     plan.metrics = _metrics(plan, cfg)

@@ -50,17 +50,21 @@ def _shape(kind: str, geometry: str, xyz=(0, 0, 0), rpy=(0, 0, 0), material: str
     )
 
 
-def _phalanx(name: str, length: float, radius: float, density: float) -> str:
+def _phalanx(name: str, length: float, radius: float, density: float, distal: bool = False) -> str:
     mass = density * math.pi * radius**2 * length
     axial = 0.5 * mass * radius**2
     transverse = mass * (3 * radius**2 + length**2) / 12
     along_x = (0, math.pi / 2, 0)  # a cylinder's axis is its z; this lays it along the link's x
     geom = f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/>'
+    # The distal phalanx's collision stops a fingertip radius short of the tip, and is a little thinner, so
+    # that a touch near the fingertip registers on the fingertip sphere alone (a precision grasp's contact).
+    c_len, c_rad = (length - radius, 0.8 * radius) if distal else (length, radius)
+    c_geom = f'<cylinder radius="{c_rad:.9g}" length="{c_len:.9g}"/>'
     return (
         f'  <link name="{name}">\n'
         + _inertial(mass, (transverse, transverse, axial), (length / 2, 0, 0), along_x)
         + _shape("visual", geom, (length / 2, 0, 0), along_x, "finger")
-        + _shape("collision", geom, (length / 2, 0, 0), along_x)
+        + _shape("collision", c_geom, (c_len / 2, 0, 0), along_x)
         + "  </link>\n"
     )
 
@@ -129,7 +133,7 @@ def hand_urdf(spec: HandSpec) -> str:
                 axis=(0, 1, 0),
                 limits=(a_lo, a_hi),
             ),
-            _phalanx(f"{f.name}_distal", L3, r, spec.link_density),
+            _phalanx(f"{f.name}_distal", L3, r, spec.link_density, distal=True),
             _joint(
                 names[3],
                 "revolute",

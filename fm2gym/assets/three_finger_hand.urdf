@@ -95,8 +95,8 @@
       <material name="finger"/>
     </visual>
     <collision>
-      <origin xyz="0.0125 0 0" rpy="0 1.57079633 0"/>
-      <geometry><cylinder radius="0.009" length="0.025"/></geometry>
+      <origin xyz="0.008 0 0" rpy="0 1.57079633 0"/>
+      <geometry><cylinder radius="0.0072" length="0.016"/></geometry>
     </collision>
   </link>
   <joint name="thumb_distal" type="revolute">
@@ -203,8 +203,8 @@
       <material name="finger"/>
     </visual>
     <collision>
-      <origin xyz="0.01 0 0" rpy="0 1.57079633 0"/>
-      <geometry><cylinder radius="0.008" length="0.02"/></geometry>
+      <origin xyz="0.006 0 0" rpy="0 1.57079633 0"/>
+      <geometry><cylinder radius="0.0064" length="0.012"/></geometry>
     </collision>
   </link>
   <joint name="index_distal" type="revolute">
@@ -311,8 +311,8 @@
       <material name="finger"/>
     </visual>
     <collision>
-      <origin xyz="0.01 0 0" rpy="0 1.57079633 0"/>
-      <geometry><cylinder radius="0.008" length="0.02"/></geometry>
+      <origin xyz="0.006 0 0" rpy="0 1.57079633 0"/>
+      <geometry><cylinder radius="0.0064" length="0.012"/></geometry>
     </collision>
   </link>
   <joint name="middle_distal" type="revolute">

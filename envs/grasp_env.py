@@ -1,0 +1,395 @@
+"""The fm2gym environments: a three-finger hand and an object in PyBullet, with FM2 observation features.
+
+One class, :class:`FM2GraspEnv`, serves the three tasks; ``envs/__init__.py`` registers them and their
+``Dense`` variants. See the class docstring for spaces, rewards, success and versions.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from fm2gym import fm2
+from fm2gym.grasp import grasp_quality
+from fm2gym.grid import PointSampler, VoxelGrid
+from fm2gym.hand import HandSpec
+from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, plan_grasp
+from fm2gym.scene import OBJECT_KINDS, sample_scene
+from fm2gym.sim import World
+
+TASKS = ("approach", "grasp", "approach_grasp")
+REWARD_TYPES = ("sparse", "dense", "fm2")
+FEATURES = ("fm2", "none")
+
+
+class FM2GraspEnv(gym.Env):
+    """Precision grasping with a three-finger hand in PyBullet, planned by Fast Marching Square.
+
+    Tasks (``task``)
+        - ``"approach"`` (``fm2gym/Approach-v0``): from a random start, bring the palm to the pre-grasp pose
+          (within ``palm_tolerance``) with every contact point reachable by its finger and the hand
+          touching nothing.
+        - ``"grasp"`` (``fm2gym/Grasp-v0``): the palm fixed at the pre-grasp pose, fingers at the FM2
+          planner's pre-shape; close the fingertips onto the contact points into a precision grasp.
+        - ``"approach_grasp"`` (``fm2gym/ApproachGrasp-v0``): approach, precision grasp, then lift the object
+          5 cm and hold it for one simulated second.
+
+    Action space
+        ``Box(-1, 1, (3 + 3F,))`` for the tasks that move the palm, ``Box(-1, 1, (3F,))`` for ``grasp``
+        (F = 3 fingers). The first three are the palm's velocity in the world, scaled by ``palm_speed``
+        (m/s; the palm target moves ``palm_speed * dt`` per unit per step); then, per finger, the change of
+        the (gamma, beta, alpha) joint targets, scaled by ``joint_step`` (rad per unit per step). Values
+        outside [-1, 1] are clipped; joint targets are kept within the joint limits; a NaN or a wrong shape
+        raises ``ValueError``.
+
+    Observation space
+        A ``Dict`` of ``observation``, ``achieved_goal`` and ``desired_goal`` (float32). The goals are the
+        fingertip positions and the contact points' fingertip targets (3F each) -- for ``approach``, the
+        palm position and the pre-grasp palm position (3 each). ``observation`` holds the palm position
+        (3) and quaternion (4), the joint angles and velocities (3F each), the fingertip positions (3F), the
+        object's position (3) and quaternion (4), a contact flag per fingertip (F), and with
+        ``features="fm2"``: at the palm and at each fingertip, the velocity-map value, its gradient (3),
+        the FM2 descent direction (3) and arrival time (s, at 1 m/s) toward the current goal; then a
+        ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m).
+        ``features="none"`` leaves the FM2 features out.
+
+    Rewards (``reward_type``), all from the batched :meth:`compute_reward`
+        - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal,
+          else -1.
+        - ``"dense"``: minus the summed goal distances (m), plus 0.1 per fingertip touching the object,
+          minus 0.5 when another link touches the object (no longer a precision grasp) and minus 0.5 when
+          the hand touches the table or an obstacle.
+        - ``"fm2"``: the sparse reward plus potential-based shaping ``gamma * Phi(s') - Phi(s)`` with the
+          potential ``Phi = -sum of FM2 arrival times`` of the achieved goals to the desired ones (the
+          Euclidean distance for goals other than the episode's own, as HER relabels them); it leaves the
+          optimal policy unchanged and, FM2 having no local minima, adds none.
+
+    Success (``info["is_success"]``, on reset and every step; ``terminated`` on success)
+        - approach: the palm within ``palm_tolerance`` of the pre-grasp pose, every contact target
+          reachable by its finger (inverse kinematics), no hand contact with anything.
+        - grasp: every fingertip touches the object and no other link does, each fingertip's contact lies
+          within ``contact_tolerance`` of its target, and the measured contacts are in force closure
+          (Ferrari-Canny epsilon > 0 from the measured normals).
+        - approach_grasp: the grasp, then the object at least 5 cm above its start for one second (50
+          steps) of holding it; dropping it (below 1 cm above its start after it rose) terminates the
+          episode as a failure.
+        Truncation comes from the time limit only (``max_episode_steps`` at registration).
+
+    Versions
+        - v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(
+        self,
+        task: str = "grasp",
+        object: str = "random",
+        clutter: int = 0,
+        features: str = "fm2",
+        reward_type: str = "sparse",
+        patch_size: int = 3,
+        patch_spacing: float = 0.02,
+        palm_speed: float = 0.2,
+        joint_step: float = 0.1,
+        distance_threshold: float = 0.01,
+        palm_tolerance: float = 0.01,
+        contact_tolerance: float = 0.01,
+        gamma: float = 0.99,
+        render_mode: str | None = None,
+        render_width: int = 480,
+        render_height: int = 360,
+        camera_distance: float = 0.45,
+        camera_yaw: float = 45.0,
+        camera_pitch: float = -30.0,
+        camera_target=None,
+    ):
+        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        if task not in TASKS:
+            raise ValueError(f"task must be one of {TASKS}, got {task!r}")
+        if object != "random" and object not in OBJECT_KINDS:
+            raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
+        if features not in FEATURES:
+            raise ValueError(f"features must be one of {FEATURES}, got {features!r}")
+        if reward_type not in REWARD_TYPES:
+            raise ValueError(f"reward_type must be one of {REWARD_TYPES}, got {reward_type!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if int(clutter) != clutter or clutter < 0:
+            raise ValueError(f"clutter must be a non-negative number of obstacles, got {clutter!r}")
+        if int(patch_size) != patch_size or patch_size < 1:
+            raise ValueError(f"patch_size must be a positive integer, got {patch_size!r}")
+        for name, v in (("patch_spacing", patch_spacing), ("palm_speed", palm_speed), ("joint_step", joint_step),
+                        ("distance_threshold", distance_threshold), ("palm_tolerance", palm_tolerance),
+                        ("contact_tolerance", contact_tolerance)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v!r}")
+        self.task, self.object_kind, self.clutter = task, object, int(clutter)
+        self.features, self.reward_type = features, reward_type
+        self.patch_size, self.patch_spacing = int(patch_size), float(patch_spacing)
+        self.palm_speed, self.joint_step = float(palm_speed), float(joint_step)
+        self.distance_threshold = float(distance_threshold)
+        self.palm_tolerance, self.contact_tolerance = float(palm_tolerance), float(contact_tolerance)
+        self.gamma = float(gamma)
+        self.render_mode = render_mode
+        self.camera = dict(width=int(render_width), height=int(render_height), distance=float(camera_distance),
+                           yaw=float(camera_yaw), pitch=float(camera_pitch), target=camera_target)
+        self.hand = HandSpec.three_finger()
+        self.planner_config = PlannerConfig()
+        self.world = World(self.hand, gui=render_mode == "human")
+        self.dt = self.world.dt
+        n = self.hand.n_fingers
+        self.moves_palm = task != "grasp"
+        self.action_space = spaces.Box(-1.0, 1.0, ((3 if self.moves_palm else 0) + 3 * n,), np.float32)
+        goal_dim = 3 if task == "approach" else 3 * n
+        n_points = 1 + n
+        obs_dim = 7 + 9 * n + 7 + n + (n_points * 8 + self.patch_size**3 if features == "fm2" else 0)
+        inf = np.float32(np.inf)
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-inf, inf, (obs_dim,), np.float32),
+                "achieved_goal": spaces.Box(-inf, inf, (goal_dim,), np.float32),
+                "desired_goal": spaces.Box(-inf, inf, (goal_dim,), np.float32),
+            }
+        )
+        self.plan: Plan | None = None
+        self.plan_id = 0
+        self.step_count = 0
+        self._fields = None
+
+    # --- episode set-up ------------------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        for _ in range(20):  # a sampled scene the planner cannot grasp is replaced by the next one
+            scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)
+            try:
+                plan = plan_grasp(scene, self.planner_config)
+            except (fm2.NoPathError, GraspPlanningError):
+                continue
+            if plan.metrics["success"]:
+                break
+        else:
+            raise RuntimeError("20 sampled scenes in a row had no feasible grasp plan")
+        self.plan, self.plan_id, self.step_count = plan, self.plan_id + 1, 0
+        approach = plan.phase != "grasp"
+        if self.task == "grasp":
+            start_palm, start_q = plan.pregrasp, plan.angles[np.nonzero(approach)[0][-1]]
+        else:
+            start_palm, start_q = np.asarray(scene.palm_start), np.asarray(scene.start_angles)
+        self.world.build(scene, plan.palm_rotation, start_palm, start_q)
+        self.palm_target = np.array(start_palm, dtype=float)
+        self.joint_targets = np.array(start_q, dtype=float)
+        self.object_start = self.world.object_pose()[0]
+        self.lift_hold, self.lifted = 0, False
+        self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
+        self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
+        obs = self._observation()
+        info = self._info(obs)
+        self._prev_achieved = obs["achieved_goal"].copy()
+        return obs, info
+
+    def _feature_fields(self, plan: Plan):
+        """Velocity maps and arrival times for the features and the fm2 potential, made once per episode."""
+        cfg = self.planner_config
+        grid = plan.approach_grid
+        palm_w = np.minimum(np.maximum(plan.approach_distance, 0.0) / cfg.laws_saturation, 1.0)
+        cspace_w = fm2.velocity_map(plan.approach_cspace, grid.spacing, saturation=cfg.saturation)
+        goal = plan.pregrasp if self.task == "approach" else plan.pre_approach
+        palm_t = fm2.arrival_time(cspace_w, plan.pre_approach, grid.spacing, grid.origin)
+        palm_t = palm_t.filled(palm_t.max() * 1.5 + 1.0)
+        if self.task == "approach":  # the descent's last stretch: straight down to the pre-grasp pose
+            palm_t = palm_t + np.linalg.norm(plan.pre_approach - goal)
+        # A small grid around the object for the fingertips: 8 mm cells, 10 cm around the centre.
+        centre = np.asarray(plan.scene.object.position)
+        tip_grid = VoxelGrid.from_bounds(centre - 0.1, centre + 0.1, 0.008)
+        pts = tip_grid.cell_centres().reshape(-1, 3)
+        radius = max(f.radius for f in self.hand.fingers)
+        obj_d = plan.scene.object.primitive().signed_distance(pts)
+        others = plan.scene.signed_distance(pts, include_object=False)
+        dist = np.minimum(obj_d - max(0.0, radius - tip_grid.spacing[0]), others - radius).reshape(tip_grid.shape)
+        tip_w = np.clip(dist / cfg.tip_saturation, 0.0, 1.0)
+        occ = tip_w <= 0
+        tip_t = []
+        for target in plan.tip_targets:
+            cell = tuple(tip_grid.nearest_index(target))
+            occ_f = occ.copy()
+            occ_f[cell] = False
+            w_f = np.where(occ_f, 0.0, np.maximum(tip_w, 1e-3))
+            t = fm2.arrival_time(w_f, target, tip_grid.spacing, tip_grid.origin)
+            tip_t.append(PointSampler(tip_grid, t.filled(t.max() * 1.5 + 1.0)))
+        return {
+            "palm_w": PointSampler(grid, palm_w),
+            "palm_t": PointSampler(grid, palm_t),
+            "tip_w": PointSampler(tip_grid, tip_w),
+            "tip_t": tip_t,
+            "palm_grid": grid,
+            "palm_w_field": palm_w,
+        }
+
+    # --- stepping ------------------------------------------------------------------------------------------
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
+        if self.plan is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.clip(a, -1.0, 1.0)
+        if self.moves_palm:
+            self.palm_target = self.palm_target + a[:3] * self.palm_speed * self.dt
+            a = a[3:]
+        self.joint_targets = np.clip(
+            self.joint_targets + a.reshape(-1, 3) * self.joint_step, self.hand.lower(), self.hand.upper()
+        )
+        self.world.command(self.palm_target, self.joint_targets)
+        self.world.step()
+        self.step_count += 1
+        obs = self._observation()
+        info = self._info(obs)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        self._prev_achieved = obs["achieved_goal"].copy()
+        terminated = bool(info["is_success"] or info.get("dropped", False))
+        return obs, reward, terminated, False, info
+
+    # --- observations --------------------------------------------------------------------------------------
+    def _observation(self):
+        w = self.world
+        palm, quat = w.palm_pose()
+        q, dq = w.joint_state()
+        tips = w.fingertips()
+        obj_pos, obj_quat = w.object_pose()
+        self._contacts = w.contacts()
+        touching = {c.link for c in self._contacts if c.other == "object"}
+        flags = np.array([f"{f.name}_tip" in touching for f in self.hand.fingers], dtype=float)
+        parts = [palm, quat, q.ravel(), dq.ravel(), tips.ravel(), obj_pos, obj_quat, flags]
+        if self.features == "fm2":
+            parts.append(self._features(palm, tips))
+        observation = np.concatenate(parts).astype(np.float32)
+        achieved = palm if self.task == "approach" else tips.ravel()
+        return {
+            "observation": observation,
+            "achieved_goal": np.asarray(achieved, dtype=np.float32),
+            "desired_goal": self.goal.astype(np.float32),
+        }
+
+    def _features(self, palm, tips):
+        f = self._fields
+        out = []
+        for k, point in enumerate([palm, *tips]):
+            w_s = f["palm_w"] if k == 0 else f["tip_w"]
+            t_s = f["palm_t"] if k == 0 else f["tip_t"][k - 1]
+            if self.task == "approach" and k > 0:
+                t_s = None  # the fingertips have no goal of their own while approaching
+            grad_t = t_s.gradient(point) if t_s is not None else np.zeros(3)
+            norm = np.linalg.norm(grad_t)
+            descent = -grad_t / norm if norm > 0 else np.zeros(3)
+            out += [[w_s.value(point)], w_s.gradient(point), descent, [t_s.value(point) if t_s is not None else 0.0]]
+        n = self.patch_size
+        offsets = (np.arange(n) - (n - 1) / 2) * self.patch_spacing
+        grid = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
+        out.append(f["palm_grid"].sample(f["palm_w_field"], palm + grid))
+        return np.concatenate([np.ravel(v) for v in out])
+
+    # --- success and reward --------------------------------------------------------------------------------
+    def _info(self, obs):
+        contacts = self._contacts
+        tip_names = [f"{f.name}_tip" for f in self.hand.fingers]
+        on_object = [c for c in contacts if c.other == "object"]
+        other_link = any(c.link not in tip_names for c in on_object)
+        hit = any(c.other != "object" for c in contacts)
+        tips_on = [any(c.link == name for c in on_object) for name in tip_names]
+        info = {"other_contact": bool(other_link), "collision": bool(hit), "tip_contacts": int(sum(tips_on)),
+                "prev_achieved_goal": getattr(self, "_prev_achieved", obs["achieved_goal"]).copy()}
+        if self.task == "approach":
+            palm = obs["achieved_goal"].astype(float)
+            reach = all(self.hand.inverse(i, t, palm, self.plan.palm_rotation, closest=False).reachable
+                        for i, t in enumerate(self.plan.tip_targets))
+            success = np.linalg.norm(palm - self.plan.pregrasp) <= self.palm_tolerance and reach and not contacts
+        else:
+            grasped = self._precision_grasp(on_object, tip_names)
+            info["grasped"] = grasped
+            success = grasped
+            if self.task == "approach_grasp":
+                height = self.world.object_pose()[0][2] - self.object_start[2]
+                self.lifted = self.lifted or height >= 0.05
+                self.lift_hold = self.lift_hold + 1 if (grasped and height >= 0.05) else 0
+                info["lift_height"] = float(height)
+                info["dropped"] = bool(self.lifted and height < 0.01)
+                success = self.lift_hold >= int(round(1.0 / self.dt))
+        info["is_success"] = bool(success)
+        return info
+
+    def _precision_grasp(self, on_object, tip_names) -> bool:
+        if any(c.link not in tip_names for c in on_object):
+            return False
+        points, normals = [], []
+        for f, name in enumerate(tip_names):
+            mine = [c for c in on_object if c.link == name]
+            if not mine:
+                return False
+            c = max(mine, key=lambda c: c.force)
+            contact_target = self.plan.contacts[f] + (self.world.object_pose()[0] - self.object_start)
+            if np.linalg.norm(c.position - contact_target) > self.contact_tolerance:
+                return False
+            points.append(c.position)
+            normals.append(-c.normal)  # into the object
+        centre = self.world.object_pose()[0]
+        return grasp_quality(np.array(points), np.array(normals), centre, self.plan.scene.object.friction) > 1e-6
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        """Rewards for a batch (or one) of achieved and desired goals; ``info`` a dict or a sequence of them."""
+        ag = np.asarray(achieved_goal, dtype=float)
+        dg = np.asarray(desired_goal, dtype=float)
+        single = ag.ndim == 1
+        ag, dg = np.atleast_2d(ag), np.atleast_2d(dg)
+        infos = [info] * len(ag) if isinstance(info, dict) else list(info)
+        d = np.linalg.norm((ag - dg).reshape(len(ag), -1, 3), axis=-1)  # (B, goals)
+        reached = np.all(d <= self.distance_threshold, axis=1)
+        sparse = reached.astype(float) - 1.0
+        if self.reward_type == "sparse":
+            reward = sparse
+        elif self.reward_type == "dense":
+            touch = np.array([i.get("tip_contacts", 0) for i in infos], dtype=float)
+            other = np.array([i.get("other_contact", False) for i in infos], dtype=float)
+            hit = np.array([i.get("collision", False) for i in infos], dtype=float)
+            reward = -d.sum(axis=1) + 0.1 * touch - 0.5 * other - 0.5 * hit
+        else:
+            prev = np.array([i["prev_achieved_goal"] for i in infos], dtype=float)
+            reward = sparse + self.gamma * self._potential(ag, dg) - self._potential(prev, dg)
+        return reward[0] if single else reward
+
+    def _potential(self, ag, dg):
+        """Minus the summed FM2 arrival times of the achieved goals to the desired ones (see the docstring)."""
+        out = np.empty(len(ag))
+        own = np.all(np.isclose(dg, self.goal[None], atol=1e-6), axis=1)
+        for b in range(len(ag)):
+            pts = ag[b].reshape(-1, 3)
+            if own[b] and self._fields is not None:
+                fields = [self._fields["palm_t"]] if self.task == "approach" else self._fields["tip_t"]
+                out[b] = -sum(f.value(p) for f, p in zip(fields, pts, strict=True))
+            else:
+                out[b] = -np.linalg.norm(pts - dg[b].reshape(-1, 3), axis=1).sum()
+        return out
+
+    # --- rendering and closing -----------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        c = self.camera
+        return self.world.render(c["width"], c["height"], c["target"], c["distance"], c["yaw"], c["pitch"])
+
+    def close(self):
+        self.world.close()
+
+    def __getstate__(self):
+        # A PyBullet client cannot be pickled: a pickled env carries its settings and unpickles fresh, to be
+        # reset (as SB3's vectorised environments and multiprocessing do with environment factories).
+        return {"kwargs": self._kwargs}
+
+    def __setstate__(self, state):
+        self.__init__(**state["kwargs"])
+
+
+__all__ = ["FM2GraspEnv", "TASKS", "REWARD_TYPES", "FEATURES"]

@@ -1,0 +1,133 @@
+"""The scripted expert: the FM2 planner's plan, tracked in physics, as an SB3-style policy.
+
+``FM2Expert(env).predict(observation, state=None, episode_start=None, deterministic=True)`` returns the
+action that takes the environment's commanded palm and joint targets to the plan's next step, so
+``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
+the one the environment made at reset (``env.plan``); when the palm drifts more than ``replan_distance``
+from it during the approach, the expert replans from where the hand is. After the plan's last step it
+squeezes the fingertips ``squeeze`` metres into their contacts (so the grip holds), and in the
+``approach_grasp`` task lifts the palm ``lift`` metres and holds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from fm2gym import fm2
+from fm2gym.planner import GraspPlanningError, Plan, plan_grasp
+
+__all__ = ["FM2Expert"]
+
+
+@dataclasses.dataclass
+class _Track:
+    """What the expert follows in one environment: its plan and the targets it has commanded."""
+
+    plan_id: int
+    plan: Plan
+    offset: int  # plan step of the episode's first step (the grasp task starts at the grasp phase)
+    palm_target: np.ndarray
+    joint_targets: np.ndarray
+    squeeze: np.ndarray | None = None
+
+
+class FM2Expert:
+    """Tracks the FM2 plan of each environment in ``env`` (a Gymnasium env or an SB3 VecEnv)."""
+
+    def __init__(self, env, replan_distance: float = 0.02, squeeze: float = 0.006, lift: float = 0.06):
+        self.env = env
+        self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
+        self._tracks: dict[int, _Track] = {}
+        self.replans = 0
+
+    # --- access to the environments, single or vectorised --------------------------------------------------
+    def _attr(self, name: str, i: int):
+        if hasattr(self.env, "get_attr"):  # an SB3 VecEnv
+            return self.env.get_attr(name, indices=[i])[0]
+        return getattr(self.env.unwrapped, name)
+
+    def _n_envs(self) -> int:
+        return getattr(self.env, "num_envs", 1)
+
+    # --- the policy ------------------------------------------------------------------------------------------
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """SB3's policy interface; returns (actions, state). Deterministic whatever ``deterministic`` says."""
+        obs = observation["observation"]
+        batched = np.ndim(obs) == 2
+        obs_b = np.atleast_2d(obs)
+        actions = np.stack([self._act(i, obs_b[i]) for i in range(len(obs_b))]).astype(np.float32)
+        return (actions if batched else actions[0]), state
+
+    def _track(self, i: int) -> _Track:
+        plan_id = self._attr("plan_id", i)
+        tr = self._tracks.get(i)
+        if tr is None or tr.plan_id != plan_id:
+            plan = self._attr("plan", i)
+            task = self._attr("task", i)
+            offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" else 0
+            tr = _Track(plan_id, plan, offset, self._attr("palm_target", i).copy(),
+                        self._attr("joint_targets", i).copy())
+            self._tracks[i] = tr
+        return tr
+
+    def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
+        tr = self._track(i)
+        task = self._attr("task", i)
+        k = self._attr("step_count", i) + tr.offset
+        plan = tr.plan
+        palm_now = obs[:3].astype(float)
+        spec = plan.scene.hand
+        n = spec.n_fingers
+        q_now = obs[7 : 7 + 3 * n].reshape(n, 3).astype(float)
+        if task != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
+            if np.linalg.norm(palm_now - plan.palm_positions[k]) > self.replan_distance:
+                tr = self._replan(i, tr, palm_now, q_now)
+                plan, k = tr.plan, self._attr("step_count", i) + tr.offset
+        # The approach task ends at the pre-grasp pose: its plan stops where the grasp phase would start.
+        end = int(np.nonzero(plan.phase != "grasp")[0][-1]) + 1 if task == "approach" else plan.n_steps
+        if k + 1 < end:
+            palm_goal, q_goal = plan.palm_positions[k + 1], plan.angles[k + 1]
+        elif task == "approach":
+            palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
+        else:
+            if tr.squeeze is None:
+                tr.squeeze = self._squeezed(plan)
+            q_goal = tr.squeeze
+            palm_goal = plan.pregrasp.copy()
+            after = k + 1 - plan.n_steps
+            hold = 10  # steps of squeezing before the lift
+            if task == "approach_grasp" and after > hold:
+                palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * 0.004)
+        speed, joint_step = self._attr("palm_speed", i), self._attr("joint_step", i)
+        dt = self._attr("dt", i)
+        palm_a = np.clip((palm_goal - tr.palm_target) / (speed * dt), -1, 1)
+        joint_a = np.clip((q_goal - tr.joint_targets) / joint_step, -1, 1)
+        tr.palm_target = tr.palm_target + palm_a * speed * dt
+        tr.joint_targets = np.clip(tr.joint_targets + joint_a * joint_step, spec.lower(), spec.upper())
+        if task == "grasp":
+            return joint_a.ravel()
+        return np.concatenate([palm_a, joint_a.ravel()])
+
+    def _squeezed(self, plan: Plan) -> np.ndarray:
+        """Joint targets a little inside the contacts: position control then presses the fingertips on."""
+        spec = plan.scene.hand
+        inside = plan.tip_targets + self.squeeze * plan.normals
+        return np.stack([
+            spec.inverse(f, inside[f], plan.pregrasp, plan.palm_rotation, seed=plan.angles[-1, f]).angles
+            for f in range(spec.n_fingers)
+        ])
+
+    def _replan(self, i: int, tr: _Track, palm_now, q_now) -> _Track:
+        spec = tr.plan.scene.hand
+        q = np.clip(q_now, spec.lower(), spec.upper())
+        scene = dataclasses.replace(tr.plan.scene, palm_start=tuple(palm_now), start_angles=tuple(map(tuple, q)))
+        try:
+            plan = plan_grasp(scene)
+        except (fm2.NoPathError, GraspPlanningError):
+            return tr  # keep following the old plan
+        self.replans += 1
+        # The new plan's step 0 is now: shift it so the env's step counter indexes it.
+        tr.plan, tr.offset = plan, -self._attr("step_count", i)
+        return tr
