@@ -19,8 +19,12 @@ def register_envs() -> list[str]:
         for suffix, reward in (("", "sparse"), ("Dense", "dense")):
             env_id = f"fm2gym/{name}{suffix}-v0"
             if env_id not in registry:
-                register(env_id, entry_point=ENTRY_POINT, max_episode_steps=steps,
-                         kwargs={"task": task, "reward_type": reward})
+                register(
+                    env_id,
+                    entry_point=ENTRY_POINT,
+                    max_episode_steps=steps,
+                    kwargs={"task": task, "reward_type": reward},
+                )
             ids.append(env_id)
     return ids
 

@@ -71,8 +71,9 @@ class FM2GraspEnv(gym.Env):
         - grasp: every fingertip touches the object and no other link does, each fingertip's contact lies
           within ``contact_tolerance`` of its target, and the measured contacts are in force closure
           (Ferrari-Canny epsilon > 0 from the measured normals).
-        - approach_grasp: the grasp, then the object at least 5 cm above its start for one second (50
-          steps) of holding it; dropping it (below 1 cm above its start after it rose) terminates the
+        - approach_grasp: the grasp, then the object held by all three fingertips at least 5 cm above its
+          start for one second (50 steps; once the precision grasp is made, a phalanx may touch the object
+          while it is lifted); dropping it (below 1 cm above its start after it rose) terminates the
           episode as a failure.
         Truncation comes from the time limit only (``max_episode_steps`` at registration).
 
@@ -120,9 +121,14 @@ class FM2GraspEnv(gym.Env):
             raise ValueError(f"clutter must be a non-negative number of obstacles, got {clutter!r}")
         if int(patch_size) != patch_size or patch_size < 1:
             raise ValueError(f"patch_size must be a positive integer, got {patch_size!r}")
-        for name, v in (("patch_spacing", patch_spacing), ("palm_speed", palm_speed), ("joint_step", joint_step),
-                        ("distance_threshold", distance_threshold), ("palm_tolerance", palm_tolerance),
-                        ("contact_tolerance", contact_tolerance)):
+        for name, v in (
+            ("patch_spacing", patch_spacing),
+            ("palm_speed", palm_speed),
+            ("joint_step", joint_step),
+            ("distance_threshold", distance_threshold),
+            ("palm_tolerance", palm_tolerance),
+            ("contact_tolerance", contact_tolerance),
+        ):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
         self.task, self.object_kind, self.clutter = task, object, int(clutter)
@@ -133,8 +139,14 @@ class FM2GraspEnv(gym.Env):
         self.palm_tolerance, self.contact_tolerance = float(palm_tolerance), float(contact_tolerance)
         self.gamma = float(gamma)
         self.render_mode = render_mode
-        self.camera = dict(width=int(render_width), height=int(render_height), distance=float(camera_distance),
-                           yaw=float(camera_yaw), pitch=float(camera_pitch), target=camera_target)
+        self.camera = dict(
+            width=int(render_width),
+            height=int(render_height),
+            distance=float(camera_distance),
+            yaw=float(camera_yaw),
+            pitch=float(camera_pitch),
+            target=camera_target,
+        )
         self.hand = HandSpec.three_finger()
         self.planner_config = PlannerConfig()
         self.world = World(self.hand, gui=render_mode == "human")
@@ -181,7 +193,7 @@ class FM2GraspEnv(gym.Env):
         self.palm_target = np.array(start_palm, dtype=float)
         self.joint_targets = np.array(start_q, dtype=float)
         self.object_start = self.world.object_pose()[0]
-        self.lift_hold, self.lifted = 0, False
+        self.lift_hold, self.lifted, self.grasped_once = 0, False, False
         self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
         self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
@@ -300,21 +312,29 @@ class FM2GraspEnv(gym.Env):
         other_link = any(c.link not in tip_names for c in on_object)
         hit = any(c.other != "object" for c in contacts)
         tips_on = [any(c.link == name for c in on_object) for name in tip_names]
-        info = {"other_contact": bool(other_link), "collision": bool(hit), "tip_contacts": int(sum(tips_on)),
-                "prev_achieved_goal": getattr(self, "_prev_achieved", obs["achieved_goal"]).copy()}
+        info = {
+            "other_contact": bool(other_link),
+            "collision": bool(hit),
+            "tip_contacts": int(sum(tips_on)),
+            "prev_achieved_goal": getattr(self, "_prev_achieved", obs["achieved_goal"]).copy(),
+        }
         if self.task == "approach":
             palm = obs["achieved_goal"].astype(float)
-            reach = all(self.hand.inverse(i, t, palm, self.plan.palm_rotation, closest=False).reachable
-                        for i, t in enumerate(self.plan.tip_targets))
+            reach = all(
+                self.hand.inverse(i, t, palm, self.plan.palm_rotation, closest=False).reachable
+                for i, t in enumerate(self.plan.tip_targets)
+            )
             success = np.linalg.norm(palm - self.plan.pregrasp) <= self.palm_tolerance and reach and not contacts
         else:
             grasped = self._precision_grasp(on_object, tip_names)
             info["grasped"] = grasped
             success = grasped
             if self.task == "approach_grasp":
+                self.grasped_once = self.grasped_once or grasped
                 height = self.world.object_pose()[0][2] - self.object_start[2]
                 self.lifted = self.lifted or height >= 0.05
-                self.lift_hold = self.lift_hold + 1 if (grasped and height >= 0.05) else 0
+                held = self.grasped_once and all(tips_on) and height >= 0.05
+                self.lift_hold = self.lift_hold + 1 if held else 0
                 info["lift_height"] = float(height)
                 info["dropped"] = bool(self.lifted and height < 0.01)
                 success = self.lift_hold >= int(round(1.0 / self.dt))

@@ -36,7 +36,7 @@ class _Track:
 class FM2Expert:
     """Tracks the FM2 plan of each environment in ``env`` (a Gymnasium env or an SB3 VecEnv)."""
 
-    def __init__(self, env, replan_distance: float = 0.02, squeeze: float = 0.006, lift: float = 0.06):
+    def __init__(self, env, replan_distance: float = 0.02, squeeze: float = 0.006, lift: float = 0.08):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
         self._tracks: dict[int, _Track] = {}
@@ -67,8 +67,9 @@ class FM2Expert:
             plan = self._attr("plan", i)
             task = self._attr("task", i)
             offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" else 0
-            tr = _Track(plan_id, plan, offset, self._attr("palm_target", i).copy(),
-                        self._attr("joint_targets", i).copy())
+            tr = _Track(
+                plan_id, plan, offset, self._attr("palm_target", i).copy(), self._attr("joint_targets", i).copy()
+            )
             self._tracks[i] = tr
         return tr
 
@@ -99,7 +100,7 @@ class FM2Expert:
             after = k + 1 - plan.n_steps
             hold = 10  # steps of squeezing before the lift
             if task == "approach_grasp" and after > hold:
-                palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * 0.004)
+                palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * 0.002)
         speed, joint_step = self._attr("palm_speed", i), self._attr("joint_step", i)
         dt = self._attr("dt", i)
         palm_a = np.clip((palm_goal - tr.palm_target) / (speed * dt), -1, 1)
@@ -114,10 +115,12 @@ class FM2Expert:
         """Joint targets a little inside the contacts: position control then presses the fingertips on."""
         spec = plan.scene.hand
         inside = plan.tip_targets + self.squeeze * plan.normals
-        return np.stack([
-            spec.inverse(f, inside[f], plan.pregrasp, plan.palm_rotation, seed=plan.angles[-1, f]).angles
-            for f in range(spec.n_fingers)
-        ])
+        return np.stack(
+            [
+                spec.inverse(f, inside[f], plan.pregrasp, plan.palm_rotation, seed=plan.angles[-1, f]).angles
+                for f in range(spec.n_fingers)
+            ]
+        )
 
     def _replan(self, i: int, tr: _Track, palm_now, q_now) -> _Track:
         spec = tr.plan.scene.hand
