@@ -1,0 +1,182 @@
+"""The Gymnasium environments: API checks, determinism, robustness, vectorisation, rendering, rewards."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+
+import fm2gym  # noqa: F401 - registers the ids
+from fm2gym.envs import ENV_IDS
+
+
+@pytest.fixture(scope="module")
+def envs():
+    made = {}
+    yield made
+    for env in made.values():
+        env.close()
+
+
+def _env(envs, env_id, **kwargs):
+    key = (env_id, tuple(sorted(kwargs.items())))
+    if key not in envs:
+        envs[key] = gym.make(env_id, **kwargs)
+    return envs[key]
+
+
+def test_every_id_is_registered():
+    assert set(ENV_IDS) == {
+        f"fm2gym/{t}{d}-v0" for t in ("Approach", "Grasp", "ApproachGrasp") for d in ("", "Dense")
+    }
+    assert all(env_id in gym.registry for env_id in ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_and_sb3_env_checkers_pass(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id)
+    try:
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", ["fm2gym/Grasp-v0", "fm2gym/ApproachGraspDense-v0"])
+def test_same_seed_same_episode_even_after_other_steps(envs, env_id):
+    env = _env(envs, env_id)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (25, *env.action_space.shape)).astype(np.float32)
+
+    def rollout():
+        obs, _ = env.reset(seed=123)
+        out = [obs["observation"].copy()]
+        rewards = []
+        for a in actions:
+            obs, r, term, trunc, _ = env.step(a)
+            out.append(obs["observation"].copy())
+            rewards.append(r)
+            if term or trunc:
+                break
+        return np.array(out), np.array(rewards)
+
+    first = rollout()
+    env.reset(seed=7)  # other steps in between
+    for _ in range(10):
+        env.step(env.action_space.sample())
+    second = rollout()
+    np.testing.assert_array_equal(first[0], second[0])
+    np.testing.assert_array_equal(first[1], second[1])
+
+
+def _random_steps(env, n, seed):
+    env.action_space.seed(seed)
+    obs, info = env.reset(seed=seed)
+    assert "is_success" in info
+    for _ in range(n):
+        for part, space in env.observation_space.spaces.items():
+            assert obs[part].dtype == np.float32 and np.all(np.isfinite(obs[part])), part
+            assert space.contains(obs[part]), part
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        assert np.isfinite(r) and "is_success" in info
+        if term or trunc:
+            obs, info = env.reset()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_random_steps_keep_observations_finite(envs, env_id):
+    _random_steps(_env(envs, env_id), 150, seed=1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_1000_random_steps_with_resets(envs, env_id):
+    _random_steps(_env(envs, env_id), 1000, seed=2)
+
+
+def test_features_none_ablates_the_fm2_features(envs):
+    full = _env(envs, "fm2gym/Grasp-v0")
+    bare = _env(envs, "fm2gym/Grasp-v0", features="none")
+    patch = full.unwrapped.patch_size**3
+    n_points = 1 + full.unwrapped.hand.n_fingers
+    assert full.observation_space["observation"].shape[0] - bare.observation_space["observation"].shape[0] == (
+        n_points * 8 + patch
+    )
+    obs, _ = bare.reset(seed=0)
+    assert np.all(np.isfinite(obs["observation"]))
+
+
+def test_bad_actions_raise_value_error(envs):
+    env = _env(envs, "fm2gym/Grasp-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(env.action_space.shape, np.nan, np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3, np.float32))
+    # Out-of-range values are clipped, as documented.
+    env.step(np.full(env.action_space.shape, 5.0, np.float32))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(object="teapot"), "object"), (dict(reward_type="shaped"), "reward_type"),
+    (dict(features="all"), "features"), (dict(clutter=-1), "clutter"), (dict(patch_size=0), "patch_size"),
+    (dict(render_mode="ascii"), "render_mode"),
+])
+def test_bad_options_raise_value_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("fm2gym/Grasp-v0", **kwargs)
+
+
+def test_render_rgb_array_shape():
+    env = gym.make("fm2gym/Grasp-v0", render_mode="rgb_array", render_width=160, render_height=120)
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
+    finally:
+        env.close()
+
+
+def test_close_twice_and_pickling():
+    env = gym.make("fm2gym/Approach-v0", object="box")
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env.unwrapped))
+    try:
+        obs, _ = clone.reset(seed=0)
+        np.testing.assert_array_equal(obs["observation"], env.reset(seed=0)[0]["observation"])
+    finally:
+        clone.close()
+    env.close()
+    env.close()
+
+
+def test_two_worker_subproc_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    # The "fm2gym:" prefix makes each fresh worker process import fm2gym, which registers the ids.
+    vec = make_vec_env("fm2gym:fm2gym/Grasp-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        obs = vec.reset()
+        assert obs["observation"].shape[0] == 2
+        for _ in range(5):
+            obs, rewards, dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
+        assert rewards.shape == (2,) and all("is_success" in i for i in infos)
+    finally:
+        vec.close()
+
+
+@pytest.mark.parametrize("reward_type", ["sparse", "dense", "fm2"])
+def test_compute_reward_is_batched_and_matches_step(envs, reward_type):
+    env = _env(envs, "fm2gym/Grasp-v0", reward_type=reward_type)
+    obs, _ = env.reset(seed=3)
+    obs, reward, *_, info = env.step(env.action_space.sample())
+    u = env.unwrapped
+    assert u.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == pytest.approx(reward)
+    batch = u.compute_reward(np.stack([obs["achieved_goal"]] * 4), np.stack([obs["desired_goal"]] * 4), [info] * 4)
+    assert batch.shape == (4,) and np.allclose(batch, reward)
+    if reward_type == "sparse":
+        assert u.compute_reward(obs["desired_goal"], obs["desired_goal"], info) == 0.0
