@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from fm2gym import fm2
 from fm2gym.grasp import grasp_quality
-from fm2gym.grid import PointSampler, VoxelGrid
+from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, plan_grasp
 from fm2gym.scene import OBJECT_KINDS, sample_scene
@@ -229,15 +229,11 @@ class FM2GraspEnv(gym.Env):
             occ_f[cell] = False
             w_f = np.where(occ_f, 0.0, np.maximum(tip_w, 1e-3))
             t = fm2.arrival_time(w_f, target, tip_grid.spacing, tip_grid.origin)
-            tip_t.append(PointSampler(tip_grid, t.filled(t.max() * 1.5 + 1.0)))
-        return {
-            "palm_w": PointSampler(grid, palm_w),
-            "palm_t": PointSampler(grid, palm_t),
-            "tip_w": PointSampler(tip_grid, tip_w),
-            "tip_t": tip_t,
-            "palm_grid": grid,
-            "palm_w_field": palm_w,
-        }
+            tip_t.append(t.filled(t.max() * 1.5 + 1.0))
+        # Each grid's fields and their gradients stacked as channels, so one interpolation serves them all.
+        palm_stack = _with_gradients(grid, [palm_w, palm_t])  # W, grad W, T, grad T
+        tip_stack = _with_gradients(tip_grid, [tip_w, *tip_t])  # W, grad W, then T, grad T per finger
+        return {"palm_grid": grid, "palm": palm_stack, "tip_grid": tip_grid, "tip": tip_stack, "palm_w": palm_w}
 
     # --- stepping ------------------------------------------------------------------------------------------
     def step(self, action):
@@ -288,21 +284,23 @@ class FM2GraspEnv(gym.Env):
 
     def _features(self, palm, tips):
         f = self._fields
+        palm_s = f["palm_grid"].sample(f["palm"], palm[None])[0]  # (8,)
+        tip_s = f["tip_grid"].sample(f["tip"], tips)  # (F, 4 + 4F)
+        rows = [palm_s]
+        for k in range(len(tips)):
+            t = tip_s[k, 4 + 4 * k : 8 + 4 * k]
+            if self.task == "approach":
+                t = np.zeros(4)  # the fingertips have no goal of their own while approaching
+            rows.append(np.concatenate([tip_s[k, :4], t]))
         out = []
-        for k, point in enumerate([palm, *tips]):
-            w_s = f["palm_w"] if k == 0 else f["tip_w"]
-            t_s = f["palm_t"] if k == 0 else f["tip_t"][k - 1]
-            if self.task == "approach" and k > 0:
-                t_s = None  # the fingertips have no goal of their own while approaching
-            grad_t = t_s.gradient(point) if t_s is not None else np.zeros(3)
-            norm = np.linalg.norm(grad_t)
-            descent = -grad_t / norm if norm > 0 else np.zeros(3)
-            out += [[w_s.value(point)], w_s.gradient(point), descent, [t_s.value(point) if t_s is not None else 0.0]]
+        for r in rows:  # W, grad W, descent direction (-grad T normalised), T
+            norm = np.linalg.norm(r[5:8])
+            out.append(np.concatenate([r[:4], -r[5:8] / norm if norm > 0 else np.zeros(3), r[4:5]]))
         n = self.patch_size
         offsets = (np.arange(n) - (n - 1) / 2) * self.patch_spacing
-        grid = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        out.append(f["palm_grid"].sample(f["palm_w_field"], palm + grid))
-        return np.concatenate([np.ravel(v) for v in out])
+        patch = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
+        out.append(f["palm_grid"].sample(f["palm_w"], palm + patch))
+        return np.concatenate(out)
 
     # --- success and reward --------------------------------------------------------------------------------
     def _info(self, obs):
@@ -384,11 +382,15 @@ class FM2GraspEnv(gym.Env):
         """Minus the summed FM2 arrival times of the achieved goals to the desired ones (see the docstring)."""
         out = np.empty(len(ag))
         own = np.all(np.isclose(dg, self.goal[None], atol=1e-6), axis=1)
+        f = self._fields
         for b in range(len(ag)):
             pts = ag[b].reshape(-1, 3)
-            if own[b] and self._fields is not None:
-                fields = [self._fields["palm_t"]] if self.task == "approach" else self._fields["tip_t"]
-                out[b] = -sum(f.value(p) for f, p in zip(fields, pts, strict=True))
+            if own[b] and f is not None:
+                if self.task == "approach":
+                    out[b] = -f["palm_grid"].sample(f["palm"], pts)[0, 4]
+                else:
+                    s = f["tip_grid"].sample(f["tip"], pts)
+                    out[b] = -sum(s[k, 4 + 4 * k] for k in range(len(pts)))
             else:
                 out[b] = -np.linalg.norm(pts - dg[b].reshape(-1, 3), axis=1).sum()
         return out
@@ -410,6 +412,15 @@ class FM2GraspEnv(gym.Env):
 
     def __setstate__(self, state):
         self.__init__(**state["kwargs"])
+
+
+def _with_gradients(grid: VoxelGrid, fields) -> np.ndarray:
+    """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields))."""
+    out = []
+    for f in fields:
+        out.append(f)
+        out.extend(np.gradient(f, *grid.spacing))
+    return np.stack(out, axis=-1)
 
 
 __all__ = ["FM2GraspEnv", "TASKS", "REWARD_TYPES", "FEATURES"]

@@ -126,20 +126,28 @@ class VoxelGrid:
         base = np.minimum(np.floor(idx).astype(int), shape - 2)
         return base, idx - base, np.ndim(points) == 1
 
-    def _check_field(self, values: np.ndarray):
-        if np.shape(values) != self.shape:
+    def _check_field(self, values: np.ndarray, channels: bool = False):
+        shape = np.shape(values)[: self.ndim] if channels else np.shape(values)
+        if shape != self.shape:
             raise ValueError(f"field must have the grid's shape {self.shape}, got {np.shape(values)}")
 
     def sample(self, values: np.ndarray, points) -> np.ndarray | float:
-        """n-linear interpolation of a field at world points; points outside are clamped to the border."""
-        self._check_field(values)
+        """n-linear interpolation of a field at world points; points outside are clamped to the border.
+
+        ``values`` has the grid's shape, or the grid's shape followed by channel axes (several fields stacked,
+        sampled in one pass: the result then has those trailing axes too).
+        """
+        self._check_field(values, channels=True)
         base, frac, single = self._corners(points)
-        out = np.zeros(len(base))
+        extra = np.shape(values)[self.ndim :]
+        out = np.zeros((len(base), *extra))
         for corner in product((0, 1), repeat=self.ndim):
             c = np.asarray(corner)
-            weight = np.prod(np.where(c, frac, 1.0 - frac), axis=1)
+            weight = np.prod(np.where(c, frac, 1.0 - frac), axis=1).reshape((-1,) + (1,) * len(extra))
             out += weight * values[tuple((base + c).T)]
-        return float(out[0]) if single else out
+        if single:
+            return float(out[0]) if not extra else out[0]
+        return out
 
     def sample_gradient(self, values: np.ndarray, points) -> np.ndarray:
         """Gradient of a field (field units per metre) at world points.

@@ -5,10 +5,10 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from fm2gym.envs import ENV_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.envs import ENV_IDS
 
 
 @pytest.fixture(scope="module")
