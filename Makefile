@@ -30,6 +30,8 @@ bench: setup
 	$(BIN)/python scripts/bench_fm2.py
 	$(BIN)/python scripts/bench_hand.py
 	$(BIN)/python scripts/bench_planner.py
+	$(BIN)/python scripts/bench_env.py
+	$(BIN)/python scripts/bench_expert.py --episodes 20
 
 lint: setup
 	$(BIN)/ruff check .

@@ -400,7 +400,9 @@ class FM2GraspEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         c = self.camera
-        return self.world.render(c["width"], c["height"], c["target"], c["distance"], c["yaw"], c["pitch"])
+        # By default the camera looks at a point 5 cm above where the object started: the lift stays in view.
+        target = c["target"] if c["target"] is not None else self.object_start + np.array([0.0, 0.0, 0.05])
+        return self.world.render(c["width"], c["height"], target, c["distance"], c["yaw"], c["pitch"])
 
     def close(self):
         self.world.close()

@@ -4,6 +4,9 @@
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
 - ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--out DIR]``: plan one grasp, draw the paper's
   Figs. 5-10 and write its metrics as JSON.
+- ``fm2gym expert [--env fm2gym/ApproachGrasp-v0] [--object random] [--episodes 20] [--out DIR]``: run the
+  FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
+  of the first episode.
 """
 
 from __future__ import annotations
@@ -39,6 +42,52 @@ def _plan(kind: str, seed: int, clutter: int, out: Path) -> list[Path]:
     return write_plan_figures(plan, out)
 
 
+def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
+    import gymnasium as gym
+    import imageio.v2 as imageio
+    import numpy as np
+
+    import fm2gym  # noqa: F401 - registers the ids
+    from fm2gym.expert import FM2Expert
+
+    env = gym.make(
+        env_id,
+        object=obj,
+        render_mode="rgb_array",
+        render_width=320,
+        render_height=240,
+        camera_distance=0.35,
+        camera_pitch=-25.0,
+    )
+    expert = FM2Expert(env)
+    frames, results = [], []
+    for seed in range(episodes):
+        obs, info = env.reset(seed=seed)
+        done, ret = False, 0.0
+        while not done:
+            if seed == 0 and env.unwrapped.step_count % 3 == 0:
+                frames.append(env.render())
+            action, _ = expert.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            ret += reward
+            done = terminated or truncated
+        results.append((bool(info["is_success"]), env.unwrapped.step_count, ret, env.unwrapped.plan.scene.object.kind))
+    env.close()
+    wins = sum(r[0] for r in results)
+    print(
+        f"FM2 expert on {env_id} ({obj}): {wins}/{episodes} successful ({100 * wins / episodes:.0f}%), "
+        f"mean length {np.mean([r[1] for r in results]):.0f} steps, mean return {np.mean([r[2] for r in results]):.1f}",
+        file=sys.stderr,
+    )
+    for kind in sorted({r[3] for r in results}):
+        mine = [r for r in results if r[3] == kind]
+        print(f"  {kind}: {sum(r[0] for r in mine)}/{len(mine)}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    video = out / "expert_episode0.gif"
+    imageio.mimsave(video, frames, duration=0.06, loop=0)
+    return [video]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="fm2gym", description="FM2 precision-grasp benchmark tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -52,14 +101,27 @@ def main(argv=None) -> int:
     plan.add_argument("--seed", type=int, default=3)
     plan.add_argument("--clutter", type=int, default=0)
     plan.add_argument("--out", type=Path, default=Path("runs/plan"))
+    exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video")
+    exp.add_argument("--env", default="fm2gym/ApproachGrasp-v0")
+    exp.add_argument("--object", choices=OBJECTS, default="random")
+    exp.add_argument("--episodes", type=int, default=20)
+    exp.add_argument("--out", type=Path, default=Path("runs/expert"))
     args = parser.parse_args(argv)
 
-    if args.command == "plan":
+    if args.command == "expert":
+        if args.episodes < 1:
+            parser.error(f"--episodes must be at least 1, got {args.episodes}")
+        paths = _expert(args.env, args.object, args.episodes, args.out)
+    elif args.command == "plan":
         if args.clutter < 0:
             parser.error(f"--clutter must be a non-negative number of obstacles, got {args.clutter}")
         paths = _plan(args.object, args.seed, args.clutter, args.out)
     elif args.command == "demo":
-        paths = _figures(sorted(FIGURES), args.out) + _plan("box", 3, 0, args.out / "plan")
+        paths = (
+            _figures(sorted(FIGURES), args.out)
+            + _plan("box", 3, 0, args.out / "plan")
+            + _expert("fm2gym/ApproachGrasp-v0", "random", 20, args.out / "expert")
+        )
     else:
         paths = _figures([args.which], args.out)
     for path in paths:

@@ -248,8 +248,13 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                 touching += 1
             elif pre_clear < 0.0002:
                 no_preshape += 1
-            elif best is None or min(clearance, pre_clear) > best[0]:
-                best = (min(clearance, pre_clear), h, angles, preshape, targets_world)
+            else:
+                # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
+                # still squeeze (a finger at its limit cannot press on).
+                margin = float(np.min(np.minimum(angles - spec.lower(), spec.upper() - angles)))
+                key = (min(clearance, pre_clear) >= 0.001, margin, min(clearance, pre_clear))
+                if best is None or key > best[0]:
+                    best = (key, h, angles, preshape, targets_world)
         if best is None:
             why = "the closed hand would touch the object or the table" if touching else "no collision-free pre-shape"
             reasons.append(f"{cand.label}: {why if touching or no_preshape else 'no stand-off clear of the object'}")
