@@ -27,9 +27,7 @@ def _env(envs, env_id, **kwargs):
 
 
 def test_every_id_is_registered():
-    assert set(ENV_IDS) == {
-        f"fm2gym/{t}{d}-v0" for t in ("Approach", "Grasp", "ApproachGrasp") for d in ("", "Dense")
-    }
+    assert set(ENV_IDS) == {f"fm2gym/{t}{d}-v0" for t in ("Approach", "Grasp", "ApproachGrasp") for d in ("", "Dense")}
     assert all(env_id in gym.registry for env_id in ENV_IDS)
 
 
@@ -120,11 +118,17 @@ def test_bad_actions_raise_value_error(envs):
     env.step(np.full(env.action_space.shape, 5.0, np.float32))
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(object="teapot"), "object"), (dict(reward_type="shaped"), "reward_type"),
-    (dict(features="all"), "features"), (dict(clutter=-1), "clutter"), (dict(patch_size=0), "patch_size"),
-    (dict(render_mode="ascii"), "render_mode"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(object="teapot"), "object"),
+        (dict(reward_type="shaped"), "reward_type"),
+        (dict(features="all"), "features"),
+        (dict(clutter=-1), "clutter"),
+        (dict(patch_size=0), "patch_size"),
+        (dict(render_mode="ascii"), "render_mode"),
+    ],
+)
 def test_bad_options_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make("fm2gym/Grasp-v0", **kwargs)

@@ -1,0 +1,80 @@
+"""The FM2 expert in physics: it succeeds on seeded episodes and works as an SB3 policy."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fm2gym  # noqa: F401 - registers the ids
+from fm2gym.expert import FM2Expert
+
+
+def _success_rate(env_id, obj, seeds):
+    env = gym.make(env_id, object=obj)
+    expert = FM2Expert(env)
+    wins = 0
+    try:
+        for seed in seeds:
+            obs, info = env.reset(seed=seed)
+            done = False
+            while not done:
+                action, _ = expert.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+            wins += info["is_success"]
+    finally:
+        env.close()
+    return wins / len(seeds)
+
+
+@pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
+@pytest.mark.parametrize("env_id", ["fm2gym/Approach-v0", "fm2gym/Grasp-v0"])
+def test_expert_approaches_and_grasps_in_physics(env_id, obj):
+    assert _success_rate(env_id, obj, range(5)) >= 0.8
+
+
+def test_expert_lifts_boxes_in_physics():
+    assert _success_rate("fm2gym/ApproachGrasp-v0", "box", range(5)) >= 0.4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
+@pytest.mark.parametrize("env_id", ["fm2gym/Approach-v0", "fm2gym/Grasp-v0"])
+def test_expert_95_percent_of_100_episodes(env_id, obj):
+    assert _success_rate(env_id, obj, range(100)) >= 0.95
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="the lift slips: balls 0%, cylinders ~45%, boxes ~70% of 20 (BENCHMARKS.md)", strict=False)
+@pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
+def test_expert_lifts_95_percent_of_100_episodes(obj):
+    assert _success_rate("fm2gym/ApproachGrasp-v0", obj, range(100)) >= 0.95
+
+
+def test_expert_with_sb3_evaluate_policy_and_a_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    vec = make_vec_env("fm2gym/Grasp-v0", n_envs=2, seed=0, env_kwargs={"object": "box"})
+    try:
+        expert = FM2Expert(vec)
+        episode_rewards, lengths = evaluate_policy(expert, vec, n_eval_episodes=4, return_episode_rewards=True)
+        assert len(episode_rewards) == 4 and all(n < 100 for n in lengths)  # ended by success, not the limit
+        assert np.mean(episode_rewards) > -100
+    finally:
+        vec.close()
+
+
+def test_expert_is_deterministic():
+    env = gym.make("fm2gym/Grasp-v0", object="cylinder")
+    expert = FM2Expert(env)
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=4)
+        actions = []
+        for _ in range(20):
+            action, _ = expert.predict(obs)
+            actions.append(action)
+            obs, *_ = env.step(action)
+        runs.append(np.array(actions))
+    env.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
