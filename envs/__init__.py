@@ -9,7 +9,7 @@ Every option of :class:`fm2gym.envs.grasp_env.FM2GraspEnv` passes through ``gym.
 from gymnasium.envs.registration import register, registry
 
 ENTRY_POINT = "fm2gym.envs.grasp_env:FM2GraspEnv"
-TASK_IDS = {"Approach": ("approach", 150), "Grasp": ("grasp", 100), "ApproachGrasp": ("approach_grasp", 300)}
+TASK_IDS = {"Approach": ("approach", 150), "Grasp": ("grasp", 100), "ApproachGrasp": ("approach_grasp", 400)}
 
 
 def register_envs() -> list[str]:
