@@ -284,8 +284,8 @@ class FM2GraspEnv(gym.Env):
 
     def _features(self, palm, tips):
         f = self._fields
-        palm_s = f["palm_grid"].sample(f["palm"], palm[None])[0]  # (8,)
-        tip_s = f["tip_grid"].sample(f["tip"], tips)  # (F, 4 + 4F)
+        palm_s = f["palm_grid"].sample_point(f["palm"], palm)  # (8,)
+        tip_s = np.stack([f["tip_grid"].sample_point(f["tip"], t) for t in tips])  # (F, 4 + 4F)
         rows = [palm_s]
         for k in range(len(tips)):
             t = tip_s[k, 4 + 4 * k : 8 + 4 * k]

@@ -149,6 +149,18 @@ class VoxelGrid:
             return float(out[0]) if not extra else out[0]
         return out
 
+    def sample_point(self, values: np.ndarray, point) -> np.ndarray:
+        """:meth:`sample` at one world point (channels allowed), by slicing the 2^D cell block around it:
+        the same result at a fraction of the cost, for per-step loops."""
+        hi = np.asarray(self.shape) - 1.0
+        idx = np.clip((np.asarray(point, dtype=float) - self.lower) / np.asarray(self.spacing), 0.0, hi)
+        base = np.minimum(np.floor(idx), hi - 1).astype(int)
+        frac = idx - base
+        block = values[tuple(slice(b, b + 2) for b in base)]
+        for f in frac:  # contract one axis at a time: (1 - f) * low + f * high
+            block = block[0] * (1.0 - f) + block[1] * f
+        return block
+
     def sample_gradient(self, values: np.ndarray, points) -> np.ndarray:
         """Gradient of a field (field units per metre) at world points.
 

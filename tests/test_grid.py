@@ -46,6 +46,14 @@ def test_point_sampler_matches_vectorised_sampling_inside(grid3):
     np.testing.assert_allclose([sampler.gradient(p) for p in pts], grid3.sample_gradient(field, pts), atol=1e-9)
 
 
+def test_sample_point_matches_sample_with_channels(grid3):
+    rng = np.random.default_rng(5)
+    stack = rng.random((*grid3.shape, 4))
+    pts = grid3.index_to_world(rng.uniform(0, np.array(grid3.shape) - 1, size=(50, 3)))
+    np.testing.assert_allclose([grid3.sample_point(stack, p) for p in pts], grid3.sample(stack, pts), atol=1e-12)
+    assert grid3.sample(stack, pts[0]).shape == (4,)
+
+
 def _inside_box(points, centre, half, rot):
     local = (points - centre) @ rot
     return np.all(np.abs(local) <= half, axis=1)
