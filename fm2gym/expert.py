@@ -5,7 +5,7 @@ action that takes the environment's commanded palm and joint targets to the plan
 ``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
 the one the environment made at reset (``env.plan``); when the palm drifts more than ``replan_distance``
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
-squeezes the fingertips ``squeeze`` metres into their contacts (so the grip holds), and in the
+squeezes the fingertips ``squeeze`` metres into their contacts for ``settle`` steps (so the grip holds), and in the
 ``approach_grasp`` task lifts the palm ``lift`` metres, ``lift_step`` metres a step, and holds.
 """
 
@@ -37,11 +37,17 @@ class FM2Expert:
     """Tracks the FM2 plan of each environment in ``env`` (a Gymnasium env or an SB3 VecEnv)."""
 
     def __init__(
-        self, env, replan_distance: float = 0.02, squeeze: float = 0.006, lift: float = 0.08, lift_step: float = 0.001
+        self,
+        env,
+        replan_distance: float = 0.02,
+        squeeze: float = 0.004,
+        lift: float = 0.08,
+        lift_step: float = 0.0005,
+        settle: int = 15,
     ):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
-        self.lift_step = float(lift_step)
+        self.lift_step, self.settle = float(lift_step), int(settle)
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
 
@@ -101,7 +107,7 @@ class FM2Expert:
             q_goal = tr.squeeze
             palm_goal = plan.pregrasp.copy()
             after = k + 1 - plan.n_steps
-            hold = 10  # steps of squeezing before the lift
+            hold = self.settle  # steps of squeezing before the lift
             if task == "approach_grasp" and after > hold:
                 palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * self.lift_step)
         speed, joint_step = self._attr("palm_speed", i), self._attr("joint_step", i)
