@@ -45,7 +45,7 @@ def test_expert_95_percent_of_100_episodes(env_id, obj):
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="the lift slips: balls 0%, cylinders 35%, boxes 85% of 20 episodes (BENCHMARKS.md)", strict=False
+    reason="the lift slips: balls 0%, cylinders 65%, boxes 80% of 20 episodes (BENCHMARKS.md)", strict=False
 )
 @pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
 def test_expert_lifts_95_percent_of_100_episodes(obj):
