@@ -170,7 +170,8 @@ def _resample(points: np.ndarray, step: float) -> np.ndarray:
 
 
 def _final_clearance(spec, scene, palm, rot, angles, targets_world) -> float:
-    """Smallest surface clearance (m) of the hand closed on its contacts, fingertips excluded."""
+    """Smallest surface clearance (m) of the hand closed on its contacts: to the object, leaving out the
+    fingertips (they touch it), and to the table and the obstacles, fingertips included."""
     fol = spec.forward(angles, palm, rot).points
     pts, radii, tips = hand_points(spec, fol, palm, rot)
     # Points within a fingertip radius of the tip are part of the fingertip's contact, not a second contact.
@@ -178,7 +179,12 @@ def _final_clearance(spec, scene, palm, rot, angles, targets_world) -> float:
     for f, finger in enumerate(spec.fingers):
         near_tip |= np.linalg.norm(pts - targets_world[f], axis=1) < 1.5 * finger.radius
     keep = ~(tips | near_tip)
-    return float((scene.signed_distance(pts[keep]) - radii[keep]).min())
+    to_object = scene.object.primitive().signed_distance(pts[keep]) - radii[keep]
+    others = scene.primitives(include_object=False)
+    if not others:
+        return float(to_object.min())
+    to_rest = scene.signed_distance(pts, include_object=False) - radii
+    return float(min(to_object.min(), to_rest.min()))
 
 
 def _hand_clearance(spec, scene, palm, rot, angles) -> float:
