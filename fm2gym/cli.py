@@ -48,7 +48,7 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     import numpy as np
 
     import fm2gym  # noqa: F401 - registers the ids
-    from fm2gym.expert import FM2Expert
+    from fm2gym.expert import FM2Expert, run_episode
 
     env = gym.make(
         env_id,
@@ -62,16 +62,9 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     expert = FM2Expert(env)
     frames, results = [], []
     for seed in range(episodes):
-        obs, info = env.reset(seed=seed)
-        done, ret = False, 0.0
-        while not done:
-            if seed == 0 and env.unwrapped.step_count % 3 == 0:
-                frames.append(env.render())
-            action, _ = expert.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            ret += reward
-            done = terminated or truncated
-        results.append((bool(info["is_success"]), env.unwrapped.step_count, ret, env.unwrapped.plan.scene.object.kind))
+        info, steps, ret, shots = run_episode(env, expert, seed, render_every=3 if seed == 0 else 0)
+        frames += shots
+        results.append((bool(info["is_success"]), steps, ret, env.unwrapped.plan.scene.object.kind))
     env.close()
     wins = sum(r[0] for r in results)
     print(

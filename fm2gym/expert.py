@@ -18,7 +18,25 @@ import numpy as np
 from fm2gym import fm2
 from fm2gym.planner import GraspPlanningError, Plan, plan_grasp
 
-__all__ = ["FM2Expert"]
+__all__ = ["FM2Expert", "run_episode"]
+
+
+def run_episode(env, policy, seed: int, render_every: int = 0):
+    """One episode of ``policy`` (anything with SB3's ``predict``) in a Gymnasium ``env`` from ``seed``.
+
+    Returns ``(last info, steps, summed reward, frames)``; ``frames`` holds ``env.render()`` every
+    ``render_every`` steps (none when 0).
+    """
+    obs, info = env.reset(seed=seed)
+    steps, total, frames, done = 0, 0.0, [], False
+    while not done:
+        if render_every and steps % render_every == 0:
+            frames.append(env.render())
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps, total = steps + 1, total + float(reward)
+        done = terminated or truncated
+    return info, steps, total, frames
 
 
 @dataclasses.dataclass

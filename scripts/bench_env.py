@@ -67,12 +67,21 @@ def main():
         rows.append(f"| PandaPickAndPlace-v3 (panda-gym, same run) | - | {rate:,.0f} | {reset * 1000:.0f} |")
     except ImportError:
         rows.append("| PandaPickAndPlace-v3 | - | not installed | - |")
-    lines = [BEGIN, "## Environment speed (`scripts/bench_env.py`)", "",
-             f"Single process, random actions: {args.steps} steps (step() alone; resets apart), and the median of "
-             f"{args.resets} resets; {platform.machine()}, Python {platform.python_version()}, "
-             f"{time.strftime('%Y-%m-%d')}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
-             "features), median reset < 30 ms.", "",
-             "| id | features | steps / s | median reset (ms) |", "|---|---|---:|---:|", *rows, "", END]
+    lines = [
+        BEGIN,
+        "## Environment speed (`scripts/bench_env.py`)",
+        "",
+        f"Single process, random actions: {args.steps} steps (step() alone; resets apart), and the median of "
+        f"{args.resets} resets; {platform.machine()}, Python {platform.python_version()}, "
+        f"{time.strftime('%Y-%m-%d')}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
+        "features), median reset < 30 ms.",
+        "",
+        "| id | features | steps / s | median reset (ms) |",
+        "|---|---|---:|---:|",
+        *rows,
+        "",
+        END,
+    ]
     write(args.out, "\n".join(lines), BEGIN, END)
 
 

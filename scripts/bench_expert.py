@@ -1,6 +1,6 @@
 """The FM2 expert's success in physics: N seeded episodes per task and object, written into BENCHMARKS.md.
 
-    python scripts/bench_expert.py [--episodes 100] [--out BENCHMARKS.md]
+python scripts/bench_expert.py [--episodes 100] [--out BENCHMARKS.md]
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.expert import FM2Expert
+from fm2gym.expert import FM2Expert, run_episode
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import write  # noqa: E402 - the shared BENCHMARKS.md section writer
@@ -30,17 +30,17 @@ def run(env_id: str, obj: str, episodes: int) -> dict:
     expert = FM2Expert(env)
     wins, lengths, t0 = 0, [], time.perf_counter()
     for seed in range(episodes):
-        obs, info = env.reset(seed=seed)
-        done = False
-        while not done:
-            action, _ = expert.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
+        info, steps, _, _ = run_episode(env, expert, seed)
         wins += bool(info["is_success"])
-        lengths.append(env.unwrapped.step_count)
+        lengths.append(steps)
     env.close()
-    return {"success": wins, "episodes": episodes, "length": float(np.mean(lengths)),
-            "seconds": (time.perf_counter() - t0) / episodes, "replans": expert.replans}
+    return {
+        "success": wins,
+        "episodes": episodes,
+        "length": float(np.mean(lengths)),
+        "seconds": (time.perf_counter() - t0) / episodes,
+        "replans": expert.replans,
+    }
 
 
 def main():
@@ -48,17 +48,24 @@ def main():
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
-    lines = [BEGIN, "## FM2 expert in physics (`scripts/bench_expert.py`)", "",
-             f"Seeds 0-{args.episodes - 1} per task and object; {platform.machine()}, Python "
-             f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}. Target: 95% each.", "",
-             "| task | object | success | mean length (steps) | wall time per episode (s) | replans |",
-             "|---|---|---:|---:|---:|---:|"]
+    lines = [
+        BEGIN,
+        "## FM2 expert in physics (`scripts/bench_expert.py`)",
+        "",
+        f"Seeds 0-{args.episodes - 1} per task and object; {platform.machine()}, Python "
+        f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}. Target: 95% each.",
+        "",
+        "| task | object | success | mean length (steps) | wall time per episode (s) | replans |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
     for env_id in TASKS:
         for obj in OBJECTS:
             r = run(env_id, obj, args.episodes)
             pct = 100 * r["success"] / r["episodes"]
-            lines.append(f"| {env_id} | {obj} | {r['success']}/{r['episodes']} ({pct:.0f}%) | {r['length']:.0f} | "
-                         f"{r['seconds']:.2f} | {r['replans']} |")
+            lines.append(
+                f"| {env_id} | {obj} | {r['success']}/{r['episodes']} ({pct:.0f}%) | {r['length']:.0f} | "
+                f"{r['seconds']:.2f} | {r['replans']} |"
+            )
             print(lines[-1], flush=True)
     lines += ["", END]
     write(args.out, "\n".join(lines), BEGIN, END)

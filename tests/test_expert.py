@@ -5,22 +5,14 @@ import numpy as np
 import pytest
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.expert import FM2Expert
+from fm2gym.expert import FM2Expert, run_episode
 
 
 def _success_rate(env_id, obj, seeds):
     env = gym.make(env_id, object=obj)
     expert = FM2Expert(env)
-    wins = 0
     try:
-        for seed in seeds:
-            obs, info = env.reset(seed=seed)
-            done = False
-            while not done:
-                action, _ = expert.predict(obs, deterministic=True)
-                obs, _, terminated, truncated, info = env.step(action)
-                done = terminated or truncated
-            wins += info["is_success"]
+        wins = sum(run_episode(env, expert, seed)[0]["is_success"] for seed in seeds)
     finally:
         env.close()
     return wins / len(seeds)
