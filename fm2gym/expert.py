@@ -48,6 +48,10 @@ class _Track:
     offset: int  # plan step of the episode's first step (the grasp task starts at the grasp phase)
     palm_target: np.ndarray
     joint_targets: np.ndarray
+    task: str  # the environment's settings, read once per episode, not at every step
+    palm_speed: float
+    joint_step: float
+    dt: float
     squeeze: np.ndarray | None = None
 
 
@@ -95,15 +99,24 @@ class FM2Expert:
             task = self._attr("task", i)
             offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" else 0
             tr = _Track(
-                plan_id, plan, offset, self._attr("palm_target", i).copy(), self._attr("joint_targets", i).copy()
+                plan_id,
+                plan,
+                offset,
+                self._attr("palm_target", i).copy(),
+                self._attr("joint_targets", i).copy(),
+                task,
+                self._attr("palm_speed", i),
+                self._attr("joint_step", i),
+                self._attr("dt", i),
             )
             self._tracks[i] = tr
         return tr
 
     def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
         tr = self._track(i)
-        task = self._attr("task", i)
-        k = self._attr("step_count", i) + tr.offset
+        task = tr.task
+        step_count = self._attr("step_count", i)
+        k = step_count + tr.offset
         plan = tr.plan
         palm_now = obs[:3].astype(float)
         spec = plan.scene.hand
@@ -111,8 +124,8 @@ class FM2Expert:
         q_now = obs[7 : 7 + 3 * n].reshape(n, 3).astype(float)
         if task != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
             if np.linalg.norm(palm_now - plan.palm_positions[k]) > self.replan_distance:
-                tr = self._replan(i, tr, palm_now, q_now)
-                plan, k = tr.plan, self._attr("step_count", i) + tr.offset
+                tr = self._replan(tr, palm_now, q_now, step_count)
+                plan, k = tr.plan, step_count + tr.offset
         # The approach task ends at the pre-grasp pose: its plan stops where the grasp phase would start.
         end = int(np.nonzero(plan.phase != "grasp")[0][-1]) + 1 if task == "approach" else plan.n_steps
         if k + 1 < end:
@@ -128,8 +141,7 @@ class FM2Expert:
             hold = self.settle  # steps of squeezing before the lift
             if task == "approach_grasp" and after > hold:
                 palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * self.lift_step)
-        speed, joint_step = self._attr("palm_speed", i), self._attr("joint_step", i)
-        dt = self._attr("dt", i)
+        speed, joint_step, dt = tr.palm_speed, tr.joint_step, tr.dt
         palm_a = np.clip((palm_goal - tr.palm_target) / (speed * dt), -1, 1)
         joint_a = np.clip((q_goal - tr.joint_targets) / joint_step, -1, 1)
         tr.palm_target = tr.palm_target + palm_a * speed * dt
@@ -149,7 +161,7 @@ class FM2Expert:
             ]
         )
 
-    def _replan(self, i: int, tr: _Track, palm_now, q_now) -> _Track:
+    def _replan(self, tr: _Track, palm_now, q_now, step_count: int) -> _Track:
         spec = tr.plan.scene.hand
         q = np.clip(q_now, spec.lower(), spec.upper())
         scene = dataclasses.replace(tr.plan.scene, palm_start=tuple(palm_now), start_angles=tuple(map(tuple, q)))
@@ -159,5 +171,5 @@ class FM2Expert:
             return tr  # keep following the old plan
         self.replans += 1
         # The new plan's step 0 is now: shift it so the env's step counter indexes it.
-        tr.plan, tr.offset = plan, -self._attr("step_count", i)
+        tr.plan, tr.offset = plan, -step_count
         return tr

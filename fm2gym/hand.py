@@ -492,10 +492,8 @@ class Workspace:
     def contains(self, points_palm) -> np.ndarray:
         """Whether palm-frame points fall in voxels of the mask (False outside the grid)."""
         pts = np.atleast_2d(np.asarray(points_palm, dtype=float))
-        inside = np.all(
-            (self.grid.world_to_index(pts) > -0.5) & (self.grid.world_to_index(pts) < np.array(self.grid.shape) - 0.5),
-            axis=1,
-        )
+        idx = self.grid.world_to_index(pts)
+        inside = np.all((idx > -0.5) & (idx < np.array(self.grid.shape) - 0.5), axis=1)
         out = np.zeros(len(pts), dtype=bool)
         out[inside] = self.mask[tuple(self.grid.nearest_index(pts[inside]).T)]
         return out

@@ -158,17 +158,6 @@ def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotat
     return points, np.concatenate([radii, np.zeros(len(faces))]), np.concatenate([is_tip, np.zeros(len(faces), bool)])
 
 
-def _resample(points: np.ndarray, step: float) -> np.ndarray:
-    """A polyline resampled at equal arc length ``step`` (m), ends kept."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] == 0:
-        return points[:1].copy()
-    n = max(2, int(np.ceil(s[-1] / step)) + 1)
-    t = np.linspace(0.0, s[-1], n)
-    return np.stack([np.interp(t, s, points[:, k]) for k in range(points.shape[1])], axis=1)
-
-
 def _final_clearance(spec, scene, palm, rot, angles, targets_world) -> float:
     """Smallest surface clearance (m) of the hand closed on its contacts: to the object, leaving out the
     fingertips (they touch it), and to the table and the obstacles, fingertips included."""
