@@ -1,0 +1,1 @@
+"""Baselines for fm2gym: SB3 training and evaluation, behaviour cloning."""
