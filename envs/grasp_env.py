@@ -70,7 +70,9 @@ class FM2GraspEnv(gym.Env):
           reachable by its finger (inverse kinematics), no hand contact with anything.
         - grasp: every fingertip touches the object and no other link does, each fingertip's contact lies
           within ``contact_tolerance`` of its target, and the measured contacts are in force closure
-          (Ferrari-Canny epsilon > 0 from the measured normals).
+          (Ferrari-Canny epsilon > 0 from the measured normals). ``info`` also carries ``contact_error``
+          (m, the largest fingertip-contact distance from its target) and ``epsilon`` (inf and 0 until
+          every fingertip touches the object).
         - approach_grasp: the grasp, then the object held by all three fingertips at least 5 cm above its
           start for one second (50 steps; once the precision grasp is made, a phalanx may touch the object
           while it is lifted); dropping it (below 1 cm above its start after it rose) terminates the
@@ -324,8 +326,9 @@ class FM2GraspEnv(gym.Env):
             )
             success = np.linalg.norm(palm - self.plan.pregrasp) <= self.palm_tolerance and reach and not contacts
         else:
-            grasped = self._precision_grasp(on_object, tip_names)
+            grasped, error, epsilon = self._precision_grasp(on_object, tip_names)
             info["grasped"] = grasped
+            info["contact_error"], info["epsilon"] = error, epsilon
             success = grasped
             if self.task == "approach_grasp":
                 self.grasped_once = self.grasped_once or grasped
@@ -339,22 +342,23 @@ class FM2GraspEnv(gym.Env):
         info["is_success"] = bool(success)
         return info
 
-    def _precision_grasp(self, on_object, tip_names) -> bool:
-        if any(c.link not in tip_names for c in on_object):
-            return False
+    def _precision_grasp(self, on_object, tip_names) -> tuple[bool, float, float]:
+        """Whether the fingertips hold a precision grasp; with the largest contact error (m) and the
+        Ferrari-Canny epsilon of the measured contacts (inf and 0 until every fingertip touches the object)."""
         points, normals = [], []
         for f, name in enumerate(tip_names):
             mine = [c for c in on_object if c.link == name]
             if not mine:
-                return False
+                return False, float("inf"), 0.0
             c = max(mine, key=lambda c: c.force)
-            contact_target = self.plan.contacts[f] + (self.world.object_pose()[0] - self.object_start)
-            if np.linalg.norm(c.position - contact_target) > self.contact_tolerance:
-                return False
             points.append(c.position)
             normals.append(-c.normal)  # into the object
+        shift = self.world.object_pose()[0] - self.object_start  # the contact targets move with the object
+        error = float(np.linalg.norm(np.array(points) - (self.plan.contacts + shift), axis=1).max())
         centre = self.world.object_pose()[0]
-        return grasp_quality(np.array(points), np.array(normals), centre, self.plan.scene.object.friction) > 1e-6
+        epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.plan.scene.object.friction))
+        only_tips = not any(c.link not in tip_names for c in on_object)
+        return bool(only_tips and error <= self.contact_tolerance and epsilon > 1e-6), error, epsilon
 
     def compute_reward(self, achieved_goal, desired_goal, info):
         """Rewards for a batch (or one) of achieved and desired goals; ``info`` a dict or a sequence of them."""
