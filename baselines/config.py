@@ -1,0 +1,124 @@
+"""Hyperparameter files in rl-baselines3-zoo's format, read and checked before any training starts.
+
+A file ``baselines/hyperparams/<algo>.yml`` maps an env id to its settings, exactly as rl-baselines3-zoo
+reads them (so ``rl_zoo3 train --algo tqc --env fm2gym/Grasp-v0 --gym-packages fm2gym --conf-file
+baselines/hyperparams/tqc.yml`` uses the same file). Two kinds of key:
+
+- the zoo's own: ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs``, ``monitor_kwargs``,
+  ``env_wrapper``, ``vec_env_wrapper``, ``callback``, ``frame_stack``, ``noise_type``, ``noise_std``;
+- the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ``replay_buffer_class``, ...).
+
+``policy_kwargs``, ``replay_buffer_class``, ``replay_buffer_kwargs`` and ``monitor_kwargs`` may be Python
+expressions in strings (``"dict(net_arch=[256, 256])"``), and ``learning_rate`` may be ``"lin_<value>"``,
+a linear schedule, as in the zoo. Any other key is a misspelling and stops with its name.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+from pathlib import Path
+
+import yaml
+
+HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
+
+# The zoo's keys that are not constructor arguments. Of these, fm2gym's train.py uses n_timesteps, n_envs,
+# policy, normalize, env_kwargs and monitor_kwargs; it refuses the rest (wrappers, callbacks, frame stacks,
+# action noise) with a message rather than silently ignoring them.
+ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "monitor_kwargs"}
+ZOO_KEYS_UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "noise_type", "noise_std"}
+
+
+def algorithms() -> dict[str, type]:
+    """The algorithms train.py offers, by the names the zoo uses."""
+    from sb3_contrib import TQC
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC, "tqc": TQC}
+
+
+def algorithm(name: str) -> type:
+    """The SB3 class of ``name``; a ValueError naming it and the choices otherwise."""
+    algos = algorithms()
+    if name not in algos:
+        raise ValueError(f"unknown algorithm {name!r}; expected one of {sorted(algos)}")
+    return algos[name]
+
+
+def check_env_id(env_id: str) -> None:
+    """A ValueError naming ``env_id`` unless it is a registered Gymnasium id (fm2gym's are, once imported)."""
+    import gymnasium as gym
+
+    import fm2gym  # noqa: F401 - registers the ids
+
+    if env_id not in gym.registry:
+        close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
+        hint = f"; did you mean {' or '.join(close)}?" if close else ""
+        raise ValueError(f"unknown env id {env_id!r}{hint}")
+
+
+def _eval_expression(text: str):
+    """The zoo's string-valued settings are Python expressions over a few names; evaluate them so."""
+    import torch
+    from stable_baselines3 import HerReplayBuffer
+
+    names = {"dict": dict, "HerReplayBuffer": HerReplayBuffer, "nn": torch.nn, "th": torch, "torch": torch}
+    return eval(text, {"__builtins__": {}}, names)  # noqa: S307 - the zoo's format; files are the user's own
+
+
+def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
+    """The raw settings of ``env_id`` in ``path`` (``hyperparams/<algo>.yml`` by default), every key checked.
+
+    Raises ValueError naming an unknown algorithm, a missing file or env entry, or a misspelled key (with
+    the closest valid one).
+    """
+    cls = algorithm(algo)
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    if not path.is_file():
+        raise ValueError(f"hyperparameter file {str(path)!r} does not exist")
+    table = yaml.safe_load(path.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"{str(path)!r} has no entry for {env_id!r}; it has {sorted(table)}")
+    params = dict(table[env_id])
+    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"})
+    for key in params:
+        if key in ZOO_KEYS_UNSUPPORTED:
+            raise ValueError(f"{str(path)!r} [{env_id}]: the zoo key {key!r} is not supported by fm2gym's train.py")
+        if key not in allowed:
+            close = difflib.get_close_matches(key, sorted(allowed), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(f"{str(path)!r} [{env_id}]: unknown hyperparameter {key!r} for {algo}{hint}")
+    if "n_timesteps" not in params:
+        raise ValueError(f"{str(path)!r} [{env_id}]: n_timesteps is required")
+    return params
+
+
+def model_kwargs(params: dict) -> dict:
+    """The constructor arguments of a checked settings dict, with the zoo's strings turned into objects."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    out = {k: v for k, v in params.items() if k not in ZOO_KEYS}
+    out["policy"] = params.get("policy", "MultiInputPolicy")
+    for key in ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs"):
+        if isinstance(out.get(key), str):
+            out[key] = _eval_expression(out[key])
+    for key in ("learning_rate", "clip_range"):
+        value = out.get(key)
+        if isinstance(value, str):
+            kind, _, initial = value.partition("_")
+            if kind != "lin":
+                raise ValueError(f"{key} {value!r}: expected a number or 'lin_<initial value>'")
+            out[key] = LinearSchedule(float(initial), 0.0, 1.0)
+    if isinstance(out.get("train_freq"), list):
+        out["train_freq"] = tuple(out["train_freq"])
+    return out
+
+
+def monitor_kwargs(params: dict) -> dict:
+    """Monitor's keyword arguments: the file's, and always ``info_keywords=("is_success",)``."""
+    value = params.get("monitor_kwargs") or {}
+    value = _eval_expression(value) if isinstance(value, str) else dict(value)
+    keywords = tuple(value.get("info_keywords", ()))
+    value["info_keywords"] = keywords + (("is_success",) if "is_success" not in keywords else ())
+    return value

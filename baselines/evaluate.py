@@ -1,0 +1,299 @@
+"""Evaluate saved agents and the FM2 expert side by side on the same seeded episodes of one fm2gym id.
+
+    python -m fm2gym.baselines.evaluate --env fm2gym/Grasp-v0 --episodes 50 \\
+        --agent expert --agent random --agent runs/train/tqc_Grasp-v0_fm2_s0/model.zip \\
+        --curves runs/train/tqc_Grasp-v0_fm2_s0 runs/train/tqc_Grasp-v0_none_s0 --out runs/eval/grasp
+
+An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform actions, seeded), an SB3
+``model.zip`` written by ``train.py`` (its ``run.json`` beside it names the algorithm and the env options;
+``vecnormalize.pkl`` beside it is applied), or a behaviour-cloning ``.pt`` from ``bc.py``; ``LABEL=PATH``
+names it. Episode ``i`` of every agent starts from seed ``--seed + i``: the scene depends on the seed
+only, so agents that differ in their observations (``features``) still face the same episodes.
+
+Per agent: success rate with its 95% Wilson interval, episode length (steps), palm path length (m) and
+turning per metre (rad/m), the fingertips' mean path length (m), the palm's minimum clearance (m, its
+centre to the nearest solid), the final contact error (m) and grasp epsilon (over the episodes that end
+with all three fingertips on the object), and wall time per episode (s, reset and planning included).
+Writes ``results.json`` and ``results.md`` into ``--out`` and, with ``--curves``, ``curves.png``: success
+against timesteps from the training runs' evaluations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from fm2gym.baselines import config
+
+from fm2gym.metrics import path_metrics
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", required=True, help="the fm2gym id to evaluate on")
+    p.add_argument("--agent", action="append", default=[], help="expert, random, model.zip or .pt; LABEL=PATH")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=1000, help="episode i starts from seed + i")
+    p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
+    p.add_argument("--curves", nargs="*", type=Path, default=[], help="training run directories to plot")
+    p.add_argument("--out", type=Path, default=Path("runs/eval"))
+    return p.parse_args(argv)
+
+
+# --- agents ---------------------------------------------------------------------------------------------------
+class RandomAgent:
+    """Uniform random actions from a seeded generator: the floor every agent should beat."""
+
+    def __init__(self, action_space, seed: int):
+        self.space, self.rng = action_space, np.random.default_rng(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        low, high = self.space.low, self.space.high
+        return self.rng.uniform(low, high).astype(np.float32), state
+
+
+class NormalizedAgent:
+    """An SB3 model trained under VecNormalize: its observations normalised by the saved statistics."""
+
+    def __init__(self, model, vecnormalize):
+        self.model, self.norm = model, vecnormalize
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.model.predict(self.norm.normalize_obs(observation), state, episode_start, deterministic)
+
+
+def agent_spec(text: str) -> tuple[str, str]:
+    """``LABEL=PATH`` or ``PATH`` (labelled by its run directory) into (label, path)."""
+    label, sep, path = text.partition("=")
+    if not sep:
+        path = label
+        p = Path(path)
+        label = p.parent.name if p.name == "model.zip" else p.stem
+    if path not in ("expert", "random") and not Path(path).is_file():
+        raise ValueError(f"agent {path!r}: expected 'expert', 'random' or an existing model .zip / .pt file")
+    return label, path
+
+
+def agent_env_kwargs(path: str) -> dict:
+    """The env options an agent was trained with (features), from its run.json or BC file; {} for the rest."""
+    if path in ("expert", "random"):
+        return {}
+    if path.endswith(".pt"):
+        from fm2gym.baselines.bc import BCPolicy
+
+        return {k: v for k, v in BCPolicy.load(path).env_kwargs.items() if k == "features"}
+    run = Path(path).parent / "run.json"
+    if not run.is_file():
+        raise ValueError(f"agent {path!r}: no run.json beside it to say its algorithm and env options")
+    return {k: v for k, v in json.loads(run.read_text())["env_kwargs"].items() if k == "features"}
+
+
+def load_agent(path: str, env: gym.Env, seed: int):
+    """The policy behind ``path`` (see the module docstring), ready for ``predict``."""
+    if path == "expert":
+        from fm2gym.expert import FM2Expert
+
+        return FM2Expert(env)
+    if path == "random":
+        return RandomAgent(env.action_space, seed)
+    if path.endswith(".pt"):
+        from fm2gym.baselines.bc import BCPolicy
+
+        return BCPolicy.load(path)
+    run = json.loads((Path(path).parent / "run.json").read_text())
+    model = config.algorithm(run["algo"]).load(path, env=None if run["algo"] == "ppo" else _vec(env))
+    norm = Path(path).parent / "vecnormalize.pkl"
+    if norm.is_file():
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        vec = VecNormalize.load(str(norm), _vec(env))
+        vec.training, vec.norm_reward = False, False
+        return NormalizedAgent(model, vec)
+    return model
+
+
+def _vec(env):
+    """A one-env VecEnv around ``env`` for SB3 loaders that want one (HER's buffer, VecNormalize)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    return DummyVecEnv([lambda: env])
+
+
+# --- episodes and metrics -------------------------------------------------------------------------------------
+def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict) -> list[dict]:
+    """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each."""
+    env = gym.make(env_id, **env_kwargs)
+    policy = load_agent(path, env, seed)
+    rows = []
+    try:
+        for i in range(episodes):
+            start = time.perf_counter()
+            obs, info = env.reset(seed=seed + i)
+            palm, tips = [obs["observation"][:3].copy()], [_tips(obs)]
+            done, steps = False, 0
+            while not done:
+                action, _ = policy.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                palm.append(obs["observation"][:3].copy())
+                tips.append(_tips(obs))
+                steps, done = steps + 1, terminated or truncated
+            row = _episode_metrics(env.unwrapped, np.array(palm), np.array(tips), info, steps, start)
+            rows.append({"seed": seed + i, **row})
+    finally:
+        env.close()
+    return rows
+
+
+def _tips(obs) -> np.ndarray:
+    """Fingertip positions (F, 3) from the observation vector (after palm 7, angles and velocities 3F each)."""
+    n = 3
+    return obs["observation"][7 + 6 * n : 7 + 9 * n].reshape(n, 3).astype(float)
+
+
+def _thinned(points: np.ndarray, spacing: float = 0.002) -> np.ndarray:
+    """The points at least ``spacing`` metres from the previous kept one: physics jitter is no turning."""
+    kept = [points[0]]
+    for p in points[1:]:
+        if np.linalg.norm(p - kept[-1]) >= spacing:
+            kept.append(p)
+    return np.array(kept)
+
+
+def _episode_metrics(env, palm, tips, info, steps, start) -> dict:
+    palm_m = path_metrics(palm, clearance=env.plan.scene.signed_distance(palm))
+    # Turning per metre of a palm that hardly moved (the grasp task holds it still) means nothing: NaN.
+    moved = palm_m["length"] >= 0.01
+    turning = path_metrics(_thinned(palm))["turning_per_metre"] if moved else float("nan")
+    tip_len = np.mean([path_metrics(tips[:, f])["length"] for f in range(tips.shape[1])])
+    return {
+        "object": env.plan.scene.object.kind,
+        "success": bool(info["is_success"]),
+        "length": int(steps),
+        "palm_length": palm_m["length"],
+        "palm_turning_per_metre": turning,
+        "tip_length": float(tip_len),
+        "palm_min_clearance": palm_m["min_clearance"],
+        "contact_error": float(info.get("contact_error", np.inf)),
+        "epsilon": float(info.get("epsilon", 0.0)),
+        "wall_time": time.perf_counter() - start,
+    }
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Aggregate one agent's episodes: success with a 95% Wilson interval, means of the metrics."""
+    from scipy.stats import binomtest
+
+    n, k = len(rows), sum(r["success"] for r in rows)
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    touching = [r for r in rows if np.isfinite(r["contact_error"])]
+    mean = lambda key, rs=rows: float(np.nanmean([r[key] for r in rs])) if rs else float("nan")  # noqa: E731
+    return {
+        "episodes": n,
+        "successes": k,
+        "success_rate": k / n,
+        "success_ci95": [float(ci.low), float(ci.high)],
+        "length": mean("length"),
+        "palm_length": mean("palm_length"),
+        "palm_turning_per_metre": mean("palm_turning_per_metre"),
+        "tip_length": mean("tip_length"),
+        "palm_min_clearance": float(np.min([r["palm_min_clearance"] for r in rows])),
+        "episodes_touching": len(touching),
+        "contact_error": mean("contact_error", touching),
+        "epsilon": mean("epsilon", touching),
+        "wall_time": mean("wall_time"),
+    }
+
+
+def markdown(env_id: str, results: dict, seed: int) -> str:
+    """The comparison as a Markdown table."""
+    lines = [
+        f"{env_id}, seeds {seed}..{seed + next(iter(results.values()))['summary']['episodes'] - 1}",
+        "",
+        "| agent | features | success (95% CI) | length | palm path (m) | turning (rad/m) | tip path (m) "
+        "| palm min clearance (mm) | contact error (mm) | epsilon | s/episode |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, r in results.items():
+        s = r["summary"]
+        lo, hi = s["success_ci95"]
+        err = f"{1000 * s['contact_error']:.1f} ({s['episodes_touching']})" if s["episodes_touching"] else "-"
+        eps = f"{s['epsilon']:.3f}" if s["episodes_touching"] else "-"
+        lines.append(
+            f"| {label} | {r['features']} | {100 * s['success_rate']:.0f}% ({100 * lo:.0f}-{100 * hi:.0f}) "
+            f"| {s['length']:.0f} | {s['palm_length']:.3f} | {_num(s['palm_turning_per_metre'], '.1f')} "
+            f"| {s['tip_length']:.3f} | {1000 * s['palm_min_clearance']:.1f} | {err} | {eps} | {s['wall_time']:.2f} |"
+        )
+    lines.append("")
+    lines.append(
+        "contact error and epsilon: means over the episodes (in brackets) that end with all fingertips on the object;"
+        " turning: '-' where the palm does not move"
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _num(value: float, fmt: str) -> str:
+    return "-" if not np.isfinite(value) else format(value, fmt)
+
+
+def plot_curves(run_dirs: list[Path], out: Path) -> Path:
+    """Success rate against timesteps from each run's evaluations.npz (SB3's EvalCallback), one line a run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for run in run_dirs:
+        data = np.load(run / "evaluations.npz")
+        if "successes" not in data:
+            raise ValueError(f"{run}: its evaluations recorded no successes")
+        ax.plot(data["timesteps"], data["successes"].mean(axis=1), marker="o", label=run.name)
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("success rate (evaluation episodes)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    config.check_env_id(args.env)
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    specs = [agent_spec(a) for a in args.agent or ["expert"]]
+    for run in args.curves:
+        if not (run / "evaluations.npz").is_file():
+            raise ValueError(f"--curves {str(run)!r}: no evaluations.npz in it")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = {}
+    for label, path in specs:
+        env_kwargs = {"object": args.object, **agent_env_kwargs(path)}
+        rows = run_agent(args.env, path, args.episodes, args.seed, env_kwargs)
+        results[label] = {"path": path, "features": env_kwargs.get("features", "fm2"), "summary": summarize(rows)}
+        results[label]["episodes"] = rows
+        s = results[label]["summary"]
+        print(f"{label}: {s['successes']}/{s['episodes']} successful", file=sys.stderr)
+    report = {"env_id": args.env, "object": args.object, "seed": args.seed, "agents": results}
+    (args.out / "results.json").write_text(json.dumps(report, indent=2))
+    table = markdown(args.env, results, args.seed)
+    (args.out / "results.md").write_text(table)
+    print(table)
+    if args.curves:
+        print(plot_curves(args.curves, args.out / "curves.png"))
+    return report
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except ValueError as err:
+        sys.exit(f"evaluate.py: {err}")

@@ -1,0 +1,32 @@
+# PPO for fm2gym, in rl-baselines3-zoo's format: 4 environments, observation and reward normalisation.
+fm2gym/Approach-v0: &ppo
+  n_timesteps: !!float 1e5
+  policy: 'MultiInputPolicy'
+  n_envs: 4
+  normalize: true
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=[256, 256])"
+
+fm2gym/ApproachDense-v0:
+  <<: *ppo
+
+fm2gym/Grasp-v0:
+  <<: *ppo
+
+fm2gym/GraspDense-v0:
+  <<: *ppo
+
+fm2gym/ApproachGrasp-v0:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/ApproachGraspDense-v0:
+  <<: *ppo
+  n_timesteps: !!float 3e5

@@ -1,0 +1,33 @@
+# SAC for fm2gym, in rl-baselines3-zoo's format. The goal-conditioned ids use HER with the
+# "future" strategy, as panda-gym's zoo entries do; the networks and batches are sized for a 2-core CPU.
+fm2gym/Grasp-v0: &her
+  n_timesteps: !!float 3e4
+  policy: 'MultiInputPolicy'
+  buffer_size: 300000
+  batch_size: 256
+  gamma: 0.95
+  learning_rate: !!float 1e-3
+  tau: 0.05
+  learning_starts: 1000
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4)"
+  policy_kwargs: "dict(net_arch=[256, 256], n_critics=2)"
+
+fm2gym/GraspDense-v0:
+  <<: *her
+
+fm2gym/Approach-v0:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/ApproachDense-v0:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/ApproachGrasp-v0:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/ApproachGraspDense-v0:
+  <<: *her
+  n_timesteps: !!float 1e5

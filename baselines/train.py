@@ -1,0 +1,230 @@
+"""Train an SB3 agent (PPO, SAC, TQC; HER for the goal-conditioned ids) on an fm2gym environment.
+
+    python -m fm2gym.baselines.train --algo tqc --env fm2gym/Grasp-v0 --features fm2 --seed 0
+
+Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-baselines3-zoo's format; see
+``baselines/config.py``), checked before anything is built. A run writes into ``--log-dir``/``<run name>``:
+
+- ``model.zip`` (and ``vecnormalize.pkl`` when the file asks for normalisation), the final agent;
+- ``checkpoints/`` every ``--checkpoint-freq`` steps, with the replay buffer, for ``--resume``;
+- ``evaluations.npz``, SB3's EvalCallback record (timesteps, returns, lengths, successes) for the
+  learning curves of ``evaluate.py``;
+- ``monitor/`` (Monitor files with ``is_success``), ``tb/`` (TensorBoard), ``run.json`` (the settings).
+
+``--demos DIR`` seeds an off-policy agent's replay buffer with a Minari dataset of expert episodes
+(``fm2gym collect``) before learning.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from fm2gym.baselines import config
+from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize, sync_envs_normalization
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--algo", required=True, help="ppo, sac or tqc")
+    p.add_argument("--env", required=True, help="an fm2gym id, e.g. fm2gym/Grasp-v0")
+    p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
+    p.add_argument("--features", choices=["fm2", "none"], default="fm2", help="the FM2 observation features")
+    p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
+    p.add_argument("--n-timesteps", type=int, default=None, help="override the file's n_timesteps")
+    p.add_argument("--n-envs", type=int, default=None, help="override the file's n_envs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--log-dir", type=Path, default=Path("runs/train"))
+    p.add_argument("--name", default=None, help="run name (default: <algo>_<env>_<features>_s<seed>)")
+    p.add_argument("--eval-freq", type=int, default=5000, help="evaluate every this many steps (0: never)")
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--checkpoint-freq", type=int, default=10000, help="0: no checkpoints")
+    p.add_argument("--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from")
+    p.add_argument("--demos", type=Path, default=None, help="a Minari dataset directory (fm2gym collect --out)")
+    p.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
+    p.add_argument("--no-progress-bar", action="store_true")
+    p.add_argument("--torch-threads", type=int, default=1, help="PyTorch threads (1: runs side by side scale)")
+    p.add_argument("--verbose", type=int, default=0)
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> Path:
+    args = parse_args(argv)
+
+    # 1. Everything the run needs is checked first: a typo stops it before an environment is built.
+    cls = config.algorithm(args.algo)
+    config.check_env_id(args.env)
+    params = config.read_hyperparams(args.algo, args.env, args.conf_file)
+    kwargs = config.model_kwargs(params)
+    n_timesteps = int(args.n_timesteps or params["n_timesteps"])
+    n_envs = int(args.n_envs or params.get("n_envs", 1))
+    env_kwargs = {**params.get("env_kwargs", {}), "features": args.features, "object": args.object}
+    if args.demos is not None and args.algo == "ppo":
+        raise ValueError("--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc)")
+    if args.resume is not None and not args.resume.is_file():
+        raise ValueError(f"--resume {str(args.resume)!r} does not exist")
+    name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{args.features}_s{args.seed}"
+    run_dir = args.log_dir / name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(args.torch_threads)
+
+    # 2. Vectorised training environments with Monitor (success logged), and one evaluation environment.
+    # SubprocVecEnv workers import the id's package from its prefix: "fm2gym:fm2gym/Grasp-v0".
+    env_id = f"fm2gym:{args.env}" if args.vec_env == "subproc" else args.env
+    vec_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
+    monitor = config.monitor_kwargs(params)
+    env = make_vec_env(
+        env_id,
+        n_envs=n_envs,
+        seed=args.seed,
+        env_kwargs=env_kwargs,
+        monitor_dir=str(run_dir / "monitor"),
+        monitor_kwargs=monitor,
+        vec_env_cls=vec_cls,
+    )
+    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=env_kwargs)
+    if params.get("normalize"):
+        env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=kwargs.get("gamma", 0.99))
+
+    # 3. The agent: new, or resumed from a checkpoint (with its replay buffer and normaliser if saved).
+    if args.resume is not None:
+        model = cls.load(args.resume, env=env, tensorboard_log=str(run_dir / "tb"))
+        buffer = args.resume.with_name(args.resume.stem.replace("model", "model_replay_buffer") + ".pkl")
+        if hasattr(model, "load_replay_buffer") and buffer.is_file():
+            model.load_replay_buffer(buffer)
+    else:
+        model = cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=str(run_dir / "tb"), **kwargs)
+    if args.demos is not None:
+        added = seed_replay_buffer(model, args.demos)
+        print(f"seeded the replay buffer with {added} expert transitions from {args.demos}", file=sys.stderr)
+
+    # 4. Callbacks: periodic evaluation (the learning curve) and checkpoints (for --resume).
+    callbacks = []
+    if args.eval_freq > 0:
+        callbacks.append(
+            SyncedEvalCallback(
+                eval_env,
+                n_eval_episodes=args.eval_episodes,
+                eval_freq=max(1, args.eval_freq // n_envs),
+                log_path=str(run_dir),
+                best_model_save_path=None,
+                deterministic=True,
+                verbose=args.verbose,
+            )
+        )
+    if args.checkpoint_freq > 0:
+        callbacks.append(
+            CheckpointCallback(
+                save_freq=max(1, args.checkpoint_freq // n_envs),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix="model",
+                save_replay_buffer=hasattr(model, "replay_buffer"),
+                save_vecnormalize=bool(params.get("normalize")),
+            )
+        )
+
+    # 5. Learn, then save the agent and what produced it.
+    start = time.perf_counter()
+    model.learn(
+        total_timesteps=n_timesteps,
+        callback=callbacks,
+        progress_bar=not args.no_progress_bar,
+        reset_num_timesteps=args.resume is None,
+        tb_log_name=name,
+    )
+    wall = time.perf_counter() - start
+    model.save(run_dir / "model.zip")
+    if params.get("normalize"):
+        env.save(str(run_dir / "vecnormalize.pkl"))
+    run = {
+        "algo": args.algo,
+        "env_id": args.env,
+        "env_kwargs": env_kwargs,
+        "seed": args.seed,
+        "n_envs": n_envs,
+        "n_timesteps": n_timesteps,
+        "num_timesteps": int(model.num_timesteps),
+        "hyperparams": params,
+        "conf_file": str(args.conf_file or config.HYPERPARAMS_DIR / f"{args.algo}.yml"),
+        "demos": str(args.demos) if args.demos else None,
+        "resumed_from": str(args.resume) if args.resume else None,
+        "wall_time_s": wall,
+        "steps_per_s": n_timesteps / wall,
+    }
+    (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))
+    env.close()
+    eval_env.close()
+    print(f"saved {run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
+    return run_dir
+
+
+class SyncedEvalCallback(EvalCallback):
+    """SB3's EvalCallback; with VecNormalize, the evaluation uses the training statistics of the moment."""
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0 and isinstance(self.eval_env, VecNormalize):
+            sync_envs_normalization(self.training_env, self.eval_env)
+        return super()._on_step()
+
+
+def seed_replay_buffer(model, dataset_dir: Path) -> int:
+    """Add every transition of the Minari datasets in ``dataset_dir`` to ``model``'s replay buffer.
+
+    The agent must step one environment (``n_envs: 1``); HER's buffer receives whole episodes, so its
+    relabelling works on the demonstrations too. Returns the number of transitions added.
+    """
+    if model.n_envs != 1:
+        raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
+    added = 0
+    for dataset in load_datasets(dataset_dir):
+        for episode in dataset.iterate_episodes():
+            obs = episode.observations
+            for t in range(len(episode.actions)):
+                terminated, truncated = bool(episode.terminations[t]), bool(episode.truncations[t])
+                model.replay_buffer.add(
+                    {k: v[t][None] for k, v in obs.items()},
+                    {k: v[t + 1][None] for k, v in obs.items()},
+                    np.asarray(episode.actions[t])[None],
+                    np.array([episode.rewards[t]]),
+                    np.array([terminated or truncated]),
+                    [{"TimeLimit.truncated": truncated and not terminated}],
+                )
+                added += 1
+    return added
+
+
+def load_datasets(dataset_dir: Path) -> list:
+    """Every Minari dataset stored under ``dataset_dir`` (minari's local storage root)."""
+    import os
+
+    import minari
+
+    if not Path(dataset_dir).is_dir():
+        raise ValueError(f"--demos {str(dataset_dir)!r} is not a directory")
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(Path(dataset_dir).resolve())
+    try:
+        ids = sorted(minari.list_local_datasets())
+        if not ids:
+            raise ValueError(f"--demos {str(dataset_dir)!r} holds no Minari dataset")
+        return [minari.load_dataset(i) for i in ids]
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH")
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except ValueError as err:
+        sys.exit(f"train.py: {err}")

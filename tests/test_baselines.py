@@ -1,0 +1,128 @@
+"""The SB3 baselines: each algorithm trains, saves, resumes, loads and is evaluated; bad input stops early."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from fm2gym.baselines import config, evaluate, train
+
+# Small networks and batches: the point is the pipeline end to end, not learning.
+SMALL = {
+    "ppo": {"n_envs": 2, "normalize": True, "n_steps": 250, "batch_size": 100, "n_epochs": 2},
+    "sac": {"learning_starts": 200, "batch_size": 64, "buffer_size": 5000},
+    "tqc": {
+        "learning_starts": 200,
+        "batch_size": 64,
+        "buffer_size": 5000,
+        "replay_buffer_class": "HerReplayBuffer",
+        "replay_buffer_kwargs": "dict(goal_selection_strategy='future', n_sampled_goal=2)",
+        "policy_kwargs": "dict(net_arch=[32, 32], n_critics=2)",
+    },
+}
+
+
+def _conf(tmp_path, algo, env_id, **extra):
+    params = {"n_timesteps": 1000, "policy": "MultiInputPolicy", **SMALL[algo], **extra}
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump({env_id: params}))
+    return path
+
+
+def _train(tmp_path, algo, env_id, *more):
+    args = ["--algo", algo, "--env", env_id, "--conf-file", str(_conf(tmp_path, algo, env_id)), "--object", "box"]
+    args += ["--log-dir", str(tmp_path / "runs"), "--eval-freq", "500", "--eval-episodes", "1"]
+    return train.main(args + ["--checkpoint-freq", "500", "--no-progress-bar", *more])
+
+
+@pytest.mark.parametrize(
+    "algo, env_id", [("ppo", "fm2gym/ApproachDense-v0"), ("sac", "fm2gym/GraspDense-v0"), ("tqc", "fm2gym/Grasp-v0")]
+)
+def test_each_algorithm_trains_saves_loads_and_is_evaluated(tmp_path, algo, env_id):
+    run = _train(tmp_path, algo, env_id)
+    info = json.loads((run / "run.json").read_text())
+    assert info["algo"] == algo and info["num_timesteps"] >= 1000
+    assert (run / "model.zip").is_file() and (run / "evaluations.npz").is_file()
+    assert sorted(p.name for p in (run / "checkpoints").glob("model_*_steps.zip"))  # checkpoints to resume from
+    evals = np.load(run / "evaluations.npz")
+    assert "successes" in evals and len(evals["timesteps"]) >= 1
+    assert "is_success" in (run / "monitor" / "0.monitor.csv").read_text().splitlines()[1]
+    out = tmp_path / "eval"
+    report = evaluate.main(
+        ["--env", env_id, "--object", "box", "--episodes", "2", "--agent", "random", "--agent", str(run / "model.zip")]
+        + ["--curves", str(run), "--out", str(out)]
+    )
+    summary = report["agents"][run.name]["summary"]
+    assert summary["episodes"] == 2 and 0 <= summary["success_rate"] <= 1
+    assert (out / "results.md").read_text().count("|") > 20 and (out / "curves.png").stat().st_size > 0
+
+
+def test_training_resumes_from_a_checkpoint_with_its_replay_buffer(tmp_path):
+    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--eval-freq", "0")
+    checkpoint = run / "checkpoints" / "model_500_steps.zip"
+    assert (run / "checkpoints" / "model_replay_buffer_500_steps.pkl").is_file()
+    resumed = _train(
+        tmp_path, "tqc", "fm2gym/Grasp-v0", "--eval-freq", "0", "--resume", str(checkpoint), "--name", "resumed"
+    )
+    info = json.loads((resumed / "run.json").read_text())
+    assert info["num_timesteps"] >= 1500  # 500 from the checkpoint, then 1000 more
+    assert info["resumed_from"] == str(checkpoint)
+
+
+def test_the_expert_on_the_same_seeds_as_the_agents(tmp_path):
+    report = evaluate.main(
+        ["--env", "fm2gym/Grasp-v0", "--object", "box", "--episodes", "2", "--agent", "expert", "--agent", "random"]
+        + ["--out", str(tmp_path)]
+    )
+    expert, rand = report["agents"]["expert"], report["agents"]["random"]
+    assert [r["seed"] for r in expert["episodes"]] == [r["seed"] for r in rand["episodes"]] == [1000, 1001]
+    assert expert["summary"]["success_rate"] == 1.0 and rand["summary"]["success_rate"] == 0.0
+    assert expert["summary"]["contact_error"] < 0.01 and expert["summary"]["epsilon"] > 0
+    lo, hi = expert["summary"]["success_ci95"]
+    assert 0 < lo < 1 and hi == pytest.approx(1.0)
+
+
+def test_the_shipped_hyperparameter_files_are_valid():
+    for algo in ("ppo", "sac", "tqc"):
+        table = yaml.safe_load((config.HYPERPARAMS_DIR / f"{algo}.yml").read_text())
+        for env_id in table:
+            config.check_env_id(env_id)
+            config.model_kwargs(config.read_hyperparams(algo, env_id))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--algo", "dqn", "--env", "fm2gym/Grasp-v0"], "unknown algorithm 'dqn'"),
+        (["--algo", "tqc", "--env", "fm2gym/Grsp-v0"], "unknown env id 'fm2gym/Grsp-v0'; did you mean fm2gym/Grasp-v0"),
+    ],
+)
+def test_bad_algorithm_or_env_stops_before_training(tmp_path, args, message):
+    with pytest.raises(ValueError, match=message):
+        train.main(args + ["--log-dir", str(tmp_path)])
+    assert not any(tmp_path.iterdir())  # nothing was built
+
+
+def test_a_misspelled_hyperparameter_is_named(tmp_path):
+    conf = _conf(tmp_path, "tqc", "fm2gym/Grasp-v0", learning_rat=0.001)
+    with pytest.raises(ValueError, match="unknown hyperparameter 'learning_rat' for tqc; did you mean 'learning_rate'"):
+        train.main(["--algo", "tqc", "--env", "fm2gym/Grasp-v0", "--conf-file", str(conf), "--log-dir", str(tmp_path)])
+    assert not (tmp_path / "tqc_Grasp-v0_fm2_s0").exists()
+
+
+def test_the_command_line_reports_bad_input_in_one_line():
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "fm2gym.baselines.train", "--algo", "a2c", "--env", "fm2gym/Grasp-v0"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode != 0 and "train.py: unknown algorithm 'a2c'" in out.stderr
+
+
+def test_evaluate_rejects_a_missing_agent(tmp_path):
+    with pytest.raises(ValueError, match="agent 'nope.zip'"):
+        evaluate.main(["--env", "fm2gym/Grasp-v0", "--agent", "nope.zip", "--out", str(tmp_path)])
