@@ -9,7 +9,9 @@ Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-baselines3-zo
 - ``checkpoints/`` every ``--checkpoint-freq`` steps, with the replay buffer, for ``--resume``;
 - ``evaluations.npz``, SB3's EvalCallback record (timesteps, returns, lengths, successes) for the
   learning curves of ``evaluate.py``;
-- ``monitor/`` (Monitor files with ``is_success``), ``tb/`` (TensorBoard), ``run.json`` (the settings).
+- ``monitor/`` (Monitor files with ``is_success``), ``tb/`` (TensorBoard), ``run.json`` (the settings,
+  written at the start; its ``status`` becomes ``done``, or ``interrupted`` when Ctrl-C stopped the run,
+  which still saves the agent).
 
 ``--demos DIR`` seeds an off-policy agent's replay buffer with a Minari dataset of expert episodes
 (``fm2gym collect``) before learning.
@@ -132,18 +134,6 @@ def main(argv=None) -> Path:
         )
 
     # 5. Learn, then save the agent and what produced it.
-    start = time.perf_counter()
-    model.learn(
-        total_timesteps=n_timesteps,
-        callback=callbacks,
-        progress_bar=not args.no_progress_bar,
-        reset_num_timesteps=args.resume is None,
-        tb_log_name=name,
-    )
-    wall = time.perf_counter() - start
-    model.save(run_dir / "model.zip")
-    if params.get("normalize"):
-        env.save(str(run_dir / "vecnormalize.pkl"))
     run = {
         "algo": args.algo,
         "env_id": args.env,
@@ -151,14 +141,30 @@ def main(argv=None) -> Path:
         "seed": args.seed,
         "n_envs": n_envs,
         "n_timesteps": n_timesteps,
-        "num_timesteps": int(model.num_timesteps),
         "hyperparams": params,
         "conf_file": str(args.conf_file or config.HYPERPARAMS_DIR / f"{args.algo}.yml"),
         "demos": str(args.demos) if args.demos else None,
         "resumed_from": str(args.resume) if args.resume else None,
-        "wall_time_s": wall,
-        "steps_per_s": n_timesteps / wall,
+        "status": "running",
     }
+    (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))
+    start = time.perf_counter()
+    try:
+        model.learn(
+            total_timesteps=n_timesteps,
+            callback=callbacks,
+            progress_bar=not args.no_progress_bar,
+            reset_num_timesteps=args.resume is None,
+            tb_log_name=name,
+        )
+        run["status"] = "done"
+    except KeyboardInterrupt:  # as in the zoo: Ctrl-C stops training and keeps what was learnt
+        run["status"] = "interrupted"
+    wall = time.perf_counter() - start
+    model.save(run_dir / "model.zip")
+    if params.get("normalize"):
+        env.save(str(run_dir / "vecnormalize.pkl"))
+    run.update(num_timesteps=int(model.num_timesteps), wall_time_s=wall)
     (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))
     env.close()
     eval_env.close()

@@ -7,6 +7,9 @@
 - ``fm2gym expert [--env fm2gym/ApproachGrasp-v0] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
+- ``fm2gym collect [--env fm2gym/ApproachGrasp-v0] [--episodes 100] [--out DIR] [--object random] [--seed 0]
+  [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local Minari dataset (needs the
+  ``demos`` extra), print its folder and the expert's success rate.
 """
 
 from __future__ import annotations
@@ -81,6 +84,41 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     return [video]
 
 
+def _collect(args, parser) -> list[Path]:
+    import gymnasium as gym
+
+    import fm2gym
+    from fm2gym import demos
+
+    if args.episodes < 1:
+        parser.error(f"--episodes must be at least 1, got {args.episodes}")
+    if args.env not in gym.registry:
+        parser.error(f"--env must be a registered environment id, one of {', '.join(fm2gym.ENV_IDS)}; got {args.env!r}")
+    dataset_id = args.dataset_id or demos.default_dataset_id(args.env)
+    try:
+        path = demos.dataset_path(dataset_id, args.out)
+    except ValueError as err:
+        parser.error(f"--dataset-id: {err}")
+    if path.exists():
+        parser.error(f"a dataset already exists at {path}; pass another --dataset-id or --out")
+    path = demos.collect(
+        args.env,
+        args.episodes,
+        args.out,
+        dataset_id=dataset_id,
+        seed=args.seed,
+        successful_only=args.successful_only,
+        env_kwargs={"object": args.object},
+    )
+    info = demos.collection_info(demos.load(dataset_id, args.out))
+    print(
+        f"FM2 expert on {args.env} ({args.object}): {info['successes']}/{info['attempts']} successful "
+        f"({100 * info['success_rate']:.0f}%), {info['episodes']} episodes in dataset {dataset_id}",
+        file=sys.stderr,
+    )
+    return [path]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="fm2gym", description="FM2 precision-grasp benchmark tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -99,9 +137,21 @@ def main(argv=None) -> int:
     exp.add_argument("--object", choices=OBJECTS, default="random")
     exp.add_argument("--episodes", type=int, default=20)
     exp.add_argument("--out", type=Path, default=Path("runs/expert"))
+    col = sub.add_parser("collect", help="record FM2-expert episodes as a local Minari dataset")
+    col.add_argument("--env", default="fm2gym/ApproachGrasp-v0")
+    col.add_argument("--episodes", type=int, default=100)
+    col.add_argument("--out", type=Path, default=Path("runs/datasets"), help="Minari storage root to write into")
+    col.add_argument("--object", choices=OBJECTS, default="random")
+    col.add_argument("--seed", type=int, default=0, help="episode i is reset with seed + i")
+    col.add_argument("--successful-only", action="store_true", help="keep only the successful episodes")
+    col.add_argument(
+        "--dataset-id", default=None, help="namespace/name-vN (default from --env, e.g. fm2gym/grasp/expert-v0)"
+    )
     args = parser.parse_args(argv)
 
-    if args.command == "expert":
+    if args.command == "collect":
+        paths = _collect(args, parser)
+    elif args.command == "expert":
         if args.episodes < 1:
             parser.error(f"--episodes must be at least 1, got {args.episodes}")
         paths = _expert(args.env, args.object, args.episodes, args.out)
