@@ -1,0 +1,244 @@
+"""Behaviour cloning of the FM2 expert from a Minari dataset, in plain PyTorch, top to bottom.
+
+    fm2gym collect --env fm2gym/Grasp-v0 --object box --episodes 50 --out runs/datasets
+    python -m fm2gym.baselines.bc --dataset-dir runs/datasets --dataset-id fm2gym/grasp/expert-v0 \\
+        --epochs 50 --out runs/bc/model.pt
+
+The policy is an MLP (256-256, ReLU, tanh output) regressed on the expert's actions with a mean squared error.
+It sees the Dict observation flattened as ``observation`` then ``desired_goal`` (``OBS_KEYS``; ``achieved_goal``,
+the fingertip positions, is left out: the observation holds them already), normalised by the dataset's per-feature
+mean and standard deviation (see ``MIN_STD`` and ``CLIP``), which the module keeps in its buffers. It is an
+SB3-style policy (``predict``), so ``stable_baselines3.common.evaluation.evaluate_policy`` and
+:func:`fm2gym.expert.run_episode` run it; ``BCPolicy.load(path)`` gives back the weights, the normalisation and
+the environment id and keyword arguments it was trained on (``policy.make_env()`` rebuilds that environment).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+__all__ = ["OBS_KEYS", "BCPolicy", "dataset_arrays", "flatten_observation", "main", "train_bc"]
+
+OBS_KEYS = ("observation", "desired_goal")  # the order in which the Dict observation is concatenated
+_FORMAT = "fm2gym-bc-v1"  # written into every saved policy, checked on load
+# Input normalisation. Some features hardly vary in the expert's data (the object's orientation before it is
+# touched: std ~1e-5); scaled by their own spread, the small changes the policy itself causes would become huge
+# inputs and the policy would fly off. So the spread is taken as at least MIN_STD (a centimetre, a hundredth of a
+# radian) and normalised inputs are clipped to +-CLIP standard deviations (as SB3's VecNormalize does).
+MIN_STD = 1e-2
+CLIP = 10.0
+
+
+def flatten_observation(observation) -> np.ndarray:
+    """The policy's input: ``observation`` then ``desired_goal`` of a Dict observation, concatenated along the last
+    axis as float32 (one row for a single observation, one row per environment for a batched one)."""
+    try:
+        parts = [np.asarray(observation[key], dtype=np.float32) for key in OBS_KEYS]
+    except (KeyError, TypeError, IndexError):
+        raise ValueError(
+            f"expected a Dict observation with keys {OBS_KEYS}, got {type(observation).__name__}"
+        ) from None
+    return np.concatenate(parts, axis=-1)
+
+
+def dataset_arrays(dataset) -> tuple[np.ndarray, np.ndarray]:
+    """(inputs, actions) of every step of a Minari ``dataset``: the flattened observation each action was taken
+    from (the last observation of an episode has no action and is dropped), float32, one row per step."""
+    inputs, actions = [], []
+    for episode in dataset.iterate_episodes():
+        inputs.append(flatten_observation(episode.observations)[:-1])
+        actions.append(np.asarray(episode.actions, dtype=np.float32))
+    if not inputs:
+        raise ValueError(f"dataset {dataset.spec.dataset_id!r} has no episodes to learn from")
+    return np.concatenate(inputs), np.concatenate(actions)
+
+
+class BCPolicy(nn.Module):
+    """MLP from the normalised flattened observation to an action in [-1, 1] (tanh output)."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: Sequence[int] = (256, 256),
+        env_id: str | None = None,
+        env_kwargs: dict | None = None,
+    ):
+        super().__init__()
+        self.obs_dim, self.act_dim, self.hidden = int(obs_dim), int(act_dim), tuple(int(h) for h in hidden)
+        self.env_id, self.env_kwargs = env_id, dict(env_kwargs or {})
+        layers, width = [], self.obs_dim
+        for h in self.hidden:
+            layers += [nn.Linear(width, h), nn.ReLU()]
+            width = h
+        layers += [nn.Linear(width, self.act_dim), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+        self.register_buffer("obs_mean", torch.zeros(self.obs_dim))
+        self.register_buffer("obs_std", torch.ones(self.obs_dim))
+
+    def set_normalisation(self, inputs: np.ndarray) -> None:
+        """Take the input normalisation from ``inputs`` (rows of flattened observations): per-feature mean and
+        standard deviation, the latter at least ``MIN_STD``."""
+        mean, std = inputs.mean(axis=0), np.maximum(inputs.std(axis=0), MIN_STD)
+        self.obs_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+        self.obs_std.copy_(torch.as_tensor(std, dtype=torch.float32))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Actions in [-1, 1] for a batch ``x`` of flattened (not yet normalised) observations."""
+        return self.net(((x - self.obs_mean) / self.obs_std).clamp(-CLIP, CLIP))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """SB3's policy interface: (float32 actions in [-1, 1], state) for a single Dict observation or a batched
+        one (a VecEnv's); the policy is deterministic whatever ``deterministic`` says."""
+        x = flatten_observation(observation)
+        if x.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation flattens to {x.shape[-1]} features, the policy expects {self.obs_dim}")
+        self.eval()
+        with torch.no_grad():
+            actions = self(torch.as_tensor(np.atleast_2d(x))).numpy()
+        actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        return (actions if x.ndim == 2 else actions[0]), state
+
+    def make_env(self, **overrides):
+        """The environment the policy was trained on: ``gym.make(env_id, **env_kwargs, **overrides)``."""
+        import gymnasium as gym
+
+        import fm2gym  # noqa: F401 - registers the ids
+
+        if self.env_id is None:
+            raise ValueError("this policy was saved without an env_id, so its environment is unknown")
+        return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
+
+    def save(self, path) -> Path:
+        """Write the weights, normalisation, architecture and training env id + kwargs to ``path``; returns it."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.save(
+            {
+                "format": _FORMAT,
+                "obs_keys": list(OBS_KEYS),
+                "obs_dim": self.obs_dim,
+                "act_dim": self.act_dim,
+                "hidden": list(self.hidden),
+                "env_id": self.env_id,
+                "env_kwargs": self.env_kwargs,
+                "state_dict": self.state_dict(),
+            },
+            path,
+        )
+        return path
+
+    @classmethod
+    def load(cls, path) -> BCPolicy:
+        """A policy written by :meth:`save` (on the CPU, in evaluation mode)."""
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(saved, dict) or saved.get("format") != _FORMAT:
+            raise ValueError(f"{path} is not a behaviour-cloning policy saved by fm2gym (expected format {_FORMAT})")
+        if tuple(saved["obs_keys"]) != OBS_KEYS:
+            raise ValueError(f"{path} flattens observations as {saved['obs_keys']}, this code as {list(OBS_KEYS)}")
+        policy = cls(saved["obs_dim"], saved["act_dim"], saved["hidden"], saved["env_id"], saved["env_kwargs"])
+        policy.load_state_dict(saved["state_dict"])
+        return policy.eval()
+
+
+def _env_of(dataset) -> tuple[str | None, dict]:
+    """The env id and kwargs a dataset was collected on: fm2gym's collection record, else its env spec."""
+    from fm2gym import demos
+
+    try:
+        info = demos.collection_info(dataset)
+        return info["env_id"], dict(info["env_kwargs"])
+    except ValueError:
+        spec = dataset.env_spec
+        return (None, {}) if spec is None else (spec.id, dict(spec.kwargs))
+
+
+def train_bc(
+    dataset,
+    epochs: int,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    seed: int = 0,
+    log: Callable[[int, float], None] | None = None,
+) -> tuple[BCPolicy, list[float]]:
+    """Behaviour cloning on a Minari ``dataset``: ``epochs`` passes of Adam (learning rate ``lr``) over shuffled
+    mini-batches of ``batch_size`` steps, minimising the mean squared error to the recorded actions, on the CPU.
+
+    The same ``seed`` gives the same weights (initialisation and shuffling; torch's global RNG is left as it was).
+    Returns the policy and the mean loss of each epoch; ``log(epoch, loss)`` is called after each epoch.
+    """
+    for name, value in (("epochs", epochs), ("batch_size", batch_size)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be a positive whole number, got {value!r}")
+    if not lr > 0:
+        raise ValueError(f"lr must be a positive learning rate, got {lr!r}")
+    inputs, actions = dataset_arrays(dataset)
+    env_id, env_kwargs = _env_of(dataset)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        policy = BCPolicy(inputs.shape[1], actions.shape[1], env_id=env_id, env_kwargs=env_kwargs)
+    policy.set_normalisation(inputs)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=lr)
+    x, y = torch.as_tensor(inputs), torch.as_tensor(actions)
+    generator = torch.Generator().manual_seed(seed)
+    losses = []
+    policy.train()
+    for epoch in range(epochs):
+        total = 0.0
+        for batch in torch.randperm(len(x), generator=generator).split(batch_size):
+            loss = nn.functional.mse_loss(policy(x[batch]), y[batch])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(batch)
+        losses.append(total / len(x))
+        if log is not None:
+            log(epoch, losses[-1])
+    return policy.eval(), losses
+
+
+def main(argv=None) -> int:
+    """Train a BC policy on a local Minari dataset and save it; prints the loss of each epoch."""
+    from fm2gym import demos
+
+    parser = argparse.ArgumentParser(prog="python -m fm2gym.baselines.bc", description=__doc__.splitlines()[0])
+    parser.add_argument("--dataset-dir", type=Path, required=True, help="the Minari storage root of the dataset")
+    parser.add_argument("--dataset-id", required=True, help="e.g. fm2gym/grasp/expert-v0")
+    parser.add_argument("--epochs", type=int, default=50)
+    parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/bc/model.pt"))
+    args = parser.parse_args(argv)
+    if args.epochs < 1:
+        parser.error(f"--epochs must be at least 1, got {args.epochs}")
+    if args.batch_size < 1:
+        parser.error(f"--batch-size must be at least 1, got {args.batch_size}")
+    if not args.lr > 0:
+        parser.error(f"--lr must be positive, got {args.lr}")
+    try:
+        dataset = demos.load(args.dataset_id, args.dataset_dir)
+    except (FileNotFoundError, ValueError) as err:
+        parser.error(str(err))
+    print(f"{dataset.total_episodes} episodes, {dataset.total_steps} steps of {args.dataset_id}", file=sys.stderr)
+    policy, _ = train_bc(
+        dataset,
+        args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        log=lambda epoch, loss: print(f"epoch {epoch + 1}/{args.epochs}: loss {loss:.5f}", file=sys.stderr),
+    )
+    print(policy.save(args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,302 @@
+"""Expert demonstrations as local Minari datasets: collect them, load them back, replay them.
+
+``collect(env_id, episodes, out_dir)`` runs :class:`fm2gym.expert.FM2Expert` on episodes reset with seeds
+``seed, seed + 1, ...`` and writes a Minari dataset under ``out_dir`` (never the hub). Each episode holds
+``observations`` (a Dict of float32 arrays, one row per step plus the reset one), ``actions``, ``rewards``,
+``terminations``, ``truncations`` and ``infos["is_success"]`` (reset plus every step); its reset seed is in its
+episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env spec, keyword arguments
+included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not even needed: the spec
+names the entry point). How the data was collected is in the dataset metadata (:func:`collection_info`).
+
+The episodes are assembled here and written with ``minari.create_dataset_from_buffers`` rather than through
+``minari.DataCollector``: in Minari 0.5.4 the collector needs JAX (``minari[create]``) for its step buffers, and it
+writes every finished episode to its storage, with no way to drop a failed one, which ``successful_only`` needs.
+The files are the same: the collector writes its buffers with the same storage call.
+
+Minari itself is imported inside the functions, since it is an optional extra (``pip install fm2gym[demos]``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["collect", "collection_info", "dataset_path", "default_dataset_id", "episode_seeds", "load", "replay"]
+
+ALGORITHM = "FM2Expert"
+MAX_ATTEMPTS_PER_EPISODE = 5  # successful_only gives up after this many attempts per wanted episode
+_METADATA_KEY = "fm2gym"  # the dataset metadata entry that collect writes
+
+
+def default_dataset_id(env_id: str) -> str:
+    """The dataset id that :func:`collect` uses for ``env_id``: ``fm2gym/Grasp-v0`` -> ``fm2gym/grasp/expert-v0``."""
+    namespace, _, name = env_id.rpartition("/")
+    name = name.rsplit("-v", 1)[0].lower()
+    return f"{namespace or 'fm2gym'}/{name}/expert-v0"
+
+
+def dataset_path(dataset_id: str, out_dir) -> Path:
+    """Where the dataset ``dataset_id`` lives under ``out_dir``; ValueError if the id is not Minari's
+    ``namespace/name-vN``."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    try:
+        parse_dataset_id(dataset_id)
+    except (ValueError, TypeError):  # Minari 0.5.4 fails with a TypeError on an id without "-vN"
+        raise ValueError(
+            f"dataset_id {dataset_id!r} is not a Minari dataset id: expected 'namespace/name-vN', "
+            "e.g. 'fm2gym/grasp/expert-v0'"
+        ) from None
+    return Path(out_dir) / dataset_id
+
+
+@contextlib.contextmanager
+def _datasets_path(path: Path):
+    """Point Minari's storage root (the env var ``MINARI_DATASETS_PATH``) at ``path`` for the block."""
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def _episode(env, expert, seed: int):
+    """One expert episode from ``seed`` as a Minari ``EpisodeBuffer``, and whether it succeeded."""
+    from minari.data_collector.episode_buffer import EpisodeBuffer
+
+    obs, info = env.reset(seed=seed)
+    observations = {key: [np.array(value)] for key, value in obs.items()}
+    actions, rewards, terminations, truncations = [], [], [], []
+    success = [bool(info["is_success"])]
+    done = False
+    while not done:
+        action, _ = expert.predict(obs, deterministic=True)
+        action = np.array(action, dtype=np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        for key, value in obs.items():
+            observations[key].append(np.array(value))
+        actions.append(action)
+        rewards.append(float(reward))
+        terminations.append(bool(terminated))
+        truncations.append(bool(truncated))
+        success.append(bool(info["is_success"]))
+        done = terminated or truncated
+    buffer = EpisodeBuffer(
+        seed=seed,
+        observations=observations,
+        actions=actions,
+        rewards=rewards,
+        terminations=terminations,
+        truncations=truncations,
+        infos={"is_success": np.array(success)},
+    )
+    return buffer, success[-1]
+
+
+def collect(
+    env_id: str,
+    episodes: int,
+    out_dir,
+    dataset_id: str | None = None,
+    seed: int = 0,
+    successful_only: bool = False,
+    env_kwargs: dict | None = None,
+    progress: bool = True,
+) -> Path:
+    """Write a Minari dataset of ``episodes`` FM2-expert episodes of ``env_id`` under ``out_dir``; returns its folder.
+
+    Attempt ``i`` is reset with seed ``seed + i``. With ``successful_only`` failed attempts are dropped and
+    collection goes on until ``episodes`` have succeeded, giving up (RuntimeError) after
+    ``MAX_ATTEMPTS_PER_EPISODE * episodes`` attempts. ``env_kwargs`` go to ``gym.make`` (e.g. ``{"object": "box"}``)
+    and must be JSON values, since they travel in the dataset's env spec. ``dataset_id`` defaults to
+    :func:`default_dataset_id`. The dataset is written in a hidden temporary folder inside ``out_dir`` and moved to
+    ``out_dir/dataset_id`` only when complete, so an interrupted collection leaves nothing behind.
+    """
+    import gymnasium as gym
+    import minari
+
+    import fm2gym
+    from fm2gym.expert import FM2Expert
+
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a positive whole number of episodes, got {episodes!r}")
+    if env_id not in gym.registry:
+        known = ", ".join(i for i in gym.registry if i.startswith("fm2gym/"))
+        raise ValueError(f"env_id {env_id!r} is not a registered Gymnasium id; expected one of: {known}")
+    env_kwargs = dict(env_kwargs or {})
+    try:
+        json.dumps(env_kwargs)
+    except TypeError as err:
+        raise ValueError(
+            f"env_kwargs must be JSON values (they are stored in the dataset), got {env_kwargs!r}"
+        ) from err
+    dataset_id = dataset_id or default_dataset_id(env_id)
+    final = dataset_path(dataset_id, out_dir)
+    if final.exists():
+        raise ValueError(f"a dataset already exists at {final}; pass another dataset_id or out_dir")
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".collect-", dir=out_dir))  # hidden: Minari does not list it
+    env = None
+    try:
+        with _datasets_path(tmp):
+            env = gym.make(env_id, **env_kwargs)
+            expert = FM2Expert(env)
+            with warnings.catch_warnings():  # no author, e-mail or code link to give
+                warnings.filterwarnings("ignore", message=r"`(author|author_email|code_permalink)` is set to None")
+                dataset = minari.create_dataset_from_buffers(
+                    dataset_id,
+                    [],
+                    env=env,
+                    eval_env=env.spec,
+                    algorithm_name=ALGORITHM,
+                    description="(being collected)",
+                    requirements=[f"fm2gym=={fm2gym.__version__}"],
+                )
+            kept, attempts, successes = 0, 0, 0
+            max_attempts = MAX_ATTEMPTS_PER_EPISODE * episodes if successful_only else episodes
+            bar = _progress(episodes, f"collecting {env_id}", progress)
+            try:
+                while kept < episodes:
+                    if attempts == max_attempts:
+                        raise RuntimeError(
+                            f"only {successes} of {attempts} expert episodes of {env_id} {env_kwargs} succeeded, "
+                            f"wanted {episodes} successful ones; collect fewer episodes or without successful_only"
+                        )
+                    buffer, success = _episode(env, expert, seed + attempts)
+                    attempts, successes = attempts + 1, successes + success
+                    bar.set_postfix(attempts=attempts, success=f"{successes / attempts:.0%}", refresh=False)
+                    if success or not successful_only:
+                        dataset.update_dataset_from_buffer([buffer])
+                        kept += 1
+                        bar.update(1)
+                    else:
+                        bar.refresh()
+            finally:
+                bar.close()
+            info = {
+                "env_id": env_id,
+                "env_kwargs": env_kwargs,
+                "algorithm_name": ALGORITHM,
+                "seed": seed,
+                "episodes": kept,
+                "attempts": attempts,
+                "successes": successes,
+                "success_rate": successes / attempts,
+                "successful_only": bool(successful_only),
+            }
+            rule = "kept only the successful ones" if successful_only else "kept all"
+            description = (
+                f"FM2 expert (fm2gym.expert.FM2Expert) demonstrations on {env_id} with env kwargs {env_kwargs}: "
+                f"{attempts} attempts reset with seeds {seed}..{seed + attempts - 1}, {successes} successful "
+                f"({successes / attempts:.0%}), {rule} ({kept} episodes). Each episode's reset seed is in its "
+                f"metadata; dataset.recover_environment() rebuilds the environment with these kwargs."
+            )
+            dataset.storage.update_metadata({"description": description, _METADATA_KEY: info})
+        env.close()
+        env = None
+        final.parent.mkdir(parents=True, exist_ok=True)
+        if final.exists():
+            raise FileExistsError(f"a dataset appeared at {final} during the collection; it was left as it was")
+        _copy_namespace_metadata(tmp, out_dir, dataset_id)
+        shutil.move(str(tmp / dataset_id), str(final))
+    finally:
+        if env is not None:
+            env.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    """A tqdm bar over ``total`` episodes (disabled when not ``enabled``)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="episode", disable=not enabled)
+
+
+def _copy_namespace_metadata(src: Path, dst: Path, dataset_id: str) -> None:
+    """Give each namespace folder of ``dataset_id`` under ``dst`` the ``namespace_metadata.json`` that Minari wrote
+    under ``src``, where it has none, so that ``minari`` lists the datasets of ``dst``."""
+    parts = dataset_id.split("/")[:-1]
+    for depth in range(1, len(parts) + 1):
+        folder = Path(*parts[:depth])
+        meta = src / folder / "namespace_metadata.json"
+        if meta.exists() and not (dst / folder / meta.name).exists():
+            (dst / folder).mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(meta, dst / folder / meta.name)
+
+
+def load(dataset_id: str, out_dir):
+    """The Minari dataset ``dataset_id`` stored under ``out_dir`` (``minari.load_dataset`` with that storage root)."""
+    import minari
+
+    path = dataset_path(dataset_id, out_dir)
+    if not (path / "data").is_dir():
+        raise FileNotFoundError(f"no Minari dataset {dataset_id!r} under {out_dir} (looked for {path / 'data'})")
+    with _datasets_path(Path(out_dir)):
+        return minari.load_dataset(dataset_id)
+
+
+def episode_seeds(dataset) -> list[int | None]:
+    """The reset seed of each episode of a Minari ``dataset``, in its order (None where none was recorded)."""
+    metadata = dataset.storage.get_episode_metadata(dataset.episode_indices)
+    return [None if m.get("seed") is None else int(m["seed"]) for m in metadata]
+
+
+def collection_info(dataset) -> dict:
+    """How :func:`collect` made ``dataset``: env id and kwargs, seed, attempts, successes, success rate, ..."""
+    info = dataset.storage.metadata.get(_METADATA_KEY)
+    if info is None:
+        raise ValueError(
+            f"dataset {dataset.spec.dataset_id!r} was not made by fm2gym.demos.collect: no {_METADATA_KEY!r}"
+        )
+    return info
+
+
+def replay(dataset, episode_index: int, env=None) -> float:
+    """Replay episode ``episode_index`` of ``dataset``: the largest absolute difference between its recorded
+    observations and those of the environment reset with its recorded seed and stepped with its recorded actions.
+
+    0 means the episode is reproduced exactly. ``inf`` when the replay ends (terminates or is truncated) at another
+    step than the recording. ``env`` defaults to ``dataset.recover_environment()`` (closed afterwards).
+    """
+    if not -len(dataset) <= episode_index < len(dataset):
+        raise ValueError(f"episode_index must be in [0, {len(dataset)}) for this dataset, got {episode_index}")
+    episode = dataset[episode_index]
+    seed = episode_seeds(dataset)[episode_index]
+    if seed is None:
+        raise ValueError(f"episode {episode_index} of {dataset.spec.dataset_id!r} has no recorded seed to replay")
+    own = env is None
+    env = dataset.recover_environment() if own else env
+    try:
+        obs, _ = env.reset(seed=seed)
+        worst = _max_diff(obs, episode.observations, 0)
+        n = len(episode.actions)
+        for t in range(n):
+            obs, _, terminated, truncated, _ = env.step(episode.actions[t])
+            worst = max(worst, _max_diff(obs, episode.observations, t + 1))
+            if (terminated or truncated) != (t == n - 1):
+                return float("inf")
+    finally:
+        if own:
+            env.close()
+    return worst
+
+
+def _max_diff(obs: dict, recorded: dict, t: int) -> float:
+    """Largest absolute difference between the Dict observation ``obs`` and row ``t`` of ``recorded``."""
+    if set(obs) != set(recorded):
+        raise ValueError(f"observation keys {sorted(obs)} differ from the recorded {sorted(recorded)}")
+    return max(float(np.max(np.abs(np.asarray(obs[k], np.float64) - recorded[k][t]), initial=0.0)) for k in obs)
