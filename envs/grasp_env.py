@@ -199,8 +199,8 @@ class FM2GraspEnv(gym.Env):
         self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
         self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
+        self._prev_achieved = obs["achieved_goal"].copy()  # not the last episode's: reset infos repeat too
         info = self._info(obs)
-        self._prev_achieved = obs["achieved_goal"].copy()
         return obs, info
 
     def _feature_fields(self, plan: Plan):

@@ -50,8 +50,8 @@ def test_same_seed_same_episode_even_after_other_steps(envs, env_id):
     actions = rng.uniform(-1, 1, (25, *env.action_space.shape)).astype(np.float32)
 
     def rollout():
-        obs, _ = env.reset(seed=123)
-        out = [obs["observation"].copy()]
+        obs, info = env.reset(seed=123)
+        out = [obs["observation"].copy(), info["prev_achieved_goal"].copy()]
         rewards = []
         for a in actions:
             obs, r, term, trunc, _ = env.step(a)
@@ -59,7 +59,7 @@ def test_same_seed_same_episode_even_after_other_steps(envs, env_id):
             rewards.append(r)
             if term or trunc:
                 break
-        return np.array(out), np.array(rewards)
+        return np.concatenate(out), np.array(rewards)
 
     first = rollout()
     env.reset(seed=7)  # other steps in between
