@@ -7,9 +7,9 @@
 - ``fm2gym expert [--env fm2gym/ApproachGrasp-v0] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
-- ``fm2gym collect [--env fm2gym/ApproachGrasp-v0] [--episodes 100] [--out DIR] [--object random] [--seed 0]
-  [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local Minari dataset (needs the
-  ``demos`` extra), print its folder and the expert's success rate.
+- ``fm2gym collect [--env fm2gym/ApproachGrasp-v0] [--episodes 100] [--out DIR] [--object random]
+  [--features fm2] [--seed 0] [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local
+  Minari dataset (needs the ``demos`` extra), print its folder and the expert's success rate.
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def _collect(args, parser) -> list[Path]:
         dataset_id=dataset_id,
         seed=args.seed,
         successful_only=args.successful_only,
-        env_kwargs={"object": args.object},
+        env_kwargs={"object": args.object, "features": args.features},
     )
     info = demos.collection_info(demos.load(dataset_id, args.out))
     print(
@@ -142,6 +142,7 @@ def main(argv=None) -> int:
     col.add_argument("--episodes", type=int, default=100)
     col.add_argument("--out", type=Path, default=Path("runs/datasets"), help="Minari storage root to write into")
     col.add_argument("--object", choices=OBJECTS, default="random")
+    col.add_argument("--features", choices=["fm2", "none"], default="fm2", help="the FM2 observation features")
     col.add_argument("--seed", type=int, default=0, help="episode i is reset with seed + i")
     col.add_argument("--successful-only", action="store_true", help="keep only the successful episodes")
     col.add_argument(
