@@ -54,7 +54,7 @@ def dataset_path(dataset_id: str, out_dir) -> Path:
             f"dataset_id {dataset_id!r} is not a Minari dataset id: expected 'namespace/name-vN', "
             "e.g. 'fm2gym/grasp/expert-v0'"
         ) from None
-    return Path(out_dir) / dataset_id
+    return Path(out_dir).resolve() / dataset_id
 
 
 @contextlib.contextmanager
@@ -146,7 +146,7 @@ def collect(
     if final.exists():
         raise ValueError(f"a dataset already exists at {final}; pass another dataset_id or out_dir")
 
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # Minari joins a relative storage root onto itself
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".collect-", dir=out_dir))  # hidden: Minari does not list it
     env = None
@@ -245,7 +245,7 @@ def load(dataset_id: str, out_dir):
     path = dataset_path(dataset_id, out_dir)
     if not (path / "data").is_dir():
         raise FileNotFoundError(f"no Minari dataset {dataset_id!r} under {out_dir} (looked for {path / 'data'})")
-    with _datasets_path(Path(out_dir)):
+    with _datasets_path(Path(out_dir).resolve()):
         return minari.load_dataset(dataset_id)
 
 

@@ -121,13 +121,16 @@ def test_an_interrupted_collection_leaves_nothing_behind(tmp_path, monkeypatch, 
     assert list(out.iterdir()) == [] and os.environ["MINARI_DATASETS_PATH"] == "/somewhere/else"
 
 
-def test_cli_collect_writes_the_dataset_and_prints_its_path_and_success_rate(tmp_path, capsys):
-    argv = ["collect", "--env", ENV_ID, "--object", "box", "--episodes", "2", "--seed", "5", "--out", str(tmp_path)]
-    assert main(argv) == 0
+def test_cli_collect_writes_the_dataset_and_prints_its_path_and_success_rate(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a relative --out, as a user types it
+    argv = ["collect", "--env", ENV_ID, "--object", "box", "--episodes", "2", "--seed", "5", "--out", "data"]
+    assert main(argv + ["--features", "none"]) == 0
     captured = capsys.readouterr()
-    assert captured.out.split() == [str(tmp_path / DATASET_ID)]
+    assert captured.out.split() == [str(tmp_path / "data" / DATASET_ID)]
     assert "2/2 successful (100%)" in captured.err
-    assert demos.episode_seeds(demos.load(DATASET_ID, tmp_path)) == [5, 6]
+    dataset = demos.load(DATASET_ID, "data")
+    assert demos.episode_seeds(dataset) == [5, 6]
+    assert dataset.observation_space["observation"].shape == (44,)  # no FM2 features
 
 
 @pytest.mark.parametrize(
