@@ -346,7 +346,7 @@ class FM2GraspEnv(gym.Env):
         """Whether the fingertips hold a precision grasp; with the largest contact error (m) and the
         Ferrari-Canny epsilon of the measured contacts (inf and 0 until every fingertip touches the object)."""
         points, normals = [], []
-        for f, name in enumerate(tip_names):
+        for name in tip_names:
             mine = [c for c in on_object if c.link == name]
             if not mine:
                 return False, float("inf"), 0.0

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 import yaml
-
 from fm2gym.baselines import config, evaluate, train
 
 # Small networks and batches: the point is the pipeline end to end, not learning.
@@ -126,3 +125,35 @@ def test_the_command_line_reports_bad_input_in_one_line():
 def test_evaluate_rejects_a_missing_agent(tmp_path):
     with pytest.raises(ValueError, match="agent 'nope.zip'"):
         evaluate.main(["--env", "fm2gym/Grasp-v0", "--agent", "nope.zip", "--out", str(tmp_path)])
+
+
+def test_expert_demonstrations_seed_the_replay_buffer(tmp_path):
+    from fm2gym import demos
+
+    data = tmp_path / "demos"
+    demos.collect("fm2gym/Grasp-v0", 2, data, env_kwargs={"object": "box"}, progress=False)
+    steps = sum(len(e.actions) for e in demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
+    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--demos", str(data), "--n-timesteps", "300", "--eval-freq", "0")
+    info = json.loads((run / "run.json").read_text())
+    assert info["demos"] == str(data) and info["num_timesteps"] == 300
+    with pytest.raises(ValueError, match="needs an off-policy algorithm"):
+        _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--demos", str(data))
+    assert steps > 0
+
+
+def test_seeded_transitions_are_the_demonstrations(tmp_path):
+    from sb3_contrib import TQC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from fm2gym import demos
+
+    data = tmp_path / "demos"
+    demos.collect("fm2gym/Grasp-v0", 2, data, env_kwargs={"object": "box"}, progress=False)
+    episodes = list(demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
+    env = make_vec_env("fm2gym/Grasp-v0", n_envs=1, env_kwargs={"object": "box"})
+    params = config.read_hyperparams("tqc", "fm2gym/Grasp-v0", _conf(tmp_path, "tqc", "fm2gym/Grasp-v0"))
+    model = TQC(env=env, **config.model_kwargs(params))
+    added = train.seed_replay_buffer(model, data)
+    env.close()
+    assert added == sum(len(e.actions) for e in episodes) == model.replay_buffer.size()
+    np.testing.assert_array_equal(model.replay_buffer.actions[: len(episodes[0].actions), 0], episodes[0].actions)
