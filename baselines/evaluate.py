@@ -240,8 +240,9 @@ def _num(value: float, fmt: str) -> str:
     return "-" if not np.isfinite(value) else format(value, fmt)
 
 
-def plot_curves(run_dirs: list[Path], out: Path) -> Path:
-    """Success rate against timesteps from each run's evaluations.npz (SB3's EvalCallback), one line a run."""
+def plot_curves(run_dirs: list[Path], out: Path, title: str = "", expert: float | None = None) -> Path:
+    """Success rate against timesteps from each run's evaluations.npz (SB3's EvalCallback), one line a run;
+    ``expert``, the expert's success rate on the evaluation seeds, as a dashed line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -253,6 +254,9 @@ def plot_curves(run_dirs: list[Path], out: Path) -> Path:
         if "successes" not in data:
             raise ValueError(f"{run}: its evaluations recorded no successes")
         ax.plot(data["timesteps"], data["successes"].mean(axis=1), marker="o", label=run.name)
+    if expert is not None:
+        ax.axhline(expert, color="k", linestyle="--", linewidth=1, label="FM2 expert")
+    ax.set_title(title, fontsize=10)
     ax.set_xlabel("timesteps")
     ax.set_ylabel("success rate (evaluation episodes)")
     ax.set_ylim(-0.05, 1.05)
@@ -288,7 +292,8 @@ def main(argv=None) -> dict:
     (args.out / "results.md").write_text(table)
     print(table)
     if args.curves:
-        print(plot_curves(args.curves, args.out / "curves.png"))
+        expert = results.get("expert", {}).get("summary", {}).get("success_rate")
+        print(plot_curves(args.curves, args.out / "curves.png", title=args.env, expert=expert))
     return report
 
 
