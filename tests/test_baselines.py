@@ -127,11 +127,20 @@ def test_evaluate_rejects_a_missing_agent(tmp_path):
         evaluate.main(["--env", "fm2gym/Grasp-v0", "--agent", "nope.zip", "--out", str(tmp_path)])
 
 
-def test_expert_demonstrations_seed_the_replay_buffer(tmp_path):
+@pytest.fixture(scope="module")
+def grasp_demos(tmp_path_factory):
+    """Two expert episodes of Grasp-v0 (box) as a Minari dataset; the folder it lies under."""
     from fm2gym import demos
 
-    data = tmp_path / "demos"
+    data = tmp_path_factory.mktemp("demos")
     demos.collect("fm2gym/Grasp-v0", 2, data, env_kwargs={"object": "box"}, progress=False)
+    return data
+
+
+def test_expert_demonstrations_seed_the_replay_buffer(tmp_path, grasp_demos):
+    from fm2gym import demos
+
+    data = grasp_demos
     steps = sum(len(e.actions) for e in demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
     run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--demos", str(data), "--n-timesteps", "300", "--eval-freq", "0")
     info = json.loads((run / "run.json").read_text())
@@ -141,14 +150,13 @@ def test_expert_demonstrations_seed_the_replay_buffer(tmp_path):
     assert steps > 0
 
 
-def test_seeded_transitions_are_the_demonstrations(tmp_path):
+def test_seeded_transitions_are_the_demonstrations(tmp_path, grasp_demos):
     from sb3_contrib import TQC
     from stable_baselines3.common.env_util import make_vec_env
 
     from fm2gym import demos
 
-    data = tmp_path / "demos"
-    demos.collect("fm2gym/Grasp-v0", 2, data, env_kwargs={"object": "box"}, progress=False)
+    data = grasp_demos
     episodes = list(demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
     env = make_vec_env("fm2gym/Grasp-v0", n_envs=1, env_kwargs={"object": "box"})
     params = config.read_hyperparams("tqc", "fm2gym/Grasp-v0", _conf(tmp_path, "tqc", "fm2gym/Grasp-v0"))
@@ -157,3 +165,18 @@ def test_seeded_transitions_are_the_demonstrations(tmp_path):
     env.close()
     assert added == sum(len(e.actions) for e in episodes) == model.replay_buffer.size()
     np.testing.assert_array_equal(model.replay_buffer.actions[: len(episodes[0].actions), 0], episodes[0].actions)
+
+
+def test_a_behaviour_clone_is_evaluated_like_any_agent(tmp_path, grasp_demos):
+    from fm2gym.baselines import bc
+
+    from fm2gym import demos
+
+    policy, _ = bc.train_bc(demos.load("fm2gym/grasp/expert-v0", grasp_demos), epochs=2)
+    path = policy.save(tmp_path / "bc.pt")
+    report = evaluate.main(
+        ["--env", "fm2gym/Grasp-v0", "--object", "box", "--episodes", "1", "--agent", f"clone={path}"]
+        + ["--out", str(tmp_path / "eval")]
+    )
+    assert report["agents"]["clone"]["summary"]["episodes"] == 1
+    assert report["agents"]["clone"]["features"] == "fm2"
