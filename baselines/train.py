@@ -48,7 +48,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--eval-freq", type=int, default=5000, help="evaluate every this many steps (0: never)")
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--checkpoint-freq", type=int, default=10000, help="0: no checkpoints")
-    p.add_argument("--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from")
+    p.add_argument(
+        "--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from (with --name: same run)"
+    )
     p.add_argument("--demos", type=Path, default=None, help="a Minari dataset directory (fm2gym collect --out)")
     p.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
     p.add_argument("--no-progress-bar", action="store_true")
@@ -82,6 +84,8 @@ def main(argv=None) -> Path:
     env_id = f"fm2gym:{args.env}" if args.vec_env == "subproc" else args.env
     vec_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
     monitor = config.monitor_kwargs(params)
+    if args.resume is not None:
+        monitor["override_existing"] = False  # a resumed run appends to its episode log
     env = make_vec_env(
         env_id,
         n_envs=n_envs,
@@ -93,14 +97,18 @@ def main(argv=None) -> Path:
     )
     eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=env_kwargs)
     if params.get("normalize"):
-        env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
+        saved = _beside(args.resume, "vecnormalize") if args.resume is not None else None
+        if saved is not None:  # a resumed run keeps normalising as it did
+            env = VecNormalize.load(str(saved), env)
+        else:
+            env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=kwargs.get("gamma", 0.99))
 
     # 3. The agent: new, or resumed from a checkpoint (with its replay buffer and normaliser if saved).
     if args.resume is not None:
         model = cls.load(args.resume, env=env, tensorboard_log=str(run_dir / "tb"))
-        buffer = args.resume.with_name(args.resume.stem.replace("model", "model_replay_buffer") + ".pkl")
-        if hasattr(model, "load_replay_buffer") and buffer.is_file():
+        buffer = _beside(args.resume, "replay_buffer")
+        if hasattr(model, "load_replay_buffer") and buffer is not None:
             model.load_replay_buffer(buffer)
     else:
         model = cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=str(run_dir / "tb"), **kwargs)
@@ -122,6 +130,8 @@ def main(argv=None) -> Path:
                 verbose=args.verbose,
             )
         )
+        if args.resume is not None and (run_dir / "evaluations.npz").is_file():
+            _continue_evaluations(callbacks[-1], run_dir / "evaluations.npz")
     if args.checkpoint_freq > 0:
         callbacks.append(
             CheckpointCallback(
@@ -179,6 +189,29 @@ class SyncedEvalCallback(EvalCallback):
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0 and isinstance(self.eval_env, VecNormalize):
             sync_envs_normalization(self.training_env, self.eval_env)
         return super()._on_step()
+
+
+def _beside(checkpoint: Path, kind: str) -> Path | None:
+    """The replay buffer or VecNormalize file saved with ``checkpoint``: CheckpointCallback's
+    ``model_<kind>_<n>_steps.pkl`` beside ``model_<n>_steps.zip``, or, beside a final ``model.zip``,
+    ``vecnormalize.pkl``. None when there is none."""
+    names = [checkpoint.stem.replace("model", f"model_{kind}", 1) + ".pkl"]
+    if kind == "vecnormalize":
+        names += ["vecnormalize.pkl", "../vecnormalize.pkl"]
+    for name in names:
+        if (checkpoint.parent / name).is_file():
+            return checkpoint.parent / name
+    return None
+
+
+def _continue_evaluations(callback: EvalCallback, path: Path) -> None:
+    """Resuming into the same run directory: the evaluations so far stay in evaluations.npz."""
+    data = np.load(path)
+    callback.evaluations_timesteps = list(data["timesteps"])
+    callback.evaluations_results = [list(r) for r in data["results"]]
+    callback.evaluations_length = [list(r) for r in data["ep_lengths"]]
+    if "successes" in data:
+        callback.evaluations_successes = [list(r) for r in data["successes"]]
 
 
 def seed_replay_buffer(model, dataset_dir: Path) -> int:

@@ -58,15 +58,33 @@ def test_each_algorithm_trains_saves_loads_and_is_evaluated(tmp_path, algo, env_
 
 
 def test_training_resumes_from_a_checkpoint_with_its_replay_buffer(tmp_path):
-    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--eval-freq", "0")
+    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0")
     checkpoint = run / "checkpoints" / "model_500_steps.zip"
     assert (run / "checkpoints" / "model_replay_buffer_500_steps.pkl").is_file()
-    resumed = _train(
-        tmp_path, "tqc", "fm2gym/Grasp-v0", "--eval-freq", "0", "--resume", str(checkpoint), "--name", "resumed"
-    )
-    info = json.loads((resumed / "run.json").read_text())
-    assert info["num_timesteps"] >= 1500  # 500 from the checkpoint, then 1000 more
-    assert info["resumed_from"] == str(checkpoint)
+    before = np.load(run / "evaluations.npz")["timesteps"].tolist()
+    episodes = len((run / "monitor" / "0.monitor.csv").read_text().splitlines())
+    resumed = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--resume", str(checkpoint))  # into the same run
+    assert resumed == run
+    info = json.loads((run / "run.json").read_text())
+    assert info["num_timesteps"] >= 1500 and info["resumed_from"] == str(checkpoint)  # 500, then 1000 more
+    after = np.load(run / "evaluations.npz")["timesteps"].tolist()
+    assert after[: len(before)] == before and len(after) > len(before)  # the learning curve goes on
+    assert len((run / "monitor" / "0.monitor.csv").read_text().splitlines()) > episodes
+
+
+def test_ppo_resumes_with_its_observation_normaliser(tmp_path):
+    import pickle
+
+    def statistics():
+        with open(run / "vecnormalize.pkl", "rb") as f:
+            return pickle.load(f).obs_rms["observation"]
+
+    run = _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--eval-freq", "0")
+    mean = statistics().mean.copy()
+    _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--eval-freq", "0", "--resume", str(run / "model.zip"))
+    resumed = statistics()
+    assert resumed.count > 2000  # the saved statistics went on counting, not a fresh normaliser
+    assert np.isfinite(resumed.mean).all() and not np.array_equal(resumed.mean, mean)
 
 
 def test_the_expert_on_the_same_seeds_as_the_agents(tmp_path):
