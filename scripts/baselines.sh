@@ -12,6 +12,13 @@ for f in fm2 none; do
   $PY -m fm2gym.baselines.train --algo ppo --env fm2gym/ApproachDense-v0 --features $f --seed 0 \
     --n-timesteps 50000 --eval-freq 5000 --eval-episodes 10 --checkpoint-freq 10000 > runs/logs/ppo_approach_$f.log 2>&1 &
 done
+wait
+# ... then 100,000 more PPO steps each, resumed into the same runs (150k in all).
+for f in fm2 none; do
+  $PY -m fm2gym.baselines.train --algo ppo --env fm2gym/ApproachDense-v0 --features $f --seed 0 \
+    --n-timesteps 100000 --eval-freq 5000 --eval-episodes 10 --checkpoint-freq 10000 \
+    --resume runs/train/ppo_ApproachDense-v0_${f}_s0/model.zip > runs/logs/ppo_approach_${f}_resume.log 2>&1 &
+done
 
 # 2. Expert demonstrations of ApproachGrasp-v0 (seeds 0-59), one dataset per observation kind, and BC on each.
 for f in fm2 none; do
