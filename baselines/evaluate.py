@@ -241,29 +241,32 @@ def _num(value: float, fmt: str) -> str:
 
 
 def plot_curves(run_dirs: list[Path], out: Path, title: str = "", expert: float | None = None) -> Path:
-    """Success rate against timesteps from each run's evaluations.npz (SB3's EvalCallback), one line a run;
-    ``expert``, the expert's success rate on the evaluation seeds, as a dashed line."""
+    """Success rate and mean return against timesteps from each run's evaluations.npz (SB3's EvalCallback),
+    one line a run; ``expert``, the expert's success rate on the evaluation seeds, as a dashed line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, (ax, ax_r) = plt.subplots(1, 2, figsize=(10, 4))
     for run in run_dirs:
         data = np.load(run / "evaluations.npz")
         if "successes" not in data:
             raise ValueError(f"{run}: its evaluations recorded no successes")
         ax.plot(data["timesteps"], data["successes"].mean(axis=1), marker="o", label=run.name)
+        ax_r.plot(data["timesteps"], data["results"].mean(axis=1), marker="o", label=run.name)
     if expert is not None:
         ax.axhline(expert, color="k", linestyle="--", linewidth=1, label="FM2 expert")
-    ax.set_title(title, fontsize=10)
-    ax.set_xlabel("timesteps")
-    ax.set_ylabel("success rate (evaluation episodes)")
+    ax.set_ylabel("success rate")
     ax.set_ylim(-0.05, 1.05)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax_r.set_ylabel("mean return")
+    for a in (ax, ax_r):
+        a.set_xlabel("timesteps")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"{title} (evaluation episodes during training)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
 
