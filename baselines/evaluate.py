@@ -10,12 +10,13 @@ An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform a
 names it. Episode ``i`` of every agent starts from seed ``--seed + i``: the scene depends on the seed
 only, so agents that differ in their observations (``features``) still face the same episodes.
 
-Per agent: success rate with its 95% Wilson interval, episode length (steps), palm path length (m) and
-turning per metre (rad/m), the fingertips' mean path length (m), the palm's minimum clearance (m, its
-centre to the nearest solid), the final contact error (m) and grasp epsilon (over the episodes that end
-with all three fingertips on the object), and wall time per episode (s, reset and planning included).
-Writes ``results.json`` and ``results.md`` into ``--out`` and, with ``--curves``, ``curves.png``: success
-against timesteps from the training runs' evaluations.
+Per agent: success rate with its 95% Wilson interval; for the grasping tasks, how often a precision grasp
+was made at some step; episode length (steps), palm path length (m) and turning per metre (rad/m), the
+fingertips' mean path length (m), the palm's minimum clearance (m, its centre to the nearest solid), the
+final contact error (m) and grasp epsilon (over the episodes that end with all three fingertips on the
+object), and wall time per episode (s, reset and planning included). Writes ``results.json`` and
+``results.md`` into ``--out`` and, with ``--curves``, ``curves.png``: success and mean return against
+timesteps from the training runs' evaluations.
 """
 
 from __future__ import annotations
@@ -135,15 +136,16 @@ def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict
             start = time.perf_counter()
             obs, info = env.reset(seed=seed + i)
             palm, tips = [obs["observation"][:3].copy()], [_tips(obs)]
-            done, steps = False, 0
+            done, steps, grasped = False, 0, False
             while not done:
                 action, _ = policy.predict(obs, deterministic=True)
                 obs, _, terminated, truncated, info = env.step(action)
+                grasped = grasped or bool(info.get("grasped", False))
                 palm.append(obs["observation"][:3].copy())
                 tips.append(_tips(obs))
                 steps, done = steps + 1, terminated or truncated
             row = _episode_metrics(env.unwrapped, np.array(palm), np.array(tips), info, steps, start)
-            rows.append({"seed": seed + i, **row})
+            rows.append({"seed": seed + i, **row, "grasped": grasped})
     finally:
         env.close()
     return rows
@@ -197,6 +199,7 @@ def summarize(rows: list[dict]) -> dict:
         "successes": k,
         "success_rate": k / n,
         "success_ci95": [float(ci.low), float(ci.high)],
+        "grasp_rate": float(np.mean([r["grasped"] for r in rows])),
         "length": mean("length"),
         "palm_length": mean("palm_length"),
         "palm_turning_per_metre": mean("palm_turning_per_metre"),
@@ -214,24 +217,27 @@ def markdown(env_id: str, results: dict, seed: int) -> str:
     lines = [
         f"{env_id}, seeds {seed}..{seed + next(iter(results.values()))['summary']['episodes'] - 1}",
         "",
-        "| agent | features | success (95% CI) | length | palm path (m) | turning (rad/m) | tip path (m) "
+        "| agent | features | success (95% CI) | grasped | length | palm path (m) | turning (rad/m) | tip path (m) "
         "| palm min clearance (mm) | contact error (mm) | epsilon | s/episode |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, r in results.items():
         s = r["summary"]
         lo, hi = s["success_ci95"]
         err = f"{1000 * s['contact_error']:.1f} ({s['episodes_touching']})" if s["episodes_touching"] else "-"
         eps = f"{s['epsilon']:.3f}" if s["episodes_touching"] else "-"
+        grasped = "-" if r["task"] == "approach" else f"{100 * s['grasp_rate']:.0f}%"
         lines.append(
             f"| {label} | {r['features']} | {100 * s['success_rate']:.0f}% ({100 * lo:.0f}-{100 * hi:.0f}) "
+            f"| {grasped} "
             f"| {s['length']:.0f} | {s['palm_length']:.3f} | {_num(s['palm_turning_per_metre'], '.1f')} "
             f"| {s['tip_length']:.3f} | {1000 * s['palm_min_clearance']:.1f} | {err} | {eps} | {s['wall_time']:.2f} |"
         )
     lines.append("")
     lines.append(
-        "contact error and epsilon: means over the episodes (in brackets) that end with all fingertips on the object;"
-        " turning: '-' where the palm does not move"
+        "grasped: the episodes in which a precision grasp was made at some step (Grasp's success; ApproachGrasp's"
+        " before the lift); contact error and epsilon: means over the episodes (in brackets) that end with all"
+        " fingertips on the object; turning: '-' where the palm does not move"
     )
     return "\n".join(lines) + "\n"
 
@@ -286,6 +292,7 @@ def main(argv=None) -> dict:
         env_kwargs = {"object": args.object, **agent_env_kwargs(path)}
         rows = run_agent(args.env, path, args.episodes, args.seed, env_kwargs)
         results[label] = {"path": path, "features": env_kwargs.get("features", "fm2"), "summary": summarize(rows)}
+        results[label]["task"] = gym.spec(args.env).kwargs["task"]
         results[label]["episodes"] = rows
         s = results[label]["summary"]
         print(f"{label}: {s['successes']}/{s['episodes']} successful", file=sys.stderr)

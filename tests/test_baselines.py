@@ -95,6 +95,7 @@ def test_the_expert_on_the_same_seeds_as_the_agents(tmp_path):
     expert, rand = report["agents"]["expert"], report["agents"]["random"]
     assert [r["seed"] for r in expert["episodes"]] == [r["seed"] for r in rand["episodes"]] == [1000, 1001]
     assert expert["summary"]["success_rate"] == 1.0 and rand["summary"]["success_rate"] == 0.0
+    assert expert["summary"]["grasp_rate"] == 1.0
     assert expert["summary"]["contact_error"] < 0.01 and expert["summary"]["epsilon"] > 0
     lo, hi = expert["summary"]["success_ci95"]
     assert 0 < lo < 1 and hi == pytest.approx(1.0)
