@@ -10,11 +10,12 @@ An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform a
 names it. Episode ``i`` of every agent starts from seed ``--seed + i``: the scene depends on the seed
 only, so agents that differ in their observations (``features``) still face the same episodes.
 
-Per agent: success rate with its 95% Wilson interval; for the grasping tasks, how often a precision grasp
-was made at some step; episode length (steps), palm path length (m) and turning per metre (rad/m), the
-fingertips' mean path length (m), the palm's minimum clearance (m, its centre to the nearest solid), the
-final contact error (m) and grasp epsilon (over the episodes that end with all three fingertips on the
-object), and wall time per episode (s, reset and planning included). Writes ``results.json`` and
+Per agent: success rate with its 95% Wilson interval; the final distance of the achieved goals from the
+desired ones (m); for the grasping tasks, how often a precision grasp was made at some step; episode
+length (steps), palm path length (m) and turning per metre (rad/m), the fingertips' mean path length (m),
+the palm's minimum clearance (m, its centre to the nearest solid), the final contact error (m) and grasp
+epsilon (over the episodes that end with all three fingertips on the object), and wall time per episode
+(s, reset and planning included). Writes ``results.json`` and
 ``results.md`` into ``--out`` and, with ``--curves``, ``curves.png``: success and mean return against
 timesteps from the training runs' evaluations.
 """
@@ -144,7 +145,7 @@ def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict
                 palm.append(obs["observation"][:3].copy())
                 tips.append(_tips(obs))
                 steps, done = steps + 1, terminated or truncated
-            row = _episode_metrics(env.unwrapped, np.array(palm), np.array(tips), info, steps, start)
+            row = _episode_metrics(env.unwrapped, obs, np.array(palm), np.array(tips), info, steps, start)
             rows.append({"seed": seed + i, **row, "grasped": grasped})
     finally:
         env.close()
@@ -166,14 +167,16 @@ def _thinned(points: np.ndarray, spacing: float = 0.002) -> np.ndarray:
     return np.array(kept)
 
 
-def _episode_metrics(env, palm, tips, info, steps, start) -> dict:
+def _episode_metrics(env, obs, palm, tips, info, steps, start) -> dict:
     palm_m = path_metrics(palm, clearance=env.plan.scene.signed_distance(palm))
     # Turning per metre of a palm that hardly moved (the grasp task holds it still) means nothing: NaN.
     moved = palm_m["length"] >= 0.01
     turning = path_metrics(_thinned(palm))["turning_per_metre"] if moved else float("nan")
     tip_len = np.mean([path_metrics(tips[:, f])["length"] for f in range(tips.shape[1])])
+    gap = np.linalg.norm((obs["achieved_goal"] - obs["desired_goal"]).reshape(-1, 3), axis=1).mean()
     return {
         "object": env.plan.scene.object.kind,
+        "goal_distance": float(gap),
         "success": bool(info["is_success"]),
         "length": int(steps),
         "palm_length": palm_m["length"],
@@ -200,6 +203,7 @@ def summarize(rows: list[dict]) -> dict:
         "success_rate": k / n,
         "success_ci95": [float(ci.low), float(ci.high)],
         "grasp_rate": float(np.mean([r["grasped"] for r in rows])),
+        "goal_distance": mean("goal_distance"),
         "length": mean("length"),
         "palm_length": mean("palm_length"),
         "palm_turning_per_metre": mean("palm_turning_per_metre"),
@@ -217,9 +221,9 @@ def markdown(env_id: str, results: dict, seed: int) -> str:
     lines = [
         f"{env_id}, seeds {seed}..{seed + next(iter(results.values()))['summary']['episodes'] - 1}",
         "",
-        "| agent | features | success (95% CI) | grasped | length | palm path (m) | turning (rad/m) | tip path (m) "
-        "| palm min clearance (mm) | contact error (mm) | epsilon | s/episode |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| agent | features | success (95% CI) | grasped | goal distance (mm) | length | palm path (m) "
+        "| turning (rad/m) | tip path (m) | palm min clearance (mm) | contact error (mm) | epsilon | s/episode |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, r in results.items():
         s = r["summary"]
@@ -229,15 +233,16 @@ def markdown(env_id: str, results: dict, seed: int) -> str:
         grasped = "-" if r["task"] == "approach" else f"{100 * s['grasp_rate']:.0f}%"
         lines.append(
             f"| {label} | {r['features']} | {100 * s['success_rate']:.0f}% ({100 * lo:.0f}-{100 * hi:.0f}) "
-            f"| {grasped} "
+            f"| {grasped} | {1000 * s['goal_distance']:.1f} "
             f"| {s['length']:.0f} | {s['palm_length']:.3f} | {_num(s['palm_turning_per_metre'], '.1f')} "
             f"| {s['tip_length']:.3f} | {1000 * s['palm_min_clearance']:.1f} | {err} | {eps} | {s['wall_time']:.2f} |"
         )
     lines.append("")
     lines.append(
-        "grasped: the episodes in which a precision grasp was made at some step (Grasp's success; ApproachGrasp's"
-        " before the lift); contact error and epsilon: means over the episodes (in brackets) that end with all"
-        " fingertips on the object; turning: '-' where the palm does not move"
+        "goal distance: the mean distance of the achieved goals (palm or fingertips) from the desired ones at the"
+        " episode's end; grasped: the episodes in which a precision grasp was made at some step (Grasp's success;"
+        " ApproachGrasp's before the lift); contact error and epsilon: means over the episodes (in brackets) that"
+        " end with all fingertips on the object; turning: '-' where the palm does not move"
     )
     return "\n".join(lines) + "\n"
 
