@@ -19,11 +19,11 @@ for f in fm2 none; do
     --n-timesteps 100000 --eval-freq 5000 --eval-episodes 10 --checkpoint-freq 10000 \
     --resume runs/train/ppo_ApproachDense-v0_${f}_s0/model.zip > runs/logs/ppo_approach_${f}_resume.log 2>&1 &
 done
-# ... and a second seed of each, 150,000 steps straight.
-for f in fm2 none; do
-  $PY -m fm2gym.baselines.train --algo ppo --env fm2gym/ApproachDense-v0 --features $f --seed 1 \
-    --n-timesteps 150000 --eval-freq 5000 --eval-episodes 10 --checkpoint-freq 25000 > runs/logs/ppo_approach_${f}_s1.log 2>&1 &
-done
+# ... and seeds 1 and 2 of each, 150,000 steps straight.
+for f in fm2 none; do for seed in 1 2; do
+  $PY -m fm2gym.baselines.train --algo ppo --env fm2gym/ApproachDense-v0 --features $f --seed $seed \
+    --n-timesteps 150000 --eval-freq 5000 --eval-episodes 10 --checkpoint-freq 25000 > runs/logs/ppo_approach_${f}_s$seed.log 2>&1 &
+done; done
 
 # 2. Expert demonstrations of ApproachGrasp-v0 (seeds 0-59), one dataset per observation kind, and BC on each.
 for f in fm2 none; do
@@ -49,6 +49,7 @@ $PY -m fm2gym.baselines.evaluate --env fm2gym/Grasp-v0 --episodes 30 --agent exp
 $PY -m fm2gym.baselines.evaluate --env fm2gym/ApproachDense-v0 --episodes 30 --agent expert --agent random \
   --agent runs/train/ppo_ApproachDense-v0_fm2_s0/model.zip --agent runs/train/ppo_ApproachDense-v0_none_s0/model.zip \
   --agent runs/train/ppo_ApproachDense-v0_fm2_s1/model.zip --agent runs/train/ppo_ApproachDense-v0_none_s1/model.zip \
-  --curves runs/train/ppo_ApproachDense-v0_{fm2,none}_s{0,1} --out runs/eval/approach
+  --agent runs/train/ppo_ApproachDense-v0_fm2_s2/model.zip --agent runs/train/ppo_ApproachDense-v0_none_s2/model.zip \
+  --curves runs/train/ppo_ApproachDense-v0_{fm2,none}_s{0,1,2} --out runs/eval/approach
 $PY -m fm2gym.baselines.evaluate --env fm2gym/ApproachGrasp-v0 --episodes 30 --agent expert --agent random \
   --agent runs/bc/bc_ApproachGrasp-v0_fm2.pt --agent runs/bc/bc_ApproachGrasp-v0_none.pt --out runs/eval/approachgrasp
