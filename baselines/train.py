@@ -72,6 +72,8 @@ def main(argv=None) -> Path:
     env_kwargs = {**params.get("env_kwargs", {}), "features": args.features, "object": args.object}
     if args.demos is not None and args.algo == "ppo":
         raise ValueError("--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc)")
+    if args.demos is not None and not args.demos.is_dir():
+        raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
     name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{args.features}_s{args.seed}"

@@ -114,6 +114,8 @@ def test_the_shipped_hyperparameter_files_are_valid():
     [
         (["--algo", "dqn", "--env", "fm2gym/Grasp-v0"], "unknown algorithm 'dqn'"),
         (["--algo", "tqc", "--env", "fm2gym/Grsp-v0"], "unknown env id 'fm2gym/Grsp-v0'; did you mean fm2gym/Grasp-v0"),
+        (["--algo", "tqc", "--env", "fm2gym/Grasp-v0", "--demos", "nowhere"], "--demos 'nowhere' is not a directory"),
+        (["--algo", "tqc", "--env", "fm2gym/Grasp-v0", "--resume", "nothing.zip"], "--resume 'nothing.zip' does not"),
     ],
 )
 def test_bad_algorithm_or_env_stops_before_training(tmp_path, args, message):
