@@ -12,9 +12,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _package_files() -> set[str]:
-    """Every file the installed package must have, as wheel paths (envs/ installs as fm2gym/envs/)."""
+    """Every file the installed package must have, as wheel paths (envs/ and baselines/ install under fm2gym/)."""
     files = set()
-    for src, dest in (("fm2gym", "fm2gym"), ("envs", "fm2gym/envs")):
+    for src, dest in (("fm2gym", "fm2gym"), ("envs", "fm2gym/envs"), ("baselines", "fm2gym/baselines")):
         for f in (ROOT / src).rglob("*"):
             if f.is_file() and "__pycache__" not in f.parts and f.suffix != ".pyc":
                 files.add(f"{dest}/{f.relative_to(ROOT / src).as_posix()}")
