@@ -145,3 +145,19 @@ def test_main_trains_saves_and_prints_the_loss_of_each_epoch(data_dir, tmp_path,
     with pytest.raises(SystemExit):
         bc.main(["--dataset-dir", root, "--dataset-id", DATASET_ID, "--epochs", "0"])
     assert "--epochs must be at least 1, got 0" in capsys.readouterr().err
+
+
+def test_with_eight_demonstrations_the_clone_grasps_where_random_actions_never_do(tmp_path):
+    """Success, the task's own measure, on the eight training seeds (a sanity check, not generalisation):
+    the clone of 8 episodes after 300 epochs grasps in 4 of them (measured), uniform random actions in none."""
+    from fm2gym.expert import run_episode
+
+    demos.collect(ENV_ID, 8, tmp_path, env_kwargs=KWARGS, progress=False)
+    clone, _ = bc.train_bc(demos.load(DATASET_ID, tmp_path), 300, batch_size=32, seed=0)
+    env = gym.make(ENV_ID, **KWARGS)
+    try:
+        cloned = sum(run_episode(env, clone, seed)[0]["is_success"] for seed in range(8))
+        chance = sum(run_episode(env, _Random(seed), seed)[0]["is_success"] for seed in range(8))
+    finally:
+        env.close()
+    assert chance == 0 and cloned >= 2, (cloned, chance)
