@@ -27,6 +27,7 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # policy, normalize, env_kwargs and monitor_kwargs; it refuses the rest (wrappers, callbacks, frame stacks,
 # action noise) with a message rather than silently ignoring them.
 ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "monitor_kwargs"}
+SET_BY_TRAIN = {"seed", "verbose", "tensorboard_log", "device", "_init_setup_model"}  # as in the zoo
 ZOO_KEYS_UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "noise_type", "noise_std"}
 
 
@@ -47,13 +48,13 @@ def algorithm(name: str) -> type:
 
 
 def check_env_id(env_id: str) -> None:
-    """A ValueError naming ``env_id`` unless it is a registered Gymnasium id (fm2gym's are, once imported)."""
+    """A ValueError naming ``env_id`` unless it is one of fm2gym's registered ids."""
     import gymnasium as gym
 
     import fm2gym  # noqa: F401 - registers the ids
 
-    if env_id not in gym.registry:
-        close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
+    if env_id not in gym.registry or not env_id.startswith("fm2gym/"):
+        close = difflib.get_close_matches(env_id, [i for i in gym.registry if i.startswith("fm2gym/")], n=3)
         hint = f"; did you mean {' or '.join(close)}?" if close else ""
         raise ValueError(f"unknown env id {env_id!r}{hint}")
 
@@ -64,7 +65,10 @@ def _eval_expression(text: str):
     from stable_baselines3 import HerReplayBuffer
 
     names = {"dict": dict, "HerReplayBuffer": HerReplayBuffer, "nn": torch.nn, "th": torch, "torch": torch}
-    return eval(text, {"__builtins__": {}}, names)  # noqa: S307 - the zoo's format; files are the user's own
+    try:
+        return eval(text, {"__builtins__": {}}, names)  # noqa: S307 - the zoo's format; files are the user's own
+    except Exception as err:
+        raise ValueError(f"cannot evaluate {text!r}: {err}") from None
 
 
 def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
@@ -77,12 +81,21 @@ def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not path.is_file():
         raise ValueError(f"hyperparameter file {str(path)!r} does not exist")
-    table = yaml.safe_load(path.read_text()) or {}
+    try:
+        table = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"{str(path)!r} is not valid YAML: {err}") from None
+    if not isinstance(table, dict):
+        raise ValueError(f"{str(path)!r} must map env ids to settings, got a {type(table).__name__}")
     if env_id not in table:
         raise ValueError(f"{str(path)!r} has no entry for {env_id!r}; it has {sorted(table)}")
+    if not isinstance(table[env_id], dict):
+        raise ValueError(f"{str(path)!r} [{env_id}]: expected a mapping of settings, got {table[env_id]!r}")
     params = dict(table[env_id])
-    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"})
+    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"} - SET_BY_TRAIN)
     for key in params:
+        if key in SET_BY_TRAIN:
+            raise ValueError(f"{str(path)!r} [{env_id}]: {key!r} is set by the command line, not the file")
         if key in ZOO_KEYS_UNSUPPORTED:
             raise ValueError(f"{str(path)!r} [{env_id}]: the zoo key {key!r} is not supported by fm2gym's train.py")
         if key not in allowed:
@@ -103,13 +116,17 @@ def model_kwargs(params: dict) -> dict:
     for key in ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs"):
         if isinstance(out.get(key), str):
             out[key] = _eval_expression(out[key])
-    for key in ("learning_rate", "clip_range"):
+    for key in ("learning_rate", "clip_range", "clip_range_vf", "delta_std"):  # the zoo's schedules
         value = out.get(key)
         if isinstance(value, str):
             kind, _, initial = value.partition("_")
-            if kind != "lin":
+            try:
+                start = float(initial)
+            except ValueError:
+                start = None
+            if kind != "lin" or start is None:
                 raise ValueError(f"{key} {value!r}: expected a number or 'lin_<initial value>'")
-            out[key] = LinearSchedule(float(initial), 0.0, 1.0)
+            out[key] = LinearSchedule(start, 0.0, 1.0)
     if isinstance(out.get("train_freq"), list):
         out["train_freq"] = tuple(out["train_freq"])
     return out

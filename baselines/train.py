@@ -38,8 +38,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--algo", required=True, help="ppo, sac or tqc")
     p.add_argument("--env", required=True, help="an fm2gym id, e.g. fm2gym/Grasp-v0")
     p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
-    p.add_argument("--features", choices=["fm2", "none"], default="fm2", help="the FM2 observation features")
-    p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
+    p.add_argument("--features", choices=["fm2", "none"], default=None, help="the FM2 features (default: fm2)")
+    p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
     p.add_argument("--n-timesteps", type=int, default=None, help="override the file's n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="override the file's n_envs")
     p.add_argument("--seed", type=int, default=0)
@@ -67,16 +67,22 @@ def main(argv=None) -> Path:
     config.check_env_id(args.env)
     params = config.read_hyperparams(args.algo, args.env, args.conf_file)
     kwargs = config.model_kwargs(params)
-    n_timesteps = int(args.n_timesteps or params["n_timesteps"])
-    n_envs = int(args.n_envs or params.get("n_envs", 1))
-    env_kwargs = {**params.get("env_kwargs", {}), "features": args.features, "object": args.object}
+    n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
+    n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
+    # The file's env_kwargs (an fm2gym addition to the zoo's keys), then the command line's choices.
+    env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
+    env_kwargs.update({k: v for k, v in (("features", args.features), ("object", args.object)) if v is not None})
+    for name in ("n_timesteps", "n_envs", "eval_episodes"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
     if args.demos is not None and args.algo == "ppo":
         raise ValueError("--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc)")
     if args.demos is not None and not args.demos.is_dir():
         raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
-    name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{args.features}_s{args.seed}"
+    name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"
     run_dir = args.log_dir / name
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(args.torch_threads)
@@ -110,8 +116,12 @@ def main(argv=None) -> Path:
     if args.resume is not None:
         model = cls.load(args.resume, env=env, tensorboard_log=str(run_dir / "tb"))
         buffer = _beside(args.resume, "replay_buffer")
-        if hasattr(model, "load_replay_buffer") and buffer is not None:
-            model.load_replay_buffer(buffer)
+        if hasattr(model, "load_replay_buffer"):
+            if buffer is not None:
+                model.load_replay_buffer(buffer)
+            else:  # an empty buffer: collect afresh before learning again
+                model.learning_starts = model.num_timesteps + int(params.get("learning_starts", 100))
+                print(f"no replay buffer beside {args.resume}: collecting again before learning", file=sys.stderr)
     else:
         model = cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=str(run_dir / "tb"), **kwargs)
     if args.demos is not None:
@@ -133,7 +143,7 @@ def main(argv=None) -> Path:
             )
         )
         if args.resume is not None and (run_dir / "evaluations.npz").is_file():
-            _continue_evaluations(callbacks[-1], run_dir / "evaluations.npz")
+            _continue_evaluations(callbacks[-1], run_dir / "evaluations.npz", model.num_timesteps, args.eval_episodes)
     if args.checkpoint_freq > 0:
         callbacks.append(
             CheckpointCallback(
@@ -174,6 +184,8 @@ def main(argv=None) -> Path:
         run["status"] = "interrupted"
     wall = time.perf_counter() - start
     model.save(run_dir / "model.zip")
+    if hasattr(model, "save_replay_buffer"):  # so that --resume model.zip goes on with what it had collected
+        model.save_replay_buffer(run_dir / "model_replay_buffer.pkl")
     if params.get("normalize"):
         env.save(str(run_dir / "vecnormalize.pkl"))
     run.update(num_timesteps=int(model.num_timesteps), wall_time_s=wall)
@@ -206,14 +218,16 @@ def _beside(checkpoint: Path, kind: str) -> Path | None:
     return None
 
 
-def _continue_evaluations(callback: EvalCallback, path: Path) -> None:
-    """Resuming into the same run directory: the evaluations so far stay in evaluations.npz."""
+def _continue_evaluations(callback: EvalCallback, path: Path, num_timesteps: int, episodes: int) -> None:
+    """Resuming into the same run directory: the evaluations up to the checkpoint stay in evaluations.npz."""
     data = np.load(path)
-    callback.evaluations_timesteps = list(data["timesteps"])
-    callback.evaluations_results = [list(r) for r in data["results"]]
-    callback.evaluations_length = [list(r) for r in data["ep_lengths"]]
-    if "successes" in data:
-        callback.evaluations_successes = [list(r) for r in data["successes"]]
+    if "successes" not in data or data["results"].shape[1] != episodes:
+        raise ValueError(f"{path}: its evaluations are not of {episodes} episodes with successes; resume with --name")
+    keep = data["timesteps"] <= num_timesteps
+    callback.evaluations_timesteps = list(data["timesteps"][keep])
+    callback.evaluations_results = [list(r) for r in data["results"][keep]]
+    callback.evaluations_length = [list(r) for r in data["ep_lengths"][keep]]
+    callback.evaluations_successes = [list(r) for r in data["successes"][keep]]
 
 
 def seed_replay_buffer(model, dataset_dir: Path) -> int:

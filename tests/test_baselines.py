@@ -68,7 +68,8 @@ def test_training_resumes_from_a_checkpoint_with_its_replay_buffer(tmp_path):
     info = json.loads((run / "run.json").read_text())
     assert info["num_timesteps"] >= 1500 and info["resumed_from"] == str(checkpoint)  # 500, then 1000 more
     after = np.load(run / "evaluations.npz")["timesteps"].tolist()
-    assert after[: len(before)] == before and len(after) > len(before)  # the learning curve goes on
+    # the curve keeps the evaluations up to the checkpoint and goes on from there
+    assert after[0] == before[0] == 500 and after == sorted(set(after)) and after[-1] >= 1500
     assert len((run / "monitor" / "0.monitor.csv").read_text().splitlines()) > episodes
 
 
@@ -122,6 +123,32 @@ def test_bad_algorithm_or_env_stops_before_training(tmp_path, args, message):
     with pytest.raises(ValueError, match=message):
         train.main(args + ["--log-dir", str(tmp_path)])
     assert not any(tmp_path.iterdir())  # nothing was built
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ({"seed": 3}, "'seed' is set by the command line"),
+        ({"learning_rate": "lin_fast"}, "learning_rate 'lin_fast': expected a number or 'lin_<initial value>'"),
+        ({"policy_kwargs": "dict(net_arch=[64, 64)"}, "cannot evaluate"),
+    ],
+)
+def test_a_bad_hyperparameter_value_is_named_before_training(tmp_path, extra, message):
+    conf = _conf(tmp_path, "tqc", "fm2gym/Grasp-v0", **extra)
+    with pytest.raises(ValueError, match=message):
+        train.main(["--algo", "tqc", "--env", "fm2gym/Grasp-v0", "--conf-file", str(conf), "--log-dir", str(tmp_path)])
+
+
+def test_a_broken_hyperparameter_file_is_named(tmp_path):
+    conf = tmp_path / "bad.yml"
+    conf.write_text("fm2gym/Grasp-v0:\n")
+    with pytest.raises(ValueError, match="expected a mapping of settings"):
+        config.read_hyperparams("tqc", "fm2gym/Grasp-v0", conf)
+    conf.write_text("fm2gym/Grasp-v0: [unclosed\n")
+    with pytest.raises(ValueError, match="is not valid YAML"):
+        config.read_hyperparams("tqc", "fm2gym/Grasp-v0", conf)
+    with pytest.raises(ValueError, match="unknown env id 'CartPole-v1'"):
+        config.check_env_id("CartPole-v1")
 
 
 def test_a_misspelled_hyperparameter_is_named(tmp_path):
