@@ -81,18 +81,31 @@ def agent_spec(text: str) -> tuple[str, str]:
     return label, path
 
 
+# Options that shape what an agent sees and does: they travel with it. The task, reward and object come from
+# the evaluation's own --env and --object.
+_EPISODE_OPTIONS = ("task", "reward_type", "object")
+
+
+def _run_json(path: str) -> Path:
+    """The run.json of a model: beside a final model.zip, one folder up from a checkpoint."""
+    for folder in (Path(path).parent, Path(path).parent.parent):
+        if (folder / "run.json").is_file():
+            return folder / "run.json"
+    raise ValueError(f"agent {path!r}: no run.json beside it (or above its checkpoints) to say its algorithm")
+
+
 def agent_env_kwargs(path: str) -> dict:
-    """The env options an agent was trained with (features), from its run.json or BC file; {} for the rest."""
+    """The observation and action options an agent was trained with (features, patch size, ...), from its
+    run.json or BC file; {} for the expert and random actions."""
     if path in ("expert", "random"):
         return {}
     if path.endswith(".pt"):
         from fm2gym.baselines.bc import BCPolicy
 
-        return {k: v for k, v in BCPolicy.load(path).env_kwargs.items() if k == "features"}
-    run = Path(path).parent / "run.json"
-    if not run.is_file():
-        raise ValueError(f"agent {path!r}: no run.json beside it to say its algorithm and env options")
-    return {k: v for k, v in json.loads(run.read_text())["env_kwargs"].items() if k == "features"}
+        kwargs = BCPolicy.load(path).env_kwargs
+    else:
+        kwargs = json.loads(_run_json(path).read_text())["env_kwargs"]
+    return {k: v for k, v in kwargs.items() if k not in _EPISODE_OPTIONS}
 
 
 def load_agent(path: str, env: gym.Env, seed: int):
@@ -106,10 +119,16 @@ def load_agent(path: str, env: gym.Env, seed: int):
     if path.endswith(".pt"):
         from fm2gym.baselines.bc import BCPolicy
 
-        return BCPolicy.load(path)
-    run = json.loads((Path(path).parent / "run.json").read_text())
-    model = config.algorithm(run["algo"]).load(path, env=None if run["algo"] == "ppo" else _vec(env))
-    norm = Path(path).parent / "vecnormalize.pkl"
+        policy = BCPolicy.load(path)
+        expected = sum(env.observation_space[k].shape[0] for k in ("observation", "desired_goal"))
+        if policy.obs_dim != expected:
+            raise ValueError(f"agent {path!r} takes {policy.obs_dim} inputs; this env's observations give {expected}")
+        return policy
+    run = json.loads(_run_json(path).read_text())
+    # A small replay buffer: evaluation needs the policy, not the hundreds of MB a HER buffer allocates.
+    model = config.algorithm(run["algo"]).load(path, env=_vec(env), custom_objects={"buffer_size": 1})
+    norm = Path(path).with_name(Path(path).stem.replace("model", "model_vecnormalize", 1) + ".pkl")
+    norm = norm if norm.is_file() else _run_json(path).parent / "vecnormalize.pkl"
     if norm.is_file():
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -288,6 +307,9 @@ def main(argv=None) -> dict:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     specs = [agent_spec(a) for a in args.agent or ["expert"]]
+    labels = [label for label, _ in specs]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"two agents share a label in {labels}; name them LABEL=PATH")
     for run in args.curves:
         if not (run / "evaluations.npz").is_file():
             raise ValueError(f"--curves {str(run)!r}: no evaluations.npz in it")

@@ -92,8 +92,9 @@ def main(argv=None) -> Path:
     env_id = f"fm2gym:{args.env}" if args.vec_env == "subproc" else args.env
     vec_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
     monitor = config.monitor_kwargs(params)
-    if args.resume is not None:
-        monitor["override_existing"] = False  # a resumed run appends to its episode log
+    logs = [run_dir / "monitor" / f"{i}.monitor.csv" for i in range(n_envs)]
+    if args.resume is not None and all(f.is_file() for f in logs):
+        monitor["override_existing"] = False  # a run resumed into its own directory appends to its episode log
     env = make_vec_env(
         env_id,
         n_envs=n_envs,
@@ -240,6 +241,12 @@ def seed_replay_buffer(model, dataset_dir: Path) -> int:
         raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
     added = 0
     for dataset in load_datasets(dataset_dir):
+        spaces = (dataset.observation_space, dataset.action_space)
+        if spaces != (model.observation_space, model.action_space):
+            raise ValueError(
+                f"--demos: dataset {dataset.spec.dataset_id!r} has observation/action spaces {spaces}, "
+                f"the agent {(model.observation_space, model.action_space)} (another task or features setting?)"
+            )
         for episode in dataset.iterate_episodes():
             obs = episode.observations
             for t in range(len(episode.actions)):

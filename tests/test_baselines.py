@@ -228,3 +228,13 @@ def test_a_behaviour_clone_is_evaluated_like_any_agent(tmp_path, grasp_demos):
     )
     assert report["agents"]["clone"]["summary"]["episodes"] == 1
     assert report["agents"]["clone"]["features"] == "fm2"
+
+
+def test_demonstrations_of_other_observations_are_refused(tmp_path, grasp_demos):
+    with pytest.raises(ValueError, match="--demos: dataset 'fm2gym/grasp/expert-v0' has observation/action spaces"):
+        _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--demos", str(grasp_demos), "--features", "none")
+
+
+def test_evaluate_refuses_two_agents_of_one_label(tmp_path):
+    with pytest.raises(ValueError, match="two agents share a label"):
+        evaluate.main(["--env", "fm2gym/Grasp-v0", "--agent", "random", "--agent", "random", "--out", str(tmp_path)])
