@@ -132,6 +132,17 @@ def model_kwargs(params: dict) -> dict:
     return out
 
 
+def normalize_kwargs(params: dict) -> dict | None:
+    """VecNormalize's keyword arguments from the zoo's ``normalize`` (true, or a dict or its string); None
+    when the file asks for no normalisation."""
+    value = params.get("normalize", False)
+    if isinstance(value, str):
+        value = _eval_expression(value)
+    if isinstance(value, dict):
+        return dict(value)
+    return {} if value else None
+
+
 def monitor_kwargs(params: dict) -> dict:
     """Monitor's keyword arguments: the file's, and always ``info_keywords=("is_success",)``."""
     value = params.get("monitor_kwargs") or {}

@@ -105,13 +105,16 @@ def main(argv=None) -> Path:
         vec_env_cls=vec_cls,
     )
     eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=env_kwargs)
-    if params.get("normalize"):
+    norm = config.normalize_kwargs(params)
+    if norm is not None:
         saved = _beside(args.resume, "vecnormalize") if args.resume is not None else None
         if saved is not None:  # a resumed run keeps normalising as it did
             env = VecNormalize.load(str(saved), env)
         else:
-            env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=kwargs.get("gamma", 0.99))
+            env = VecNormalize(env, **{"gamma": kwargs.get("gamma", 0.99), **norm})
+        eval_env = VecNormalize(
+            eval_env, training=False, norm_obs=norm.get("norm_obs", True), norm_reward=False, gamma=env.gamma
+        )
 
     # 3. The agent: new, or resumed from a checkpoint (with its replay buffer and normaliser if saved).
     if args.resume is not None:
@@ -152,7 +155,7 @@ def main(argv=None) -> Path:
                 save_path=str(run_dir / "checkpoints"),
                 name_prefix="model",
                 save_replay_buffer=hasattr(model, "replay_buffer"),
-                save_vecnormalize=bool(params.get("normalize")),
+                save_vecnormalize=norm is not None,
             )
         )
 
@@ -187,7 +190,7 @@ def main(argv=None) -> Path:
     model.save(run_dir / "model.zip")
     if hasattr(model, "save_replay_buffer"):  # so that --resume model.zip goes on with what it had collected
         model.save_replay_buffer(run_dir / "model_replay_buffer.pkl")
-    if params.get("normalize"):
+    if norm is not None:
         env.save(str(run_dir / "vecnormalize.pkl"))
     run.update(num_timesteps=int(model.num_timesteps), wall_time_s=wall)
     (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))

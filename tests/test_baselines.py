@@ -238,3 +238,16 @@ def test_demonstrations_of_other_observations_are_refused(tmp_path, grasp_demos)
 def test_evaluate_refuses_two_agents_of_one_label(tmp_path):
     with pytest.raises(ValueError, match="two agents share a label"):
         evaluate.main(["--env", "fm2gym/Grasp-v0", "--agent", "random", "--agent", "random", "--out", str(tmp_path)])
+
+
+def test_the_zoos_normalize_dict_reaches_vecnormalize(tmp_path):
+    import pickle
+
+    conf = _conf(tmp_path, "ppo", "fm2gym/ApproachDense-v0", normalize="dict(norm_obs=True, norm_reward=False)")
+    run = train.main(
+        ["--algo", "ppo", "--env", "fm2gym/ApproachDense-v0", "--conf-file", str(conf), "--log-dir", str(tmp_path)]
+        + ["--n-timesteps", "500", "--eval-freq", "0", "--checkpoint-freq", "0", "--no-progress-bar"]
+    )
+    with open(run / "vecnormalize.pkl", "rb") as f:
+        saved = pickle.load(f)
+    assert saved.norm_obs and not saved.norm_reward
