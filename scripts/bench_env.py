@@ -11,7 +11,6 @@ under 30 ms.
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import sys
 import time
@@ -21,7 +20,7 @@ import gymnasium as gym
 from fm2gym.envs import ENV_IDS
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_fm2 import write  # noqa: E402 - the shared BENCHMARKS.md section writer
+from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_env:begin -->", "<!-- bench_env:end -->"
 
@@ -72,8 +71,7 @@ def main():
         "## Environment speed (`scripts/bench_env.py`)",
         "",
         f"Single process, random actions: {args.steps} steps (step() alone; resets apart), and the median of "
-        f"{args.resets} resets; {platform.machine()}, Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d')}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
+        f"{args.resets} resets; {machine()}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
         "features), median reset < 30 ms.",
         "",
         "| id | features | steps / s | median reset (ms) |",

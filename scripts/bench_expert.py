@@ -6,7 +6,6 @@ python scripts/bench_expert.py [--episodes 100] [--out BENCHMARKS.md]
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import time
 from pathlib import Path
@@ -18,7 +17,7 @@ import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert, run_episode
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_fm2 import write  # noqa: E402 - the shared BENCHMARKS.md section writer
+from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_expert:begin -->", "<!-- bench_expert:end -->"
 TASKS = ("fm2gym/Approach-v0", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
@@ -52,8 +51,7 @@ def main():
         BEGIN,
         "## FM2 expert in physics (`scripts/bench_expert.py`)",
         "",
-        f"Seeds 0-{args.episodes - 1} per task and object; {platform.machine()}, Python "
-        f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}. Target: 95% each.",
+        f"Seeds 0-{args.episodes - 1} per task and object; {machine()}. Target: 95% each.",
         "",
         "| task | object | success | mean length (steps) | wall time per episode (s) | replans |",
         "|---|---|---:|---:|---:|---:|",

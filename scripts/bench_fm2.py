@@ -80,15 +80,18 @@ def bench(n: int, repeats: int) -> dict[str, float]:
     return out
 
 
+def machine() -> str:
+    """The machine, Python version and date that every benchmark section states."""
+    return f"{platform.machine()}, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}"
+
+
 def table(results: dict[int, dict[str, float]], repeats: int) -> str:
     lines = [
         BEGIN,
         "## FM2 core (`scripts/bench_fm2.py`)",
         "",
-        f"3-D grids of a 1 m cube with 12 obstacles; median of {repeats} runs; "
-        f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d')}. Ratio: time / one bare `skfmm.travel_time` on the same grid, "
-        "same run.",
+        f"3-D grids of a 1 m cube with 12 obstacles; median of {repeats} runs; {machine()}. "
+        "Ratio: time / one bare `skfmm.travel_time` on the same grid, same run.",
         "",
     ]
     for n, res in results.items():

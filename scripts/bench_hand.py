@@ -9,7 +9,6 @@ call, so that it can run at every control step.
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import sys
 import time
@@ -20,7 +19,7 @@ import numpy as np
 from fm2gym.hand import HandSpec
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_fm2 import write  # noqa: E402 - the shared BENCHMARKS.md section writer
+from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_hand:begin -->", "<!-- bench_hand:end -->"
 
@@ -62,8 +61,7 @@ def main():
         BEGIN,
         "## Hand kinematics (`scripts/bench_hand.py`)",
         "",
-        f"Median of {args.repeats} runs; {platform.machine()}, Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d')}.",
+        f"Median of {args.repeats} runs; {machine()}.",
         "",
         "| hand | FK fingertips / s | FK with all followers / s | IK per call, reachable (ms) "
         "| IK per call, unreachable: closest configuration (ms) |",

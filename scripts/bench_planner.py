@@ -11,7 +11,6 @@ for them and is left out, as every later episode of a run reuses them.
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import sys
 import time
@@ -21,7 +20,7 @@ from fm2gym.planner import PlannerConfig, plan_grasp
 from fm2gym.scene import sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_fm2 import write  # noqa: E402 - the shared BENCHMARKS.md section writer
+from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_planner:begin -->", "<!-- bench_planner:end -->"
 STAGES = ("contacts", "approach_grid", "approach_fm2", "approach_laws", "grasp_fm2", "grasp_ik")
@@ -54,8 +53,7 @@ def main():
         BEGIN,
         "## Grasp planner (`scripts/bench_planner.py`)",
         "",
-        f"One episode's planning, median of {args.repeats} runs after a warm-up; {platform.machine()}, Python "
-        f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}. Grids: approach "
+        f"One episode's planning, median of {args.repeats} runs after a warm-up; {machine()}. Grids: approach "
         f"{cfg.approach_spacing * 100:.1f} cm cells over the scene's bounding box plus the hand's reach and "
         f"{cfg.margin * 100:.0f} cm; fingers "
         f"{cfg.grasp_spacing * 1000:.0f} mm cells, each cropped to its path's ends plus 2.5 cm. Times in ms.",
