@@ -30,7 +30,7 @@ import torch
 from fm2gym.baselines import config
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize, sync_envs_normalization
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -136,7 +136,7 @@ def main(argv=None) -> Path:
     callbacks = []
     if args.eval_freq > 0:
         callbacks.append(
-            SyncedEvalCallback(
+            EvalCallback(  # it syncs a VecNormalize evaluation env with the training statistics itself
                 eval_env,
                 n_eval_episodes=args.eval_episodes,
                 eval_freq=max(1, args.eval_freq // n_envs),
@@ -200,15 +200,6 @@ def main(argv=None) -> Path:
     return run_dir
 
 
-class SyncedEvalCallback(EvalCallback):
-    """SB3's EvalCallback; with VecNormalize, the evaluation uses the training statistics of the moment."""
-
-    def _on_step(self) -> bool:
-        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0 and isinstance(self.eval_env, VecNormalize):
-            sync_envs_normalization(self.training_env, self.eval_env)
-        return super()._on_step()
-
-
 def _beside(checkpoint: Path, kind: str) -> Path | None:
     """The replay buffer or VecNormalize file saved with ``checkpoint``: CheckpointCallback's
     ``model_<kind>_<n>_steps.pkl`` beside ``model_<n>_steps.zip``, or, beside a final ``model.zip``,
@@ -243,7 +234,9 @@ def seed_replay_buffer(model, dataset_dir: Path) -> int:
     if model.n_envs != 1:
         raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
     added = 0
-    for dataset in load_datasets(dataset_dir):
+    from fm2gym import demos
+
+    for dataset in demos.load_all(dataset_dir):
         spaces = (dataset.observation_space, dataset.action_space)
         if spaces != (model.observation_space, model.action_space):
             raise ValueError(
@@ -264,28 +257,6 @@ def seed_replay_buffer(model, dataset_dir: Path) -> int:
                 )
                 added += 1
     return added
-
-
-def load_datasets(dataset_dir: Path) -> list:
-    """Every Minari dataset stored under ``dataset_dir`` (minari's local storage root)."""
-    import os
-
-    import minari
-
-    if not Path(dataset_dir).is_dir():
-        raise ValueError(f"--demos {str(dataset_dir)!r} is not a directory")
-    old = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(Path(dataset_dir).resolve())
-    try:
-        ids = sorted(minari.list_local_datasets())
-        if not ids:
-            raise ValueError(f"--demos {str(dataset_dir)!r} holds no Minari dataset")
-        return [minari.load_dataset(i) for i in ids]
-    finally:
-        if old is None:
-            os.environ.pop("MINARI_DATASETS_PATH")
-        else:
-            os.environ["MINARI_DATASETS_PATH"] = old
 
 
 if __name__ == "__main__":

@@ -28,7 +28,16 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["collect", "collection_info", "dataset_path", "default_dataset_id", "episode_seeds", "load", "replay"]
+__all__ = [
+    "collect",
+    "collection_info",
+    "dataset_path",
+    "default_dataset_id",
+    "episode_seeds",
+    "load",
+    "load_all",
+    "replay",
+]
 
 ALGORITHM = "FM2Expert"
 MAX_ATTEMPTS_PER_EPISODE = 5  # successful_only gives up after this many attempts per wanted episode
@@ -247,6 +256,19 @@ def load(dataset_id: str, out_dir):
         raise FileNotFoundError(f"no Minari dataset {dataset_id!r} under {out_dir} (looked for {path / 'data'})")
     with _datasets_path(Path(out_dir).resolve()):
         return minari.load_dataset(dataset_id)
+
+
+def load_all(out_dir) -> list:
+    """Every Minari dataset stored under ``out_dir`` (a storage root), in the order of their ids."""
+    import minari
+
+    if not Path(out_dir).is_dir():
+        raise ValueError(f"{str(out_dir)!r} is not a directory of Minari datasets")
+    with _datasets_path(Path(out_dir).resolve()):
+        ids = sorted(minari.list_local_datasets())
+        if not ids:
+            raise ValueError(f"{str(out_dir)!r} holds no Minari dataset")
+        return [minari.load_dataset(i) for i in ids]
 
 
 def episode_seeds(dataset) -> list[int | None]:
