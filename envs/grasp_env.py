@@ -353,9 +353,9 @@ class FM2GraspEnv(gym.Env):
             c = max(mine, key=lambda c: c.force)
             points.append(c.position)
             normals.append(-c.normal)  # into the object
-        shift = self.world.object_pose()[0] - self.object_start  # the contact targets move with the object
-        error = float(np.linalg.norm(np.array(points) - (self.plan.contacts + shift), axis=1).max())
         centre = self.world.object_pose()[0]
+        targets = self.plan.contacts + (centre - self.object_start)  # the contact targets move with the object
+        error = float(np.linalg.norm(np.array(points) - targets, axis=1).max())
         epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.plan.scene.object.friction))
         only_tips = not any(c.link not in tip_names for c in on_object)
         return bool(only_tips and error <= self.contact_tolerance and epsilon > 1e-6), error, epsilon
