@@ -73,7 +73,8 @@ class FM2GraspEnv(gym.Env):
           (Ferrari-Canny epsilon > 0 from the measured normals). ``info`` also carries ``contact_error``
           (m, the largest fingertip-contact distance from its target) and ``epsilon`` (inf and 0 until
           every fingertip touches the object).
-        - approach_grasp: the grasp, then the object held by all three fingertips at least 5 cm above its
+        - approach_grasp: the grasp, then the object held by all three fingertips (each touching it in this
+          step or the last: Bullet drops a held contact for a step now and then) at least 5 cm above its
           start for one second (50 steps; once the precision grasp is made, a phalanx may touch the object
           while it is lifted); dropping it (below 1 cm above its start after it rose) terminates the
           episode as a failure.
@@ -167,6 +168,8 @@ class FM2GraspEnv(gym.Env):
                 "desired_goal": spaces.Box(-inf, inf, (goal_dim,), np.float32),
             }
         )
+        offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
+        self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
         self.plan: Plan | None = None
         self.plan_id = 0
         self.step_count = 0
@@ -196,6 +199,7 @@ class FM2GraspEnv(gym.Env):
         self.joint_targets = np.array(start_q, dtype=float)
         self.object_start = self.world.object_pose()[0]
         self.lift_hold, self.lifted, self.grasped_once = 0, False, False
+        self._tips_on_before = np.zeros(self.hand.n_fingers, dtype=bool)
         self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
         self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
@@ -286,23 +290,18 @@ class FM2GraspEnv(gym.Env):
 
     def _features(self, palm, tips):
         f = self._fields
-        palm_s = f["palm_grid"].sample_point(f["palm"], palm)  # (8,)
-        tip_s = np.stack([f["tip_grid"].sample_point(f["tip"], t) for t in tips])  # (F, 4 + 4F)
-        rows = [palm_s]
-        for k in range(len(tips)):
-            t = tip_s[k, 4 + 4 * k : 8 + 4 * k]
-            if self.task == "approach":
-                t = np.zeros(4)  # the fingertips have no goal of their own while approaching
-            rows.append(np.concatenate([tip_s[k, :4], t]))
-        out = []
-        for r in rows:  # W, grad W, descent direction (-grad T normalised), T
-            norm = np.linalg.norm(r[5:8])
-            out.append(np.concatenate([r[:4], -r[5:8] / norm if norm > 0 else np.zeros(3), r[4:5]]))
-        n = self.patch_size
-        offsets = (np.arange(n) - (n - 1) / 2) * self.patch_spacing
-        patch = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        out.append(f["palm_grid"].sample(f["palm_w"], palm + patch))
-        return np.concatenate(out)
+        n = len(tips)
+        # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
+        palm_s = f["palm_grid"].sample(f["palm"], np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
+        tip_s = f["tip_grid"].sample(f["tip"], tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
+        own = tip_s[:, 4:].reshape(n, n, 4)[np.arange(n), np.arange(n)]  # each fingertip's own goal
+        if self.task == "approach":
+            own = np.zeros_like(own)  # the fingertips have no goal of their own while approaching
+        rows = np.vstack([palm_s[0], np.hstack([tip_s[:, :4], own])])  # (1 + F, 8): W, grad W, T, grad T
+        norm = np.linalg.norm(rows[:, 5:8], axis=1, keepdims=True)
+        descent = np.divide(-rows[:, 5:8], norm, out=np.zeros((len(rows), 3)), where=norm > 0)
+        out = np.hstack([rows[:, :4], descent, rows[:, 4:5]])  # W, grad W, descent direction, T
+        return np.concatenate([out.ravel(), palm_s[1:, 0]])
 
     # --- success and reward --------------------------------------------------------------------------------
     def _info(self, obs):
@@ -334,11 +333,15 @@ class FM2GraspEnv(gym.Env):
                 self.grasped_once = self.grasped_once or grasped
                 height = self.world.object_pose()[0][2] - self.object_start[2]
                 self.lifted = self.lifted or height >= 0.05
-                held = self.grasped_once and all(tips_on) and height >= 0.05
+                # A fingertip holds when it touched in this step or the last: Bullet drops a held contact from its
+                # list for a single step now and then.
+                holding = np.logical_or(tips_on, self._tips_on_before)
+                held = self.grasped_once and holding.all() and height >= 0.05
                 self.lift_hold = self.lift_hold + 1 if held else 0
                 info["lift_height"] = float(height)
                 info["dropped"] = bool(self.lifted and height < 0.01)
                 success = self.lift_hold >= int(round(1.0 / self.dt))
+        self._tips_on_before = np.array(tips_on)
         info["is_success"] = bool(success)
         return info
 

@@ -5,8 +5,9 @@ action that takes the environment's commanded palm and joint targets to the plan
 ``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
 the one the environment made at reset (``env.plan``); when the palm drifts more than ``replan_distance``
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
-squeezes the fingertips ``squeeze`` metres into their contacts for ``settle`` steps (so the grip holds), and in the
-``approach_grasp`` task lifts the palm ``lift`` metres, ``lift_step`` metres a step, and holds.
+presses the fingertips ``squeeze`` metres into their contacts along the contact normals for ``settle`` steps
+(so the grip holds). In the ``approach_grasp`` task it then presses them in to ``lift_squeeze`` metres over
+``ramp`` steps, lifts the palm ``lift`` metres, ``lift_step`` metres a step, and holds.
 """
 
 from __future__ import annotations
@@ -52,7 +53,11 @@ class _Track:
     palm_speed: float
     joint_step: float
     dt: float
-    squeeze: np.ndarray | None = None
+    depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
+    squeeze: tuple[float, np.ndarray] | None = None  # (depth, joint targets) last computed
+    lifted: float = 0.0  # how far (m) the palm target has been raised above the pre-grasp pose
+    object_start: np.ndarray | None = None
+    lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
 
 
 class FM2Expert:
@@ -63,12 +68,16 @@ class FM2Expert:
         env,
         replan_distance: float = 0.02,
         squeeze: float = 0.004,
+        max_squeeze: float = 0.012,
+        squeeze_step: float = 0.0005,
+        slip: float = 0.003,
         lift: float = 0.08,
         lift_step: float = 0.0005,
         settle: int = 15,
     ):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
+        self.max_squeeze, self.squeeze_step, self.slip = float(max_squeeze), float(squeeze_step), float(slip)
         self.lift_step, self.settle = float(lift_step), int(settle)
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
@@ -108,6 +117,7 @@ class FM2Expert:
                 self._attr("palm_speed", i),
                 self._attr("joint_step", i),
                 self._attr("dt", i),
+                depth=self.squeeze,
             )
             self._tracks[i] = tr
         return tr
@@ -133,14 +143,15 @@ class FM2Expert:
         elif task == "approach":
             palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
         else:
-            if tr.squeeze is None:
-                tr.squeeze = self._squeezed(plan)
-            q_goal = tr.squeeze
-            palm_goal = plan.pregrasp.copy()
             after = k + 1 - plan.n_steps
-            hold = self.settle  # steps of squeezing before the lift
-            if task == "approach_grasp" and after > hold:
-                palm_goal = palm_goal - plan.palm_rotation[:, 2] * min(self.lift, (after - hold) * self.lift_step)
+            if tr.object_start is None:
+                tr.object_start = obs[7 + 9 * n : 10 + 9 * n].astype(float)  # the object's position at the start
+            if task == "approach_grasp" and after > self.settle:
+                self._lift(tr, palm_now, obs[7 + 9 * n : 10 + 9 * n].astype(float))
+            if tr.squeeze is None or tr.squeeze[0] != tr.depth:
+                tr.squeeze = (tr.depth, self._squeezed(plan, tr.depth))
+            q_goal = tr.squeeze[1]
+            palm_goal = plan.pregrasp - plan.palm_rotation[:, 2] * tr.lifted
         speed, joint_step, dt = tr.palm_speed, tr.joint_step, tr.dt
         palm_a = np.clip((palm_goal - tr.palm_target) / (speed * dt), -1, 1)
         joint_a = np.clip((q_goal - tr.joint_targets) / joint_step, -1, 1)
@@ -150,10 +161,24 @@ class FM2Expert:
             return joint_a.ravel()
         return np.concatenate([palm_a, joint_a.ravel()])
 
-    def _squeezed(self, plan: Plan) -> np.ndarray:
-        """Joint targets a little inside the contacts: position control then presses the fingertips on."""
+    def _lift(self, tr: _Track, palm_now: np.ndarray, object_now: np.ndarray):
+        """One step of the closed-loop lift: raise the palm target ``lift_step`` while the object follows the
+        palm; each time it slips ``slip`` metres further behind, press the fingertips ``squeeze_step`` deeper
+        (up to ``max_squeeze``)."""
+        up = -tr.plan.palm_rotation[:, 2]
+        palm_rise = float((palm_now - tr.plan.pregrasp) @ up)
+        object_rise = float((object_now - tr.object_start) @ up)
+        lag = palm_rise - object_rise
+        if lag - tr.lag > self.slip:  # slipped since the grip last tightened: tighten, and accept this lag
+            tr.depth = min(tr.depth + self.squeeze_step, self.max_squeeze)
+            tr.lag = lag
+        tr.lifted = min(tr.lifted + self.lift_step, self.lift)
+
+    def _squeezed(self, plan: Plan, depth: float) -> np.ndarray:
+        """Joint targets ``depth`` metres inside the contacts, along the contact normals: the position-controlled
+        joints act as springs, so the fingertips press on, the harder the deeper."""
         spec = plan.scene.hand
-        inside = plan.tip_targets + self.squeeze * plan.normals
+        inside = plan.tip_targets + depth * plan.normals
         return np.stack(
             [
                 spec.inverse(f, inside[f], plan.pregrasp, plan.palm_rotation, seed=plan.angles[-1, f]).angles

@@ -139,14 +139,13 @@ class VoxelGrid:
         """
         self._check_field(values, channels=True)
         base, frac, single = self._corners(points)
-        extra = np.shape(values)[self.ndim :]
-        out = np.zeros((len(base), *extra))
-        for corner in product((0, 1), repeat=self.ndim):
-            c = np.asarray(corner)
-            weight = np.prod(np.where(c, frac, 1.0 - frac), axis=1).reshape((-1,) + (1,) * len(extra))
-            out += weight * values[tuple((base + c).T)]
+        corners = np.array(list(product((0, 1), repeat=self.ndim)))  # (2^D, D)
+        idx = base[:, None, :] + corners[None]  # (N, 2^D, D): every point's cell block, gathered at once
+        block = values[tuple(idx[..., k] for k in range(self.ndim))]  # (N, 2^D, *channels)
+        weight = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)
+        out = np.einsum("nk,nk...->n...", weight, block)
         if single:
-            return float(out[0]) if not extra else out[0]
+            return float(out[0]) if out.ndim == 1 else out[0]
         return out
 
     def sample_point(self, values: np.ndarray, point) -> np.ndarray:

@@ -24,6 +24,18 @@ from fm2gym.urdf import asset_path, joint_names
 
 __all__ = ["World", "Contact", "quaternion_from_matrix"]
 
+# Contact and control parameters of the physics (the env's behaviour depends on them; see the comments).
+ROLLING_RESISTANCE = 1e-3  # Bullet's rolling-friction coefficient of the table and the clutter (m)
+HAND_FRICTION = 1.0  # the hand links' Coulomb coefficient (Bullet multiplies it by the object's)
+HAND_ROLLING = 0.0
+HAND_SPINNING = 0.001
+FINGER_GAIN = 0.3  # Bullet's position gain of the finger joints: the joints behave as springs, stiffer with it
+# Soft finger links, as the Gifu hand's skin: a compliant contact (N/m, N s/m) holds where a rigid one slips. Measured
+# with the expert lifting cylinders of seeds 0-19: 20 lifted with these values, 17 with 30000 and 100, 7 rigid.
+TIP_STIFFNESS = 3000.0
+TIP_DAMPING = 30.0
+SOLVER_ITERATIONS = 50  # fewer lose the grip: at 20 or 10, none of the 20 cylinders was lifted
+
 
 def quaternion_from_matrix(rot: np.ndarray) -> tuple[float, float, float, float]:
     """A rotation matrix as PyBullet's quaternion (x, y, z, w)."""
@@ -78,7 +90,7 @@ class World:
         c.resetSimulation()
         c.setTimeStep(self.time_step)
         c.setGravity(0, 0, -9.81)
-        c.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
         self.body = c.loadURDF(str(asset_path(self.hand)), [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
         index = {c.getJointInfo(self.body, j)[1].decode(): j for j in range(c.getNumJoints(self.body))}
         self.link_names = {-1: "palm"} | {
@@ -89,8 +101,15 @@ class World:
         self.coupling = np.array([f.coupling for f in self.hand.fingers])
         for j in range(-1, c.getNumJoints(self.body)):
             c.changeDynamics(
-                self.body, j, lateralFriction=1.0, spinningFriction=0.001, rollingFriction=0.0, frictionAnchor=1
+                self.body,
+                j,
+                lateralFriction=HAND_FRICTION,
+                spinningFriction=HAND_SPINNING,
+                rollingFriction=HAND_ROLLING,
+                frictionAnchor=1,
             )
+        for j in range(c.getNumJoints(self.body)):
+            c.changeDynamics(self.body, j, contactStiffness=TIP_STIFFNESS, contactDamping=TIP_DAMPING)
         for j in self.joints.ravel():  # no default velocity motors: position control below replaces them
             c.setJointMotorControl2(self.body, int(j), pybullet.VELOCITY_CONTROL, force=0)
         self.constraint = c.createConstraint(
@@ -98,7 +117,7 @@ class World:
         )
 
     # --- building ------------------------------------------------------------------------------------------
-    def _shape(self, prim, mass: float, friction: float, colour) -> int:
+    def _shape(self, prim, mass: float, friction: float, colour, rolling: float = 0.0) -> int:
         c = self.client
         if isinstance(prim, Box):
             col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(prim.half_extents))
@@ -123,7 +142,7 @@ class World:
         quat = quaternion_from_matrix(prim._rot) if hasattr(prim, "_rot") else (0, 0, 0, 1)
         body = c.createMultiBody(mass, col, vis, list(prim.centre), quat)
         c.changeDynamics(
-            body, -1, lateralFriction=friction, spinningFriction=0.001, rollingFriction=0.0, frictionAnchor=1
+            body, -1, lateralFriction=friction, spinningFriction=0.001, rollingFriction=rolling, frictionAnchor=1
         )
         return body
 
@@ -138,8 +157,12 @@ class World:
         self.table = None
         if scene.table_height is not None:
             top = Box((0.0, 0.0, scene.table_height - 0.02), (0.4, 0.4, 0.02))
-            self.table = self._shape(top, 0.0, 0.8, [0.6, 0.6, 0.6, 1])
-        self.obstacles = [self._shape(p, 0.0, 0.8, [0.4, 0.45, 0.6, 1]) for p in scene.obstacles]
+            # Some rolling resistance: without it Bullet's sphere-box contact sets a ball at rest rolling by itself
+            # (measured: 16 mm in 2 s, accelerating, with nothing touching it; none with 1e-4).
+            self.table = self._shape(top, 0.0, 0.8, [0.6, 0.6, 0.6, 1], rolling=ROLLING_RESISTANCE)
+        self.obstacles = [
+            self._shape(p, 0.0, 0.8, [0.4, 0.45, 0.6, 1], rolling=ROLLING_RESISTANCE) for p in scene.obstacles
+        ]
         self.palm_rotation = np.asarray(palm_rotation, dtype=float)
         self._palm_quat = quaternion_from_matrix(self.palm_rotation)
         pos = np.asarray(scene.palm_start if palm_position is None else palm_position, dtype=float)
@@ -171,7 +194,7 @@ class World:
             pybullet.POSITION_CONTROL,
             targetPositions=targets.ravel().tolist(),
             forces=[self.finger_force] * self.joints.size,
-            positionGains=[0.3] * self.joints.size,
+            positionGains=[FINGER_GAIN] * self.joints.size,
         )
 
     def step(self):
