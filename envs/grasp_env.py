@@ -73,11 +73,9 @@ class FM2GraspEnv(gym.Env):
           (Ferrari-Canny epsilon > 0 from the measured normals). ``info`` also carries ``contact_error``
           (m, the largest fingertip-contact distance from its target) and ``epsilon`` (inf and 0 until
           every fingertip touches the object).
-        - approach_grasp: the grasp, then the object held by all three fingertips (each touching it in this
-          step or the last: Bullet drops a held contact for a step now and then) at least 5 cm above its
-          start for one second (50 steps; once the precision grasp is made, a phalanx may touch the object
-          while it is lifted); dropping it (below 1 cm above its start after it rose) terminates the
-          episode as a failure.
+        - approach_grasp: the precision grasp, then the object held in the hand (touching it, whichever links)
+          at least 5 cm above its start for one second (50 steps); dropping it (below 1 cm above its start
+          after it rose) terminates the episode as a failure.
         Truncation comes from the time limit only (``max_episode_steps`` at registration).
 
     Versions
@@ -199,7 +197,6 @@ class FM2GraspEnv(gym.Env):
         self.joint_targets = np.array(start_q, dtype=float)
         self.object_start = self.world.object_pose()[0]
         self.lift_hold, self.lifted, self.grasped_once = 0, False, False
-        self._tips_on_before = np.zeros(self.hand.n_fingers, dtype=bool)
         self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
         self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
@@ -333,15 +330,12 @@ class FM2GraspEnv(gym.Env):
                 self.grasped_once = self.grasped_once or grasped
                 height = self.world.object_pose()[0][2] - self.object_start[2]
                 self.lifted = self.lifted or height >= 0.05
-                # A fingertip holds when it touched in this step or the last: Bullet drops a held contact from its
-                # list for a single step now and then.
-                holding = np.logical_or(tips_on, self._tips_on_before)
-                held = self.grasped_once and holding.all() and height >= 0.05
+                # Held: up in the hand after a precision grasp (which link holds it during the lift is free).
+                held = self.grasped_once and bool(on_object) and height >= 0.05
                 self.lift_hold = self.lift_hold + 1 if held else 0
                 info["lift_height"] = float(height)
                 info["dropped"] = bool(self.lifted and height < 0.01)
                 success = self.lift_hold >= int(round(1.0 / self.dt))
-        self._tips_on_before = np.array(tips_on)
         info["is_success"] = bool(success)
         return info
 
