@@ -1,6 +1,12 @@
 """Precision-grasp contacts: three points on the object whose triangle's barycentre is its centre of mass,
 and their quality (force closure, Ferrari-Canny epsilon) with point contacts with friction.
 
+A ball is the exception: its first candidates lie on a circle ``SPHERE_CRADLE`` radii beyond its equator along
+the approach, so the barycentre is on the approach axis through the centre, not at it. Held at its equator a
+ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics the expert lifted
+2 of 20 balls held at the equator, 20 of 20 held 0.3 radii below it); cradled, the contact normals carry its
+weight.
+
 Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
 pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:
 the thumb on the object's -y side, the two fingers on the +y side or on the +-x faces, so the triangle
@@ -16,7 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure"]
+__all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure", "SPHERE_CRADLE"]
+
+SPHERE_CRADLE = 0.3  # how far beyond a ball's equator (in radii, along the approach) its first contacts lie
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,16 @@ def _box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
         yield Contacts(pts, normals, f"box y1={y1:.4f} dz={z:.4f}")
 
 
+def _cradle_candidates(radius: float, n_fingers: int):
+    """A ball's contacts evenly spaced on the circle ``SPHERE_CRADLE`` radii beyond its equator, thumb toward -y."""
+    z = SPHERE_CRADLE * radius
+    ring = math.sqrt(radius**2 - z**2)
+    for offset in (0.0, -10.0, 10.0):
+        rad = np.radians([-90.0 + offset + 360.0 * i / n_fingers for i in range(n_fingers)])
+        pts = np.stack([ring * np.cos(rad), ring * np.sin(rad), np.full(n_fingers, z)], axis=1)
+        yield Contacts(pts, -pts / radius, f"ball cradle offset={offset:.0f}deg")
+
+
 def _round_candidates(radius: float, height_span: float, n_fingers: int):
     """Equal angular spacing around the vertical axis, the thumb toward -y: the barycentre is on the axis."""
     for offset, dz in itertools.product((0.0, -10.0, 10.0), (0.0, -0.2, 0.2)):
@@ -66,17 +84,18 @@ def _round_candidates(radius: float, height_span: float, n_fingers: int):
 
 def contact_candidates(kind: str, size, n_fingers: int = 3) -> list[Contacts]:
     """Candidate contact sets for an object of ``kind`` and ``size`` (see :class:`fm2gym.scene.GraspObject`),
-    every one with its barycentre at the object's centre (in palm axes), best-guess first."""
+    best-guess first, every one with its barycentre at the object's centre (in palm axes), or for a ball's
+    cradle on the approach axis through it."""
     if kind == "box":
         hx, hy, hz = size
         cands = list(_box_candidates(hx, hy, hz, n_fingers))
     elif kind == "cylinder":
         cands = list(_round_candidates(size[0], size[1], n_fingers))
     elif kind == "sphere":
-        cands = list(_round_candidates(size[0], size[0], n_fingers))
+        cands = list(_cradle_candidates(size[0], n_fingers)) + list(_round_candidates(size[0], size[0], n_fingers))
     else:
         raise ValueError(f"object kind must be box, cylinder or sphere, got {kind!r}")
-    return [c for c in cands if np.linalg.norm(c.barycentre) < 1e-9]
+    return [c for c in cands if np.linalg.norm(c.barycentre[:2]) < 1e-9]
 
 
 def _wrenches(points, normals, friction: float, edges: int, torque_scale: float) -> np.ndarray:

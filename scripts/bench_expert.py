@@ -1,11 +1,15 @@
 """The FM2 expert's success in physics: N seeded episodes per task and object, written into BENCHMARKS.md.
 
-python scripts/bench_expert.py [--episodes 100] [--out BENCHMARKS.md]
+python scripts/bench_expert.py [--episodes 100] [--jobs 2] [--out BENCHMARKS.md]
+
+``--jobs`` runs that many (task, object) pairs at once, one process each; every pair's episodes are the same
+whatever the number of jobs (the wall time per episode is then measured on a busier machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -25,6 +29,7 @@ OBJECTS = ("box", "cylinder", "sphere")
 
 
 def run(env_id: str, obj: str, episodes: int) -> dict:
+    """The expert's success, mean length, wall time per episode (s) and replans over seeds 0..episodes-1."""
     env = gym.make(env_id, object=obj)
     expert = FM2Expert(env)
     wins, lengths, t0 = 0, [], time.perf_counter()
@@ -45,20 +50,21 @@ def run(env_id: str, obj: str, episodes: int) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
     lines = [
         BEGIN,
         "## FM2 expert in physics (`scripts/bench_expert.py`)",
         "",
-        f"Seeds 0-{args.episodes - 1} per task and object; {machine()}. Target: 95% each.",
+        f"Seeds 0-{args.episodes - 1} per task and object; {machine()}; {args.jobs} job(s) at once. Target: 95% each.",
         "",
         "| task | object | success | mean length (steps) | wall time per episode (s) | replans |",
         "|---|---|---:|---:|---:|---:|",
     ]
-    for env_id in TASKS:
-        for obj in OBJECTS:
-            r = run(env_id, obj, args.episodes)
+    pairs = [(env_id, obj, args.episodes) for env_id in TASKS for obj in OBJECTS]
+    with multiprocessing.Pool(args.jobs) as pool:
+        for (env_id, obj, _), r in zip(pairs, pool.starmap(run, pairs), strict=True):
             pct = 100 * r["success"] / r["episodes"]
             lines.append(
                 f"| {env_id} | {obj} | {r['success']}/{r['episodes']} ({pct:.0f}%) | {r['length']:.0f} | "

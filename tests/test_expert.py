@@ -18,30 +18,20 @@ def _success_rate(env_id, obj, seeds):
     return wins / len(seeds)
 
 
+TASK_IDS = ["fm2gym/Approach-v0", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0"]
+
+
 @pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
-@pytest.mark.parametrize("env_id", ["fm2gym/Approach-v0", "fm2gym/Grasp-v0"])
-def test_expert_approaches_and_grasps_in_physics(env_id, obj):
-    assert _success_rate(env_id, obj, range(5)) >= 0.8
-
-
-def test_expert_lifts_boxes_in_physics():
-    assert _success_rate("fm2gym/ApproachGrasp-v0", "box", range(5)) >= 0.4
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_expert_succeeds_in_physics_10_episodes(env_id, obj):
+    assert _success_rate(env_id, obj, range(10)) >= 0.9
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
-@pytest.mark.parametrize("env_id", ["fm2gym/Approach-v0", "fm2gym/Grasp-v0"])
+@pytest.mark.parametrize("env_id", TASK_IDS)
 def test_expert_95_percent_of_100_episodes(env_id, obj):
     assert _success_rate(env_id, obj, range(100)) >= 0.95
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    reason="the lift slips: balls 0%, cylinders 65%, boxes 80% of 20 episodes (BENCHMARKS.md)", strict=False
-)
-@pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
-def test_expert_lifts_95_percent_of_100_episodes(obj):
-    assert _success_rate("fm2gym/ApproachGrasp-v0", obj, range(100)) >= 0.95
 
 
 def test_expert_with_sb3_evaluate_policy_and_a_vec_env():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fm2gym.fm2 import NoPathError
-from fm2gym.grasp import contact_candidates, force_closure, grasp_quality
+from fm2gym.grasp import SPHERE_CRADLE, contact_candidates, force_closure, grasp_quality
 from fm2gym.grid import Box
 from fm2gym.hand import DEG
 from fm2gym.planner import GraspPlanningError, PlannerConfig, hand_points, plan_grasp
@@ -122,8 +122,15 @@ def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
         cands = contact_candidates(kind, size)
         assert cands
         for c in cands:
-            np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-12)
+            np.testing.assert_allclose(c.barycentre[:2], 0.0, atol=1e-12)
+            if kind != "sphere":
+                np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-12)
+            np.testing.assert_allclose(np.linalg.norm(c.normals, axis=1), 1.0)
         assert force_closure(cands[0].points, cands[0].normals)
+    # A ball is cradled first: every contact beyond its equator along the approach (palm z), on its surface.
+    ball = contact_candidates("sphere", (0.022,))[0]
+    np.testing.assert_allclose(ball.points[:, 2], SPHERE_CRADLE * 0.022)
+    np.testing.assert_allclose(np.linalg.norm(ball.points, axis=1), 0.022)
     # Three contacts on one face cannot resist a pull away from it.
     assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
 
