@@ -27,11 +27,12 @@ test-slow: setup
 	$(BIN)/python -m pytest -q -m slow
 
 bench: setup
+	$(PIP) --quiet -e '.[bench]'
 	$(BIN)/python scripts/bench_fm2.py
 	$(BIN)/python scripts/bench_hand.py
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_env.py
-	$(BIN)/python scripts/bench_expert.py --episodes 20
+	$(BIN)/python scripts/bench_expert.py --episodes 100 --jobs 2
 
 lint: setup
 	$(BIN)/ruff check .

@@ -3,9 +3,9 @@ and their quality (force closure, Ferrari-Canny epsilon) with point contacts wit
 
 A ball is the exception: its first candidates lie on a circle ``SPHERE_CRADLE`` radii beyond its equator along
 the approach, so the barycentre is on the approach axis through the centre, not at it. Held at its equator a
-ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics the expert lifted
-2 of 20 balls held at the equator, 20 of 20 held 0.3 radii below it); cradled, the contact normals carry its
-weight.
+ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics, seeds 0-19, the
+expert lifted 2 of 20 balls held at the equator and 20 of 20 held 0.3 radii below it); cradled, the contact
+normals carry its weight.
 
 Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
 pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:

@@ -53,29 +53,37 @@ def main():
     parser.add_argument("--resets", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
-    rows = []
+    results = []
     for env_id in ENV_IDS:
         for features in ("fm2", "none"):
             rate, reset = measure(env_id, args.steps, args.resets, features=features)
-            rows.append(f"| {env_id} | {features} | {rate:,.0f} | {reset * 1000:.0f} |")
-            print(rows[-1], flush=True)
+            results.append((env_id, features, rate, reset))
+            print(f"{env_id} {features}: {rate:,.0f} steps/s, reset {reset * 1000:.0f} ms", flush=True)
     try:
         import panda_gym  # noqa: F401
 
-        rate, reset = measure("PandaPickAndPlace-v3", args.steps, args.resets)
-        rows.append(f"| PandaPickAndPlace-v3 (panda-gym, same run) | - | {rate:,.0f} | {reset * 1000:.0f} |")
+        panda = measure("PandaPickAndPlace-v3", args.steps, args.resets)[0]
     except ImportError:
-        rows.append("| PandaPickAndPlace-v3 | - | not installed | - |")
+        panda = None
+    rows = [
+        f"| {env_id} | {features} | {rate:,.0f} | {f'{rate / panda:.2f}' if panda else '-'} | {reset * 1000:.0f} |"
+        for env_id, features, rate, reset in results
+    ]
+    if panda:
+        rows.append(f"| PandaPickAndPlace-v3 (panda-gym 3, same run) | - | {panda:,.0f} | 1.00 | - |")
+    else:
+        rows.append("| PandaPickAndPlace-v3 | - | not installed (`pip install -e '.[bench]'`) | - | - |")
     lines = [
         BEGIN,
         "## Environment speed (`scripts/bench_env.py`)",
         "",
         f"Single process, random actions: {args.steps} steps (step() alone; resets apart), and the median of "
         f"{args.resets} resets; {machine()}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
-        "features), median reset < 30 ms.",
+        "features), median reset < 30 ms; the issue puts PandaPickAndPlace-v3 at about 800 steps/s, so in ratios "
+        "to it, measured in the same run: 1.9 and 1.25.",
         "",
-        "| id | features | steps / s | median reset (ms) |",
-        "|---|---|---:|---:|",
+        "| id | features | steps / s | ratio to PandaPickAndPlace-v3 | median reset (ms) |",
+        "|---|---|---:|---:|---:|",
         *rows,
         "",
         END,
