@@ -5,9 +5,12 @@ action that takes the environment's commanded palm and joint targets to the plan
 ``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
 the one the environment made at reset (``env.plan``); when the palm drifts more than ``replan_distance``
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
-presses the fingertips ``squeeze`` metres into their contacts along the contact normals for ``settle`` steps
-(so the grip holds). In the ``approach_grasp`` task it then presses them in to ``lift_squeeze`` metres over
-``ramp`` steps, lifts the palm ``lift`` metres, ``lift_step`` metres a step, and holds.
+presses the fingertips into their contacts along the contact normals: ``grasp_squeeze`` metres in the grasp
+task, whose episode ends with the precision grasp (pressed harder, a phalanx may touch a ball too), and
+``squeeze`` metres before a lift, for ``settle`` steps (so the grip holds). In the ``approach_grasp`` task
+it then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time the object falls
+``slip`` metres further behind the palm it presses the fingertips ``squeeze_step`` deeper, up to
+``max_squeeze``; then it holds.
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ class FM2Expert:
         env,
         replan_distance: float = 0.02,
         squeeze: float = 0.004,
+        grasp_squeeze: float = 0.002,
         max_squeeze: float = 0.012,
         squeeze_step: float = 0.0005,
         slip: float = 0.003,
@@ -78,6 +82,7 @@ class FM2Expert:
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
         self.max_squeeze, self.squeeze_step, self.slip = float(max_squeeze), float(squeeze_step), float(slip)
+        self.grasp_squeeze = float(grasp_squeeze)
         self.lift_step, self.settle = float(lift_step), int(settle)
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
@@ -117,7 +122,7 @@ class FM2Expert:
                 self._attr("palm_speed", i),
                 self._attr("joint_step", i),
                 self._attr("dt", i),
-                depth=self.squeeze,
+                depth=self.grasp_squeeze if task == "grasp" else self.squeeze,
             )
             self._tracks[i] = tr
         return tr

@@ -28,22 +28,8 @@ def test_expert_succeeds_in_physics_10_episodes(env_id, obj):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("env_id", "obj"),
-    [
-        pytest.param(
-            env_id,
-            obj,
-            marks=pytest.mark.xfail(
-                reason="90 of 100: a distal phalanx touches the cradled ball (BENCHMARKS.md)", strict=False
-            )
-            if (env_id, obj) == ("fm2gym/Grasp-v0", "sphere")
-            else (),
-        )
-        for env_id in TASK_IDS
-        for obj in ("box", "cylinder", "sphere")
-    ],
-)
+@pytest.mark.parametrize("obj", ["box", "cylinder", "sphere"])
+@pytest.mark.parametrize("env_id", TASK_IDS)
 def test_expert_95_percent_of_100_episodes(env_id, obj):
     assert _success_rate(env_id, obj, range(100)) >= 0.95
 
