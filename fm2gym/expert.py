@@ -59,7 +59,7 @@ class _Track:
     depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
     squeeze: tuple[float, np.ndarray] | None = None  # (depth, joint targets) last computed
     lifted: float = 0.0  # how far (m) the palm target has been raised above the pre-grasp pose
-    object_start: np.ndarray | None = None
+    object_start: np.ndarray | None = None  # the object's position (m) when the squeeze began
     lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
 
 
@@ -149,10 +149,11 @@ class FM2Expert:
             palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
         else:
             after = k + 1 - plan.n_steps
+            object_now = obs[7 + 9 * n : 10 + 9 * n].astype(float)  # after palm 7, angles, velocities, tips 3n each
             if tr.object_start is None:
-                tr.object_start = obs[7 + 9 * n : 10 + 9 * n].astype(float)  # the object's position at the start
+                tr.object_start = object_now  # where the object is when the squeeze begins: the lift's reference
             if task == "approach_grasp" and after > self.settle:
-                self._lift(tr, palm_now, obs[7 + 9 * n : 10 + 9 * n].astype(float))
+                self._lift(tr, palm_now, object_now)
             if tr.squeeze is None or tr.squeeze[0] != tr.depth:
                 tr.squeeze = (tr.depth, self._squeezed(plan, tr.depth))
             q_goal = tr.squeeze[1]

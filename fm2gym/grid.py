@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from itertools import product
 
 import numpy as np
@@ -40,6 +41,14 @@ def _as_points(points, ndim: int, name: str = "points") -> tuple[np.ndarray, boo
     if arr.ndim != 2 or arr.shape[1] != ndim:
         raise ValueError(f"{name} must have shape ({ndim},) or (N, {ndim}), got shape {np.shape(points)}")
     return arr, single
+
+
+@cache
+def _unit_corners(ndim: int) -> np.ndarray:
+    """The 2^ndim corners of the unit cell, (2^ndim, ndim) of 0 and 1: made once, read by every sample."""
+    corners = np.array(list(product((0, 1), repeat=ndim)))
+    corners.flags.writeable = False  # shared by every call
+    return corners
 
 
 @dataclass(frozen=True)
@@ -139,7 +148,7 @@ class VoxelGrid:
         """
         self._check_field(values, channels=True)
         base, frac, single = self._corners(points)
-        corners = np.array(list(product((0, 1), repeat=self.ndim)))  # (2^D, D)
+        corners = _unit_corners(self.ndim)  # (2^D, D)
         idx = base[:, None, :] + corners[None]  # (N, 2^D, D): every point's cell block, gathered at once
         block = values[tuple(idx[..., k] for k in range(self.ndim))]  # (N, 2^D, *channels)
         weight = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)

@@ -99,6 +99,7 @@ class World:
         self.joints = np.array([[index[n] for n in names] for names in joint_names(self.hand)])  # (F, 4)
         self.tips = np.array([index[f"{f.name}_tip"] for f in self.hand.fingers])
         self.coupling = np.array([f.coupling for f in self.hand.fingers])
+        soft = {"contactStiffness": TIP_STIFFNESS, "contactDamping": TIP_DAMPING}
         for j in range(-1, c.getNumJoints(self.body)):
             c.changeDynamics(
                 self.body,
@@ -107,9 +108,8 @@ class World:
                 spinningFriction=HAND_SPINNING,
                 rollingFriction=HAND_ROLLING,
                 frictionAnchor=1,
+                **(soft if j >= 0 else {}),  # the finger links; the palm (-1) stays rigid
             )
-        for j in range(c.getNumJoints(self.body)):
-            c.changeDynamics(self.body, j, contactStiffness=TIP_STIFFNESS, contactDamping=TIP_DAMPING)
         for j in self.joints.ravel():  # no default velocity motors: position control below replaces them
             c.setJointMotorControl2(self.body, int(j), pybullet.VELOCITY_CONTROL, force=0)
         self.constraint = c.createConstraint(
