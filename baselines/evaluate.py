@@ -187,14 +187,14 @@ def _thinned(points: np.ndarray, spacing: float = 0.002) -> np.ndarray:
 
 
 def _episode_metrics(env, obs, palm, tips, info, steps, start) -> dict:
-    palm_m = path_metrics(palm, clearance=env.plan.scene.signed_distance(palm))
+    palm_m = path_metrics(palm, clearance=env.scene.signed_distance(palm))
     # Turning per metre of a palm that hardly moved (the grasp task holds it still) means nothing: NaN.
     moved = palm_m["length"] >= 0.01
     turning = path_metrics(_thinned(palm))["turning_per_metre"] if moved else float("nan")
     tip_len = np.mean([path_metrics(tips[:, f])["length"] for f in range(tips.shape[1])])
     gap = np.linalg.norm((obs["achieved_goal"] - obs["desired_goal"]).reshape(-1, 3), axis=1).mean()
     return {
-        "object": env.plan.scene.object.kind,
+        "object": env.scene.object.kind,
         "goal_distance": float(gap),
         "success": bool(info["is_success"]),
         "length": int(steps),

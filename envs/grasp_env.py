@@ -14,7 +14,7 @@ from fm2gym import fm2
 from fm2gym.grasp import grasp_quality
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
-from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, plan_grasp
+from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import OBJECT_KINDS, sample_scene
 from fm2gym.sim import World
 
@@ -168,7 +168,9 @@ class FM2GraspEnv(gym.Env):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        self.plan: Plan | None = None
+        self.scene = None  # the episode's scene and the first stage of its plan, made at reset
+        self.pregrasp: Pregrasp | None = None
+        self._plan: Plan | None = None
         self.plan_id = 0
         self.step_count = 0
         self._fields = None
@@ -179,54 +181,60 @@ class FM2GraspEnv(gym.Env):
         for _ in range(20):  # a sampled scene the planner cannot grasp is replaced by the next one
             scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)
             try:
-                plan = plan_grasp(scene, self.planner_config)
+                pre = plan_pregrasp(scene, self.planner_config)
             except (fm2.NoPathError, GraspPlanningError):
                 continue
-            if plan.metrics["success"]:
-                break
+            break
         else:
             raise RuntimeError("20 sampled scenes in a row had no feasible grasp plan")
-        self.plan, self.plan_id, self.step_count = plan, self.plan_id + 1, 0
-        approach = plan.phase != "grasp"
+        self.scene, self.pregrasp, self._plan = scene, pre, None
+        self.plan_id, self.step_count = self.plan_id + 1, 0
         if self.task == "grasp":
-            start_palm, start_q = plan.pregrasp, plan.angles[np.nonzero(approach)[0][-1]]
+            start_palm, start_q = pre.pregrasp, pre.preshape
         else:
             start_palm, start_q = np.asarray(scene.palm_start), np.asarray(scene.start_angles)
-        self.world.build(scene, plan.palm_rotation, start_palm, start_q)
+        self.world.build(scene, pre.palm_rotation, start_palm, start_q)
         self.palm_target = np.array(start_palm, dtype=float)
         self.joint_targets = np.array(start_q, dtype=float)
         self.object_start = self.world.object_pose()[0]
         self.lift_hold, self.lifted, self.grasped_once = 0, False, False
-        self.goal = (plan.pregrasp if self.task == "approach" else plan.tip_targets.ravel()).astype(float)
-        self._fields = self._feature_fields(plan) if self.features == "fm2" or self.reward_type == "fm2" else None
+        self.goal = (pre.pregrasp if self.task == "approach" else pre.tip_targets.ravel()).astype(float)
+        self._fields = self._feature_fields(pre) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
         self._prev_achieved = obs["achieved_goal"].copy()  # not the last episode's: reset infos repeat too
         info = self._info(obs)
         return obs, info
 
-    def _feature_fields(self, plan: Plan):
+    @property
+    def plan(self) -> Plan | None:
+        """The episode's whole kinematic plan (approach, precision grasp), made on first use from
+        :attr:`pregrasp`, so that resets pay only for what the observations need; None before a reset."""
+        if self._plan is None and self.pregrasp is not None:
+            self._plan = plan_grasp(self.scene, self.planner_config, pregrasp=self.pregrasp)
+        return self._plan
+
+    def _feature_fields(self, pre: Pregrasp):
         """Velocity maps and arrival times for the features and the fm2 potential, made once per episode."""
         cfg = self.planner_config
-        grid = plan.approach_grid
-        palm_w = np.minimum(np.maximum(plan.approach_distance, 0.0) / cfg.laws_saturation, 1.0)
-        cspace_w = fm2.velocity_map(plan.approach_cspace, grid.spacing, saturation=cfg.saturation)
-        goal = plan.pregrasp if self.task == "approach" else plan.pre_approach
-        palm_t = fm2.arrival_time(cspace_w, plan.pre_approach, grid.spacing, grid.origin)
+        grid = pre.grid
+        palm_w = np.minimum(np.maximum(pre.distance, 0.0) / cfg.laws_saturation, 1.0)
+        palm_t = pre.waves.arrival
         palm_t = palm_t.filled(palm_t.max() * 1.5 + 1.0)
         if self.task == "approach":  # the descent's last stretch: straight down to the pre-grasp pose
-            palm_t = palm_t + np.linalg.norm(plan.pre_approach - goal)
+            palm_t = palm_t + np.linalg.norm(pre.pre_approach - pre.pregrasp)
         # A small grid around the object for the fingertips: 8 mm cells, 10 cm around the centre.
-        centre = np.asarray(plan.scene.object.position)
+        centre = np.asarray(pre.scene.object.position)
         tip_grid = VoxelGrid.from_bounds(centre - 0.1, centre + 0.1, 0.008)
         pts = tip_grid.cell_centres().reshape(-1, 3)
         radius = max(f.radius for f in self.hand.fingers)
-        obj_d = plan.scene.object.primitive().signed_distance(pts)
-        others = plan.scene.signed_distance(pts, include_object=False)
+        obj_d = pre.scene.object.primitive().signed_distance(pts)
+        others = pre.scene.signed_distance(pts, include_object=False)
         dist = np.minimum(obj_d - max(0.0, radius - tip_grid.spacing[0]), others - radius).reshape(tip_grid.shape)
         tip_w = np.clip(dist / cfg.tip_saturation, 0.0, 1.0)
         occ = tip_w <= 0
         tip_t = []
-        for target in plan.tip_targets:
+        # While approaching, the fingertips have no goal of their own: their arrival times are not needed.
+        for target in pre.tip_targets if self.task != "approach" else []:
             cell = tuple(tip_grid.nearest_index(target))
             occ_f = occ.copy()
             occ_f[cell] = False
@@ -245,7 +253,7 @@ class FM2GraspEnv(gym.Env):
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
-        if self.plan is None:
+        if self.pregrasp is None:
             raise RuntimeError("call reset() before step()")
         a = np.clip(a, -1.0, 1.0)
         if self.moves_palm:
@@ -291,9 +299,10 @@ class FM2GraspEnv(gym.Env):
         # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
         palm_s = f["palm_grid"].sample(f["palm"], np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
         tip_s = f["tip_grid"].sample(f["tip"], tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
-        own = tip_s[:, 4:].reshape(n, n, 4)[np.arange(n), np.arange(n)]  # each fingertip's own goal
         if self.task == "approach":
-            own = np.zeros_like(own)  # the fingertips have no goal of their own while approaching
+            own = np.zeros((n, 4))  # the fingertips have no goal of their own while approaching
+        else:
+            own = tip_s[:, 4:].reshape(n, n, 4)[np.arange(n), np.arange(n)]  # each fingertip's own goal
         rows = np.vstack([palm_s[0], np.hstack([tip_s[:, :4], own])])  # (1 + F, 8): W, grad W, T, grad T
         norm = np.linalg.norm(rows[:, 5:8], axis=1, keepdims=True)
         descent = np.divide(-rows[:, 5:8], norm, out=np.zeros((len(rows), 3)), where=norm > 0)
@@ -317,10 +326,10 @@ class FM2GraspEnv(gym.Env):
         if self.task == "approach":
             palm = obs["achieved_goal"].astype(float)
             reach = all(
-                self.hand.inverse(i, t, palm, self.plan.palm_rotation, closest=False).reachable
-                for i, t in enumerate(self.plan.tip_targets)
+                self.hand.inverse(i, t, palm, self.pregrasp.palm_rotation, closest=False).reachable
+                for i, t in enumerate(self.pregrasp.tip_targets)
             )
-            success = np.linalg.norm(palm - self.plan.pregrasp) <= self.palm_tolerance and reach and not contacts
+            success = np.linalg.norm(palm - self.pregrasp.pregrasp) <= self.palm_tolerance and reach and not contacts
         else:
             grasped, error, epsilon = self._precision_grasp(on_object, tip_names)
             info["grasped"] = grasped
@@ -351,9 +360,9 @@ class FM2GraspEnv(gym.Env):
             points.append(c.position)
             normals.append(-c.normal)  # into the object
         centre = self.world.object_pose()[0]
-        targets = self.plan.contacts + (centre - self.object_start)  # the contact targets move with the object
+        targets = self.pregrasp.contacts + (centre - self.object_start)  # the contact targets move with the object
         error = float(np.linalg.norm(np.array(points) - targets, axis=1).max())
-        epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.plan.scene.object.friction))
+        epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.scene.object.friction))
         only_tips = not any(c.link not in tip_names for c in on_object)
         return bool(only_tips and error <= self.contact_tolerance and epsilon > 1e-6), error, epsilon
 

@@ -67,7 +67,7 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     for seed in range(episodes):
         info, steps, ret, shots = run_episode(env, expert, seed, render_every=3 if seed == 0 else 0)
         frames += shots
-        results.append((bool(info["is_success"]), steps, ret, env.unwrapped.plan.scene.object.kind))
+        results.append((bool(info["is_success"]), steps, ret, env.unwrapped.scene.object.kind))
     env.close()
     wins = sum(r[0] for r in results)
     print(

@@ -34,6 +34,8 @@ __all__ = [
     "arrival_time",
     "descend",
     "plan",
+    "waves",
+    "Waves",
     "DISTANCE_METHODS",
 ]
 
@@ -290,6 +292,82 @@ class Path:
         return self.points[-1]
 
 
+@dataclass
+class Waves:
+    """FM2's two waves toward one ``goal`` on one grid, ready to give paths from any start.
+
+    ``distance`` (m) to the nearest obstacle, the velocity map ``velocity`` (``W``) and the masked arrival
+    time ``arrival`` (s), with the seconds each wave took in ``timings``. Made by :func:`waves`; an
+    environment keeps them as observation features and a planner descends them (:meth:`path`).
+    """
+
+    grid: VoxelGrid
+    goal: np.ndarray
+    distance: np.ndarray
+    velocity: np.ndarray
+    arrival: np.ma.MaskedArray
+    method: str
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def check_start(self, start) -> np.ndarray:
+        """``start`` as an array; :class:`NoPathError` when it is off the grid, in an obstacle or cut off."""
+        occupancy = self.velocity <= 0
+        start = _check_point(self.grid, start, "start", occupancy)
+        if self.arrival.mask[tuple(self.grid.nearest_index(start))]:
+            raise NoPathError(
+                f"goal {fmt_point(self.goal)} is unreachable from start {fmt_point(start)}: no free corridor joins them"
+            )
+        return start
+
+    def path(self, start, step: float = 0.5) -> Path:
+        """The path from ``start`` down the arrival time to the goal (see :func:`descend`)."""
+        start = self.check_start(start)
+        grid = self.grid
+        t0 = time.perf_counter()
+        points = descend(self.arrival, start, grid.spacing, grid.origin, goal=self.goal, step=step)
+        timings = dict(self.timings, descent=time.perf_counter() - t0)
+        dist = self.distance
+        finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
+        return Path(
+            points=points,
+            clearance=grid.sample(finite_dist, points) if np.isfinite(dist).any() else np.full(len(points), np.inf),
+            velocity=grid.sample(self.velocity, points),
+            arrival=grid.sample(self.arrival.filled(self.arrival.max()), points),
+            method=self.method,
+            timings=timings,
+        )
+
+
+def waves(
+    occupancy: np.ndarray,
+    goal,
+    spacing=1.0,
+    origin=None,
+    saturation: float | None = None,
+    method: str = "fm2",
+    distance: str = "edt",
+) -> Waves:
+    """The two waves of FM2 toward ``goal`` (world point, m) on a boolean occupancy grid; the arguments
+    as :func:`plan`'s. Raises :class:`NoPathError` when the goal is outside the grid or in an obstacle."""
+    occupancy = _check_occupancy(occupancy)
+    spacing = as_spacing(spacing, occupancy.ndim)
+    if method not in ("fm2", "fm"):
+        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
+    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
+        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    grid = VoxelGrid(np.zeros(occupancy.ndim) if origin is None else origin, spacing, occupancy.shape)
+    goal = _check_point(grid, goal, "goal", occupancy)
+    timings = {}
+    t0 = time.perf_counter()
+    dist = distance_map(occupancy, spacing, distance)
+    speed = _normalise(dist, saturation) if method == "fm2" else (~occupancy).astype(float)
+    timings["velocity_map"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    arrival = arrival_time(speed, goal, spacing, grid.origin)
+    timings["arrival_time"] = time.perf_counter() - t0
+    return Waves(grid, goal, dist, speed, arrival, method, timings)
+
+
 def plan(
     occupancy: np.ndarray,
     start,
@@ -307,42 +385,12 @@ def plan(
     (m). ``method="fm2"`` moves at the velocity map's speed (smooth paths that keep clear of obstacles);
     ``method="fm"`` at unit speed in free space (shortest paths, which graze obstacles). ``distance`` picks
     the distance transform (see :func:`distance_map`). Raises :class:`NoPathError` when the start or goal is
-    outside the grid or in an obstacle, or the goal cannot be reached from the start.
+    outside the grid or in an obstacle, or the goal cannot be reached from the start. The two waves alone,
+    for paths from many starts, come from :func:`waves`.
     """
     occupancy = _check_occupancy(occupancy)
-    spacing = as_spacing(spacing, occupancy.ndim)
-    if method not in ("fm2", "fm"):
-        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
-    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
-        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
-    grid = VoxelGrid(np.zeros(occupancy.ndim) if origin is None else origin, spacing, occupancy.shape)
-    start = _check_point(grid, start, "start", occupancy)
-    goal = _check_point(grid, goal, "goal", occupancy)
-    timings = {}
-
-    t0 = time.perf_counter()
-    dist = distance_map(occupancy, spacing, distance)
-    speed = _normalise(dist, saturation) if method == "fm2" else (~occupancy).astype(float)
-    timings["velocity_map"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    arrival = arrival_time(speed, goal, spacing, grid.origin)
-    timings["arrival_time"] = time.perf_counter() - t0
-    if arrival.mask[tuple(grid.nearest_index(start))]:
-        raise NoPathError(
-            f"goal {fmt_point(goal)} is unreachable from start {fmt_point(start)}: no free corridor joins them"
-        )
-
-    t0 = time.perf_counter()
-    points = descend(arrival, start, spacing, grid.origin, goal=goal, step=step)
-    timings["descent"] = time.perf_counter() - t0
-
-    finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
-    return Path(
-        points=points,
-        clearance=grid.sample(finite_dist, points) if np.isfinite(dist).any() else np.full(len(points), np.inf),
-        velocity=grid.sample(speed, points),
-        arrival=grid.sample(arrival.filled(arrival.max()), points),
-        method=method,
-        timings=timings,
+    grid = VoxelGrid(
+        np.zeros(occupancy.ndim) if origin is None else origin, as_spacing(spacing, occupancy.ndim), occupancy.shape
     )
+    _check_point(grid, start, "start", occupancy)  # the start's errors before the waves' cost
+    return waves(occupancy, goal, spacing, origin, saturation, method, distance).path(start, step)

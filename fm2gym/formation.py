@@ -77,13 +77,13 @@ def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float
         for ray in retreats[f]:
             pts = targets[f] + d[:, None] * ray
             w = tip_velocity(pts)
+            reach, angles = spec.reachable(f, pts)
             best = None  # (W, angles) of the last reachable point while W rises
             for k in range(len(d)):
                 if best is not None and w[k] <= best[0] + 1e-12:
                     break  # W stopped rising: the local maximum is behind
-                sol = spec.inverse(f, pts[k], closest=False)
-                if sol.reachable:
-                    best = (w[k], sol.angles)
+                if reach[k]:
+                    best = (w[k], angles[k])
             if best is not None:
                 out[f] = best[1]
                 break

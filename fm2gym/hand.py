@@ -320,6 +320,20 @@ class HandSpec:
         local = rot.T @ (t - pos)
         return _finger_ik(self, i).solve(local, tol, closest, seed)
 
+    def reachable(self, finger: int | str, targets, palm_position=None, palm_rotation=None, tol: float = 1e-6):
+        """Whether one finger reaches each of ``targets`` (N, 3; m, world frame given the palm pose, palm
+        frame by default), with the angles (N, 3; rad) that reach them: :meth:`inverse` with
+        ``closest=False`` for many targets at once (the open angles where no analytic candidate exists).
+        Returns ``(reachable (N,), angles (N, 3))``."""
+        i = self.finger_index(finger)
+        t = np.atleast_2d(np.asarray(targets, dtype=float))
+        if t.ndim != 2 or t.shape[1] != 3 or not np.all(np.isfinite(t)):
+            raise ValueError(f"targets must be (N, 3) finite coordinates (m), got shape {np.shape(targets)}")
+        rot = rotation_matrix(palm_rotation)
+        pos = np.zeros(3) if palm_position is None else np.asarray(palm_position, dtype=float)
+        angles, ok = _finger_ik(self, i).solve_many((t - pos) @ rot, tol)
+        return ok, angles
+
     def workspace(self, finger: int | str, spacing: float = 0.005, cache: bool = True) -> Workspace:
         """The finger's reachable fingertip region as a voxel mask in the palm frame (see :class:`Workspace`)."""
         from fm2gym.workspace import finger_workspace
@@ -431,6 +445,77 @@ class _FingerIK:
                 best = IKResult(q, float(np.linalg.norm(self._fk(q) - local)), False)
             return best
         return self._closest(local, tol, best)
+
+    def solve_many(self, local: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve` with ``closest=False`` for many palm-frame points (N, 3) at once: the angles (N, 3;
+        rad) of each point's best analytic candidate (the open angles where there is none) and whether it
+        is reachable (N,). The same candidates in the same order as one call per point, in arrays."""
+        local = np.atleast_2d(np.asarray(local, dtype=float))
+        n = len(local)
+        d = (local - self.base) @ self.frame  # components along c, y, z
+        u, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+        r = np.hypot(dy, dz)
+        rho = np.hypot(u, r)
+        # The alpha roots of |C(alpha)| = rho: one per sign change of the table, refined by Newton.
+        diff = self.rho[None, :] - rho[:, None]
+        point, j = np.nonzero(np.signbit(diff[:, :-1]) != np.signbit(diff[:, 1:]))
+        a0, a1 = self.alphas[j], self.alphas[j + 1]
+        d0, d1 = diff[point, j], diff[point, j + 1]
+        same = d0 == d1
+        a = np.where(same, a0, a0 + (a1 - a0) * d0 / np.where(same, 1.0, d0 - d1))
+        active = np.ones(len(a), dtype=bool)
+        target = rho[point]
+        for _ in range(4):
+            val, der = self._chain_many(a)
+            mag = np.abs(val)
+            slope = (val.real * der.real + val.imag * der.imag) / mag
+            active &= slope != 0
+            step = (mag - target) / np.where(active, slope, 1.0)
+            a = np.where(active, np.minimum(np.maximum(a - step, a0), a1), a)
+        end = np.nonzero(np.abs(diff[:, -1]) < 1e-12)[0]
+        point = np.concatenate([point, end])
+        a = np.concatenate([a, np.full(len(end), self.alphas[-1])])
+        rank = np.concatenate([j, np.full(len(end), len(self.alphas))])  # a point's roots in the scalar order
+        # Each root on both gamma branches, the first branch's candidates before the second's.
+        cand_point = np.concatenate([point, point])
+        alpha = np.concatenate([a, a])
+        branch = np.repeat([0, 1], len(point))
+        order = branch * (len(self.alphas) + 1) + np.concatenate([rank, rank])
+        sign = np.where(branch == 0, 1.0, -1.0)
+        gamma = np.arctan2(-sign * dy[cand_point], sign * dz[cand_point])
+        v = sign * r[cand_point]
+        bearing = np.arctan2(v, u[cand_point])
+        val, _ = self._chain_many(alpha)
+        x = bearing - np.arctan2(val.imag, val.real)
+        beta = x - 2 * np.pi * np.round(x / (2 * np.pi))
+        ok = (self.lo[0] - 1e-12 <= gamma) & (gamma <= self.hi[0] + 1e-12)
+        ok &= (self.lo[1] - 1e-12 <= beta) & (beta <= self.hi[1] + 1e-12)
+        q = np.clip(np.stack([gamma, beta, alpha], axis=1), self.lo, self.hi)
+        res = np.where(ok, np.linalg.norm(self._fk_many(q) - local[cand_point], axis=1), np.inf)
+        angles = np.tile(np.asarray(self.finger.open, dtype=float), (n, 1))
+        reachable = np.zeros(n, dtype=bool)
+        pick = np.lexsort((order, res, cand_point))  # per point: the least residual, the first on a tie
+        first = pick[np.r_[True, cand_point[pick][1:] != cand_point[pick][:-1]]] if len(pick) else pick
+        first = first[np.isfinite(res[first])]
+        angles[cand_point[first]] = q[first]
+        reachable[cand_point[first]] = res[first] <= tol
+        return angles, reachable
+
+    def _chain_many(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_chain_scalar` for an array of alphas."""
+        e1 = np.cos(alpha) - 1j * np.sin(alpha)
+        ek = np.cos((1 + self.k) * alpha) - 1j * np.sin((1 + self.k) * alpha)
+        value = self.L1 + self.L2 * e1 + self.L3 * ek
+        deriv = -1j * self.L2 * e1 - 1j * (1 + self.k) * self.L3 * ek
+        return value, deriv
+
+    def _fk_many(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`_fk` for configurations (N, 3)."""
+        val, _ = self._chain_many(q[:, 2])
+        tip = (np.cos(q[:, 1]) + 1j * np.sin(q[:, 1])) * val
+        u, v = tip.real, tip.imag
+        local = np.stack([u, -v * np.sin(q[:, 0]), v * np.cos(q[:, 0])], axis=1)
+        return self.base + local @ self.frame.T
 
     def _closest(self, local: np.ndarray, tol: float, best: IKResult | None) -> IKResult:
         """Bounded least squares from a few starts: the closest configuration within the limits."""

@@ -34,7 +34,16 @@ from fm2gym.metrics import path_metrics
 from fm2gym.scene import Scene
 from fm2gym.workspace import standoff_range
 
-__all__ = ["PlannerConfig", "Plan", "GraspPlanningError", "plan_grasp", "hand_points", "PHASES"]
+__all__ = [
+    "PlannerConfig",
+    "Plan",
+    "Pregrasp",
+    "GraspPlanningError",
+    "plan_grasp",
+    "plan_pregrasp",
+    "hand_points",
+    "PHASES",
+]
 
 PHASES = ("open", "close", "grasp")
 
@@ -235,13 +244,14 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                 continue
             angles = np.stack([s.angles for s in sols])
             clearance = _final_clearance(spec, scene, palm, rot, angles, targets_world)
+            if clearance < 0.0002:
+                touching += 1
+                continue
             targets_palm = (targets_world - palm) @ rot
             tip_w = _tip_velocity(scene, palm, rot, cfg.tip_saturation)
             preshape = formation.closing_target(spec, targets_palm, _retreats(cand.normals), tip_w, cfg.preshape_reach)
             pre_clear = _hand_clearance(spec, scene, palm, rot, preshape)
-            if clearance < 0.0002:
-                touching += 1
-            elif pre_clear < 0.0002:
+            if pre_clear < 0.0002:
                 no_preshape += 1
             else:
                 # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
@@ -307,8 +317,37 @@ def _approach_grid(scene, spec, rot, pre, cfg):
     return grid, sdf, cspace
 
 
-def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
-    """Plan the whole grasp of ``scene``: approach with the formation laws, then the precision grasp.
+@dataclass
+class Pregrasp:
+    """The plan's first stage and the approach's FM2 waves: what an environment needs at reset.
+
+    ``palm_rotation`` (3, 3) the palm's fixed orientation; ``contacts`` and ``normals`` (F, 3, world; normals
+    inward), ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp
+    position, ``standoff`` (m) its distance behind the object's centre and ``preshape`` (F, 3; rad) the angles
+    the approach closes to. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
+    solids and ``cspace`` the open hand's configuration-space obstacles; ``waves`` the FM2 waves on it toward
+    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose. ``timings`` in seconds per stage.
+    """
+
+    scene: Scene
+    palm_rotation: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    tip_targets: np.ndarray
+    standoff: float
+    pregrasp: np.ndarray
+    preshape: np.ndarray
+    grid: VoxelGrid
+    distance: np.ndarray
+    cspace: np.ndarray
+    pre_approach: np.ndarray
+    waves: fm2.Waves
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
+    """The contacts, the pre-grasp pose and the approach's FM2 waves of ``scene``: the first stage of
+    :func:`plan_grasp`, and a proof that the palm can reach the object (the waves reach its start).
 
     Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
     obstacle, or the object enclosed) and :class:`GraspPlanningError` when no contact set is feasible.
@@ -331,9 +370,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
     centre = np.asarray(scene.object.position)
     pregrasp = centre - standoff * approach
 
-    # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
     t0 = time.perf_counter()
-    _, length = _hand_extent(spec)
     grid, sdf, cspace = _approach_grid(scene, spec, rot, pregrasp, cfg)
     start = np.asarray(scene.palm_start, dtype=float)
     if scene.signed_distance(start[None])[0] <= 0:
@@ -352,7 +389,48 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
         raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    palm_path = fm2.plan(cspace, start, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    palm_waves.check_start(start)
+    timings["approach_waves"] = time.perf_counter() - t0
+    return Pregrasp(
+        scene=scene,
+        palm_rotation=rot,
+        contacts=contacts.points,
+        normals=contacts.normals,
+        tip_targets=tip_targets,
+        standoff=float(standoff),
+        pregrasp=pregrasp,
+        preshape=preshape,
+        grid=grid,
+        distance=sdf,
+        cspace=cspace,
+        pre_approach=pre_approach,
+        waves=palm_waves,
+        timings=timings,
+    )
+
+
+def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Pregrasp | None = None) -> Plan:
+    """Plan the whole grasp of ``scene``: approach with the formation laws, then the precision grasp.
+
+    ``pregrasp``, the first stage already made by :func:`plan_pregrasp` for this scene and config, is reused.
+    Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
+    obstacle, or the object enclosed) and :class:`GraspPlanningError` when no contact set is feasible.
+    """
+    cfg = config or PlannerConfig()
+    spec = scene.hand
+    pre = pregrasp if pregrasp is not None else plan_pregrasp(scene, cfg)
+    if pre.scene is not scene:
+        raise ValueError("pregrasp was planned for another scene")
+    timings = dict(pre.timings)
+    rot, tip_targets, preshape, pregrasp = pre.palm_rotation, pre.tip_targets, pre.preshape, pre.pregrasp
+    _, length = _hand_extent(spec)
+    grid, sdf = pre.grid, pre.distance
+    start = np.asarray(scene.palm_start, dtype=float)
+
+    # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
+    t0 = time.perf_counter()
+    palm_path = pre.waves.path(start)
     timings["approach_fm2"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -424,17 +502,17 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None) -> Plan:
         angles=angles,
         phase=np.array(phases),
         followers=followers,
-        contacts=contacts.points,
-        normals=contacts.normals,
+        contacts=pre.contacts,
+        normals=pre.normals,
         tip_targets=tip_targets,
         pregrasp=pregrasp,
-        standoff=float(standoff),
+        standoff=pre.standoff,
         palm_path=palm_path,
         finger_paths=finger_paths,
         approach_grid=grid,
         approach_distance=sdf,
-        approach_cspace=cspace,
-        pre_approach=pre_approach,
+        approach_cspace=pre.cspace,
+        pre_approach=pre.pre_approach,
         preshape=preshape,
     )
     t0 = time.perf_counter()

@@ -67,12 +67,17 @@ class GraspObject:
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
     def primitive(self):
-        """The object as a grid primitive (world frame)."""
-        if self.kind == "box":
-            return Box(self.position, self.size, rotation=self.rotation)
-        if self.kind == "cylinder":
-            return Cylinder(self.position, self.size[0], self.size[1], rotation=self.rotation)
-        return Sphere(self.position, self.size[0])
+        """The object as a grid primitive (world frame), made once: planning asks for it thousands of times."""
+        prim = self.__dict__.get("_primitive")
+        if prim is None:
+            if self.kind == "box":
+                prim = Box(self.position, self.size, rotation=self.rotation)
+            elif self.kind == "cylinder":
+                prim = Cylinder(self.position, self.size[0], self.size[1], rotation=self.rotation)
+            else:
+                prim = Sphere(self.position, self.size[0])
+            object.__setattr__(self, "_primitive", prim)  # a cache, not a field: equality and hash ignore it
+        return prim
 
 
 def palm_rotation_for(obj: GraspObject, approach=(0.0, 0.0, -1.0)) -> np.ndarray:
@@ -123,10 +128,13 @@ class Scene:
 
     def primitives(self, include_object: bool = True) -> list:
         """Every solid of the scene as grid primitives: the object, the table (a half-space), the clutter."""
-        prims = [self.object.primitive()] if include_object else []
-        if self.table_height is not None:
-            prims.append(HalfSpace((0.0, 0.0, 1.0), self.table_height))
-        return prims + list(self.obstacles)
+        rest = self.__dict__.get("_rest")
+        if rest is None:  # made once, as the object's primitive
+            rest = ([HalfSpace((0.0, 0.0, 1.0), self.table_height)] if self.table_height is not None else []) + list(
+                self.obstacles
+            )
+            object.__setattr__(self, "_rest", rest)
+        return ([self.object.primitive()] if include_object else []) + rest
 
     def signed_distance(self, points, include_object: bool = True) -> np.ndarray:
         """Exact distance (m) from points (N, 3) to the nearest solid; negative inside one."""

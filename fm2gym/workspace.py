@@ -118,12 +118,9 @@ def standoff_range(spec: HandSpec, contacts, step: float = 0.001) -> tuple[float
         raise ValueError(f"step must be a positive distance in metres, got {step!r}")
     top = max(f.reach for f in spec.fingers) + float(np.abs(pts[:, 2]).max())
     heights = np.arange(0.0, top + step, step)
-    ok = np.array(
-        [
-            all(spec.inverse(i, pts[i] + (0.0, 0.0, h), closest=False).reachable for i in range(len(pts)))
-            for h in heights
-        ]
-    )
+    ok = np.ones(len(heights), dtype=bool)
+    for i in range(len(pts)):
+        ok &= spec.reachable(i, pts[i] + np.outer(heights, (0.0, 0.0, 1.0)))[0]
     if not ok.any():
         return None
     # Runs of consecutive feasible stand-offs: starts where ok rises, ends where it falls.

@@ -70,6 +70,42 @@ def test_same_seed_same_episode_even_after_other_steps(envs, env_id):
     np.testing.assert_array_equal(first[1], second[1])
 
 
+def test_same_episode_across_a_fresh_simulation(monkeypatch):
+    """The hand is loaded once and the other bodies swapped at each reset, and the simulation starts afresh
+    every ``RELOAD_EVERY`` resets: an episode is the same either way."""
+    import fm2gym.sim
+
+    monkeypatch.setattr(fm2gym.sim, "RELOAD_EVERY", 3)
+    env = gym.make("fm2gym/ApproachGrasp-v0", features="none")
+    actions = np.random.default_rng(1).uniform(-1, 1, (40, *env.action_space.shape))
+
+    def rollout():
+        out = [env.reset(seed=11)[0]["observation"]]
+        out += [env.step(a)[0]["observation"] for a in actions]
+        return np.concatenate(out)
+
+    try:
+        first = rollout()  # the second build: bodies swapped
+        for seed in range(3):
+            env.reset(seed=seed)  # a fresh simulation among these
+        np.testing.assert_array_equal(first, rollout())
+        assert env.unwrapped.world._builds == 5
+    finally:
+        env.close()
+
+
+def test_the_whole_plan_is_made_only_when_asked_for(envs):
+    env = _env(envs, "fm2gym/ApproachGrasp-v0")
+    obs, _ = env.reset(seed=4)
+    u = env.unwrapped
+    assert u._plan is None  # a reset pays for the observations only
+    plan = u.plan
+    assert plan is u.plan and plan.scene is u.scene
+    np.testing.assert_allclose(plan.tip_targets.ravel(), obs["desired_goal"], atol=1e-6)
+    env.reset(seed=5)
+    assert u._plan is None and u.plan is not plan
+
+
 def _random_steps(env, n, seed):
     env.action_space.seed(seed)
     obs, info = env.reset(seed=seed)

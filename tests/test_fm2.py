@@ -214,3 +214,18 @@ def test_velocity_map_bad_input():
         fm2.velocity_map(np.zeros((5, 5), bool), method="manhattan")
     with pytest.raises(ValueError, match="spacing"):
         fm2.velocity_map(np.zeros((5, 5), bool), spacing=-1)
+
+
+def test_waves_serve_many_starts_as_plan_does():
+    occ = _closed_box(2)
+    free = np.zeros_like(occ)
+    free[8:12, 2:18] = True  # a wall with the goal on one side
+    w = fm2.waves(free, (15.0, 15.0))
+    for start in ((1.0, 1.0), (18.0, 3.0)):
+        np.testing.assert_array_equal(w.path(start).points, fm2.plan(free, start, (15.0, 15.0)).points)
+    assert set(w.timings) == {"velocity_map", "arrival_time"} and "descent" in w.path((1.0, 1.0)).timings
+    enclosed = fm2.waves(occ, (1.0, 1.0))  # the goal outside the closed box
+    with pytest.raises(fm2.NoPathError, match="unreachable from start"):
+        enclosed.check_start((10.0, 10.0))
+    with pytest.raises(fm2.NoPathError, match="start .* lies in an obstacle"):
+        enclosed.path((5.0, 5.0))

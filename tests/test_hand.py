@@ -202,3 +202,22 @@ def test_urdf_loads_in_pybullet_and_agrees_with_forward_kinematics(spec):
         assert all(m > 0 for m in masses) and 0.3 < sum(masses) < 1.5
     finally:
         client.disconnect()
+
+
+def test_reachable_for_many_targets_agrees_with_one_inverse_per_target():
+    spec = HandSpec.three_finger()
+    rng = np.random.default_rng(3)
+    for f, finger in enumerate(spec.fingers):
+        q = rng.uniform(finger.lower(), finger.upper(), (200, 3))
+        on = np.array(
+            [spec.forward(np.where(np.arange(3)[:, None] == f, qi, spec.open_angles())).fingertips[f] for qi in q]
+        )
+        around = spec.forward(spec.open_angles()).fingertips[f] + rng.normal(0, 0.05, (200, 3))
+        pts = np.vstack([on, on + rng.normal(0, 0.01, on.shape), around])
+        ok, angles = spec.reachable(f, pts)
+        single = [spec.inverse(f, p, closest=False) for p in pts]
+        np.testing.assert_array_equal(ok, [s.reachable for s in single])
+        np.testing.assert_allclose(angles, [s.angles for s in single], atol=1e-9)
+        assert ok[:200].all() and not ok.all()  # every point of the finger's own reach, and not the rest
+    with pytest.raises(ValueError, match="targets"):
+        spec.reachable(0, [[np.nan, 0.0, 0.1]])

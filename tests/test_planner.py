@@ -147,3 +147,20 @@ def test_bad_planner_config_and_scene_input():
     with pytest.raises(ValueError, match="start_angles"):
         dataclasses.replace(sample_scene(0, "box"), start_angles=((0.0, 3.0, 0.0),) * 3)
     assert PlannerConfig().open_rate == pytest.approx(3 * DEG)
+
+
+def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
+    from fm2gym.planner import plan_pregrasp
+
+    scene = sample_scene(5, "cylinder", clutter=1)
+    pre = plan_pregrasp(scene)
+    plan = plan_grasp(scene, pregrasp=pre)
+    fresh = plan_grasp(scene)
+    for name in ("palm_positions", "angles", "tip_targets", "contacts", "pregrasp", "preshape"):
+        np.testing.assert_array_equal(getattr(plan, name), getattr(fresh, name))
+    np.testing.assert_array_equal(plan.palm_path.points, pre.waves.path(scene.palm_start).points)
+    assert plan.angles[plan.phase != "grasp"][-1] == pytest.approx(pre.preshape)
+    start = pre.grid.nearest_index(np.asarray(scene.palm_start))
+    assert not pre.waves.arrival.mask[tuple(start)]  # the waves reach the palm's start: a path exists
+    with pytest.raises(ValueError, match="another scene"):
+        plan_grasp(sample_scene(6, "box"), pregrasp=pre)
