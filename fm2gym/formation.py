@@ -73,17 +73,19 @@ def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float
     retreats = np.asarray(retreats, dtype=float)
     d = np.linspace(0.0, reach, samples)[1:]
     out = spec.open_angles()
+    pts = targets[:, None, None, :] + d[None, None, :, None] * retreats[:, :, None, :]  # (F, R, samples, 3)
+    w_all = tip_velocity(pts)
     for f in range(len(targets)):
-        for ray in retreats[f]:
-            pts = targets[f] + d[:, None] * ray
-            w = tip_velocity(pts)
-            reach, angles = spec.reachable(f, pts)
+        ok, angles = spec.reachable(f, pts[f].reshape(-1, 3))
+        ok, angles = ok.reshape(pts.shape[1:3]), angles.reshape(pts.shape[1:])
+        for r in range(pts.shape[1]):
+            w = w_all[f, r]
             best = None  # (W, angles) of the last reachable point while W rises
             for k in range(len(d)):
                 if best is not None and w[k] <= best[0] + 1e-12:
                     break  # W stopped rising: the local maximum is behind
-                if reach[k]:
-                    best = (w[k], angles[k])
+                if ok[r, k]:
+                    best = (w[k], angles[r, k])
             if best is not None:
                 out[f] = best[1]
                 break

@@ -236,13 +236,15 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         lo, hi = rng_h
         lo = max(lo, extent + 0.005)  # the palm stays clear of the object
         best, touching, no_preshape = None, 0, 0
-        for h in np.linspace(lo, hi, 5) if hi >= lo else []:
+        heights = np.linspace(lo, hi, 5) if hi >= lo else np.empty(0)
+        # Each finger's inverse kinematics at every height at once (palm frame: the contact h further ahead).
+        ik = [spec.reachable(i, targets_axes[i] + np.outer(heights, (0.0, 0.0, 1.0))) for i in range(spec.n_fingers)]
+        targets_world = centre + targets_axes @ rot.T
+        for k, h in enumerate(heights):
             palm = centre - h * approach
-            targets_world = centre + targets_axes @ rot.T
-            sols = [spec.inverse(i, targets_world[i], palm, rot) for i in range(spec.n_fingers)]
-            if not all(s.reachable for s in sols):
+            if not all(ok[k] for ok, _ in ik):
                 continue
-            angles = np.stack([s.angles for s in sols])
+            angles = np.stack([a[k] for _, a in ik])
             clearance = _final_clearance(spec, scene, palm, rot, angles, targets_world)
             if clearance < 0.0002:
                 touching += 1
