@@ -78,6 +78,14 @@ class FM2GraspEnv(gym.Env):
           after it rose) terminates the episode as a failure.
         Truncation comes from the time limit only (``max_episode_steps`` at registration).
 
+    Planning
+        Each reset samples a scene (``env.scene``) and makes the first stage of its FM2 plan, ``env.pregrasp``
+        (a :class:`~fm2gym.planner.Pregrasp`: the contact points, the pre-grasp pose, the pre-shape and the
+        approach's two FM2 waves), which is all the observations and rewards need; a scene whose object the
+        palm cannot reach, or that has no feasible grasp, is replaced by the next sample. The whole plan,
+        ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
+        kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use.
+
     Versions
         - v0: initial release.
     """
@@ -325,11 +333,12 @@ class FM2GraspEnv(gym.Env):
         }
         if self.task == "approach":
             palm = obs["achieved_goal"].astype(float)
-            reach = all(
+            near = np.linalg.norm(palm - self.pregrasp.pregrasp) <= self.palm_tolerance
+            # The fingers' inverse kinematics only once the palm is there (the costliest test, by far).
+            success = bool(near and not contacts) and all(
                 self.hand.inverse(i, t, palm, self.pregrasp.palm_rotation, closest=False).reachable
                 for i, t in enumerate(self.pregrasp.tip_targets)
             )
-            success = np.linalg.norm(palm - self.pregrasp.pregrasp) <= self.palm_tolerance and reach and not contacts
         else:
             grasped, error, epsilon = self._precision_grasp(on_object, tip_names)
             info["grasped"] = grasped
