@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from fm2gym import fm2
 from fm2gym.grasp import grasp_quality
-from fm2gym.grid import VoxelGrid
+from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import OBJECT_KINDS, sample_scene
@@ -252,7 +252,7 @@ class FM2GraspEnv(gym.Env):
         # Each grid's fields and their gradients stacked as channels, so one interpolation serves them all.
         palm_stack = _with_gradients(grid, [palm_w, palm_t])  # W, grad W, T, grad T
         tip_stack = _with_gradients(tip_grid, [tip_w, *tip_t])  # W, grad W, then T, grad T per finger
-        return {"palm_grid": grid, "palm": palm_stack, "tip_grid": tip_grid, "tip": tip_stack, "palm_w": palm_w}
+        return {"palm": FieldSampler(grid, palm_stack), "tip": FieldSampler(tip_grid, tip_stack)}
 
     # --- stepping ------------------------------------------------------------------------------------------
     def step(self, action):
@@ -305,8 +305,8 @@ class FM2GraspEnv(gym.Env):
         f = self._fields
         n = len(tips)
         # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
-        palm_s = f["palm_grid"].sample(f["palm"], np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
-        tip_s = f["tip_grid"].sample(f["tip"], tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
+        palm_s = f["palm"](np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
+        tip_s = f["tip"](tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
         if self.task == "approach":
             own = np.zeros((n, 4))  # the fingertips have no goal of their own while approaching
         else:
@@ -406,9 +406,9 @@ class FM2GraspEnv(gym.Env):
             pts = ag[b].reshape(-1, 3)
             if own[b] and f is not None:
                 if self.task == "approach":
-                    out[b] = -f["palm_grid"].sample(f["palm"], pts)[0, 4]
+                    out[b] = -f["palm"](pts)[0, 4]
                 else:
-                    s = f["tip_grid"].sample(f["tip"], pts)
+                    s = f["tip"](pts)
                     out[b] = -sum(s[k, 4 + 4 * k] for k in range(len(pts)))
             else:
                 out[b] = -np.linalg.norm(pts - dg[b].reshape(-1, 3), axis=1).sum()

@@ -18,7 +18,7 @@ from itertools import product
 
 import numpy as np
 
-__all__ = ["VoxelGrid", "Box", "Sphere", "Cylinder", "HalfSpace", "as_spacing"]
+__all__ = ["VoxelGrid", "FieldSampler", "PointSampler", "Box", "Sphere", "Cylinder", "HalfSpace", "as_spacing"]
 
 
 def as_spacing(spacing, ndim: int, name: str = "spacing") -> np.ndarray:
@@ -352,6 +352,38 @@ class HalfSpace:
 
 
 Primitive = Box | Sphere | Cylinder | HalfSpace
+
+
+class FieldSampler:
+    """:meth:`VoxelGrid.sample` of one field (channels allowed) at many points, for per-step loops.
+
+    The field is flattened once and each call gathers every point's cell block in one ``take``, skipping the
+    argument checks of :meth:`VoxelGrid.sample`: the same values (the same arithmetic), at a fraction of the
+    cost per call. Points are (N, ndim) world points (m); points outside are clamped to the border.
+    """
+
+    def __init__(self, grid: VoxelGrid, values: np.ndarray):
+        grid._check_field(values, channels=True)
+        self.grid = grid
+        values = np.asarray(values)
+        self._channels = values.shape[grid.ndim :]
+        self._flat = values.reshape((-1, *self._channels))
+        self._lower = grid.lower
+        self._spacing = np.asarray(grid.spacing)
+        self._shape = np.asarray(grid.shape)
+        strides = np.cumprod((self._shape[1:])[::-1])[::-1].tolist() + [1]  # C order, in cells
+        self._strides = np.asarray(strides)
+        self._corners = _unit_corners(grid.ndim)
+        self._offsets = self._corners @ self._strides  # (2^D,) flat offsets of a cell's corners
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        idx = (np.asarray(points, dtype=float) - self._lower) / self._spacing
+        idx = np.clip(idx, 0.0, self._shape - 1.0)
+        base = np.minimum(np.floor(idx).astype(int), self._shape - 2)
+        frac = idx - base
+        block = self._flat[(base @ self._strides)[:, None] + self._offsets[None]]  # (N, 2^D, *channels)
+        weight = np.prod(np.where(self._corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)
+        return np.einsum("nk,nk...->n...", weight, block)
 
 
 class PointSampler:

@@ -114,3 +114,15 @@ def test_border_and_2d_primitives():
 def test_bad_input_names_the_value(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_field_sampler_gives_sample_exactly():
+    from fm2gym.grid import FieldSampler
+
+    grid = VoxelGrid.from_bounds((-0.1, 0.0, 0.2), (0.1, 0.15, 0.3), 0.01)
+    rng = np.random.default_rng(5)
+    values = rng.random((*grid.shape, 2, 3))
+    pts = rng.uniform(grid.lower - 0.02, grid.upper + 0.02, (50, 3))  # some outside: clamped alike
+    np.testing.assert_array_equal(FieldSampler(grid, values)(pts), grid.sample(values, pts))
+    with pytest.raises(ValueError, match="grid's shape"):
+        FieldSampler(grid, values[:-1])
