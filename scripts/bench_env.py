@@ -1,11 +1,12 @@
 """Environment speed, single process, random actions: steps per second per id, and reset time (which
-includes the FM2 plan and maps), written into BENCHMARKS.md. panda-gym's PandaPickAndPlace-v3 is measured in
-the same run when panda-gym is installed, so the ratio holds on a noisy machine.
+includes the first stage of the FM2 plan and the FM2 maps), written into BENCHMARKS.md. When panda-gym is
+installed, PandaPickAndPlace-v3 runs in blocks alternated with each id's, so that both see the same load on a
+shared machine and the ratio holds.
 
 Targets: at least 1500 steps/s on Grasp-v0 and 1000 on ApproachGrasp-v0 with FM2 features; median reset
 under 30 ms.
 
-    python scripts/bench_env.py [--steps 2000] [--resets 20] [--out BENCHMARKS.md]
+    python scripts/bench_env.py [--steps 2000] [--blocks 5] [--resets 20] [--out BENCHMARKS.md]
 """
 
 from __future__ import annotations
@@ -25,62 +26,89 @@ from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md he
 BEGIN, END = "<!-- bench_env:begin -->", "<!-- bench_env:end -->"
 
 
-def measure(env_id: str, steps: int, resets: int, **kwargs) -> tuple[float, float]:
-    env = gym.make(env_id, **kwargs)
-    env.action_space.seed(0)
-    times = []
-    for seed in range(resets):
-        t0 = time.perf_counter()
-        env.reset(seed=seed)
-        times.append(time.perf_counter() - t0)
-    env.reset(seed=0)
-    stepping = 0.0
-    for _ in range(steps):
-        action = env.action_space.sample()
-        t0 = time.perf_counter()
-        _, _, term, trunc, _ = env.step(action)
-        stepping += time.perf_counter() - t0
-        if term or trunc:
-            env.reset()  # timed apart: the reset column
-    rate = steps / stepping
-    env.close()
-    return rate, statistics.median(times)
+class Stepper:
+    """An env stepped with random actions, block by block; only step() is timed (resets apart)."""
+
+    def __init__(self, env_id: str, **kwargs):
+        self.env = gym.make(env_id, **kwargs)
+        self.env.action_space.seed(0)
+        self.env.reset(seed=0)
+
+    def resets(self, n: int) -> float:
+        """Median time (s) of ``n`` seeded resets."""
+        times = []
+        for seed in range(n):
+            t0 = time.perf_counter()
+            self.env.reset(seed=seed)
+            times.append(time.perf_counter() - t0)
+        return statistics.median(times)
+
+    def block(self, steps: int) -> float:
+        """Seconds spent in ``steps`` calls of step()."""
+        spent = 0.0
+        for _ in range(steps):
+            action = self.env.action_space.sample()
+            t0 = time.perf_counter()
+            _, _, term, trunc, _ = self.env.step(action)
+            spent += time.perf_counter() - t0
+            if term or trunc:
+                self.env.reset()
+        return spent
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--blocks", type=int, default=5, help="alternated blocks per id, --steps in all")
     parser.add_argument("--resets", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
-    results = []
-    for env_id in ENV_IDS:
-        for features in ("fm2", "none"):
-            rate, reset = measure(env_id, args.steps, args.resets, features=features)
-            results.append((env_id, features, rate, reset))
-            print(f"{env_id} {features}: {rate:,.0f} steps/s, reset {reset * 1000:.0f} ms", flush=True)
     try:
         import panda_gym  # noqa: F401
 
-        panda = measure("PandaPickAndPlace-v3", args.steps, args.resets)[0]
+        panda = Stepper("PandaPickAndPlace-v3")
     except ImportError:
         panda = None
+    per_block = max(1, args.steps // args.blocks)
+    results, panda_rates = [], []
+    for env_id in ENV_IDS:
+        for features in ("fm2", "none"):
+            env = Stepper(env_id, features=features)
+            reset = env.resets(args.resets)
+            ours, ratios = 0.0, []
+            for _ in range(args.blocks):
+                t = env.block(per_block)
+                ours += t
+                if panda is not None:
+                    t_panda = panda.block(per_block)
+                    panda_rates.append(per_block / t_panda)
+                    ratios.append(t_panda / t)
+            env.env.close()
+            rate = per_block * args.blocks / ours
+            ratio = statistics.median(ratios) if ratios else None
+            results.append((env_id, features, rate, ratio, reset))
+            shown = f", {ratio:.2f} x panda" if ratio else ""
+            print(f"{env_id} {features}: {rate:,.0f} steps/s{shown}, reset {reset * 1000:.0f} ms", flush=True)
     rows = [
-        f"| {env_id} | {features} | {rate:,.0f} | {f'{rate / panda:.2f}' if panda else '-'} | {reset * 1000:.0f} |"
-        for env_id, features, rate, reset in results
+        f"| {env_id} | {features} | {rate:,.0f} | {f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} |"
+        for env_id, features, rate, ratio, reset in results
     ]
-    if panda:
-        rows.append(f"| PandaPickAndPlace-v3 (panda-gym 3, same run) | - | {panda:,.0f} | 1.00 | - |")
+    if panda is not None:
+        rows.append(
+            f"| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | {statistics.median(panda_rates):,.0f} "
+            "(median of its blocks) | 1.00 | - |"
+        )
     else:
         rows.append("| PandaPickAndPlace-v3 | - | not installed (`pip install -e '.[bench]'`) | - | - |")
     lines = [
         BEGIN,
         "## Environment speed (`scripts/bench_env.py`)",
         "",
-        f"Single process, random actions: {args.steps} steps (step() alone; resets apart), and the median of "
-        f"{args.resets} resets; {machine()}. Targets: Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 "
-        "features), median reset < 30 ms; the issue puts PandaPickAndPlace-v3 at about 800 steps/s, so in ratios "
-        "to it, measured in the same run: 1.9 and 1.25.",
+        f"Single process, random actions: {per_block * args.blocks} steps per id in {args.blocks} blocks, each "
+        "followed by a block of PandaPickAndPlace-v3 (step() alone is timed; resets apart); the ratio is the "
+        f"median of the blocks' ratios. Reset: the median of {args.resets} seeded resets. {machine()}. Targets: "
+        "Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 features), median reset < 30 ms; the issue "
+        "puts PandaPickAndPlace-v3 at about 800 steps/s, so in ratios to it: 1.9 and 1.25.",
         "",
         "| id | features | steps / s | ratio to PandaPickAndPlace-v3 | median reset (ms) |",
         "|---|---|---:|---:|---:|",
