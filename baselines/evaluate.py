@@ -155,15 +155,15 @@ def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict
         for i in range(episodes):
             start = time.perf_counter()
             obs, info = env.reset(seed=seed + i)
-            n = env.unwrapped.hand.n_fingers
-            palm, tips = [obs["observation"][:3].copy()], [_tips(obs, n)]
+            layout = env.unwrapped.obs_layout
+            palm, tips = [obs["observation"][layout["palm_position"]].copy()], [_tips(obs, layout)]
             done, steps, grasped = False, 0, False
             while not done:
                 action, _ = policy.predict(obs, deterministic=True)
                 obs, _, terminated, truncated, info = env.step(action)
                 grasped = grasped or bool(info.get("grasped", False))
-                palm.append(obs["observation"][:3].copy())
-                tips.append(_tips(obs, n))
+                palm.append(obs["observation"][layout["palm_position"]].copy())
+                tips.append(_tips(obs, layout))
                 steps, done = steps + 1, terminated or truncated
             row = _episode_metrics(env.unwrapped, obs, np.array(palm), np.array(tips), info, steps, start)
             rows.append({"seed": seed + i, **row, "grasped": grasped})
@@ -172,9 +172,9 @@ def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict
     return rows
 
 
-def _tips(obs, n: int) -> np.ndarray:
-    """Fingertip positions (n, 3) from the observation vector (after palm 7, angles and velocities 3n each)."""
-    return obs["observation"][7 + 6 * n : 7 + 9 * n].reshape(n, 3).astype(float)
+def _tips(obs, layout: dict[str, slice]) -> np.ndarray:
+    """Fingertip positions (n, 3) from the observation vector, by the env's ``obs_layout``."""
+    return obs["observation"][layout["fingertips"]].reshape(-1, 3).astype(float)
 
 
 def _thinned(points: np.ndarray, spacing: float = 0.002) -> np.ndarray:

@@ -52,7 +52,10 @@ class FM2GraspEnv(gym.Env):
         ``features="fm2"``: at the palm and at each fingertip, the velocity-map value, its gradient (3),
         the FM2 descent direction (3) and arrival time (s, at 1 m/s) toward the current goal; then a
         ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m).
-        ``features="none"`` leaves the FM2 features out.
+        ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
+        (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
+        ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its
+        slice of ``observation``.
 
     Rewards (``reward_type``), all from the batched :meth:`compute_reward`
         - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal,
@@ -165,7 +168,22 @@ class FM2GraspEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, ((3 if self.moves_palm else 0) + 3 * n,), np.float32)
         goal_dim = 3 if task == "approach" else 3 * n
         n_points = 1 + n
-        obs_dim = 7 + 9 * n + 7 + n + (n_points * 8 + self.patch_size**3 if features == "fm2" else 0)
+        sizes = {
+            "palm_position": 3,
+            "palm_quaternion": 4,
+            "joint_angles": 3 * n,
+            "joint_velocities": 3 * n,
+            "fingertips": 3 * n,
+            "object_position": 3,
+            "object_quaternion": 4,
+            "tip_contacts": n,
+        }
+        if features == "fm2":
+            sizes |= {"fm2_points": n_points * 8, "fm2_patch": self.patch_size**3}
+        ends = np.cumsum(list(sizes.values()))
+        #: Where each part of ``observation`` lies in it: name -> slice (see the class docstring).
+        self.obs_layout = {k: slice(int(e - m), int(e)) for (k, m), e in zip(sizes.items(), ends, strict=True)}
+        obs_dim = int(ends[-1])
         inf = np.float32(np.inf)
         self.observation_space = spaces.Dict(
             {

@@ -56,6 +56,7 @@ class _Track:
     palm_speed: float
     joint_step: float
     dt: float
+    layout: dict[str, slice]  # the environment's observation layout (``obs_layout``)
     depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
     squeeze: tuple[float, np.ndarray] | None = None  # (depth, joint targets) last computed
     lifted: float = 0.0  # how far (m) the palm target has been raised above the pre-grasp pose
@@ -122,6 +123,7 @@ class FM2Expert:
                 self._attr("palm_speed", i),
                 self._attr("joint_step", i),
                 self._attr("dt", i),
+                self._attr("obs_layout", i),
                 depth=self.grasp_squeeze if task == "grasp" else self.squeeze,
             )
             self._tracks[i] = tr
@@ -133,10 +135,11 @@ class FM2Expert:
         step_count = self._attr("step_count", i)
         k = step_count + tr.offset
         plan = tr.plan
-        palm_now = obs[:3].astype(float)
+        layout = tr.layout
+        palm_now = obs[layout["palm_position"]].astype(float)
         spec = plan.scene.hand
         n = spec.n_fingers
-        q_now = obs[7 : 7 + 3 * n].reshape(n, 3).astype(float)
+        q_now = obs[layout["joint_angles"]].reshape(n, 3).astype(float)
         if task != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
             if np.linalg.norm(palm_now - plan.palm_positions[k]) > self.replan_distance:
                 tr = self._replan(tr, palm_now, q_now, step_count)
@@ -149,7 +152,7 @@ class FM2Expert:
             palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
         else:
             after = k + 1 - plan.n_steps
-            object_now = obs[7 + 9 * n : 10 + 9 * n].astype(float)  # after palm 7, angles, velocities, tips 3n each
+            object_now = obs[layout["object_position"]].astype(float)
             if tr.object_start is None:
                 tr.object_start = object_now  # where the object is when the squeeze begins: the lift's reference
             if task == "approach_grasp" and after > self.settle:

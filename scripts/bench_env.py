@@ -56,6 +56,33 @@ class Stepper:
         return spent
 
 
+def reset_parts(env_id: str, resets: int) -> dict[str, float]:
+    """Median milliseconds of each part of a reset, each part timed alone on the scene that the reset drew."""
+    from fm2gym.planner import plan_pregrasp
+
+    env = gym.make(env_id)
+    u = env.unwrapped
+    parts: dict[str, list[float]] = {}
+
+    def timed(name, fn, *args):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        parts.setdefault(name, []).append(time.perf_counter() - t0)
+        return out
+
+    for seed in range(resets):
+        env.reset(seed=seed)
+        pre = timed("first stage of the plan (`plan_pregrasp`)", plan_pregrasp, u.scene, u.planner_config)
+        parts.setdefault("... of which contacts and stand-off", []).append(pre.timings["contacts"])
+        parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings["approach_waves"])
+        timed("FM2 feature maps (three fingertip waves, gradients)", u._feature_fields, pre)
+        start = (pre.pregrasp, pre.preshape) if u.task == "grasp" else (u.scene.palm_start, u.scene.start_angles)
+        timed("physics: swap the bodies, place the hand", u.world.build, u.scene, pre.palm_rotation, *start)
+        timed("first observation and info", lambda: u._info(u._observation()))  # noqa: B023 - called at once
+    env.close()
+    return {name: statistics.median(v) * 1000 for name, v in parts.items()}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
@@ -100,6 +127,8 @@ def main():
         )
     else:
         rows.append("| PandaPickAndPlace-v3 | - | not installed (`pip install -e '.[bench]'`) | - | - |")
+    parts = reset_parts("fm2gym/Grasp-v0", args.resets)
+    print(parts, flush=True)
     lines = [
         BEGIN,
         "## Environment speed (`scripts/bench_env.py`)",
@@ -113,6 +142,13 @@ def main():
         "| id | features | steps / s | ratio to PandaPickAndPlace-v3 | median reset (ms) |",
         "|---|---|---:|---:|---:|",
         *rows,
+        "",
+        f"Where a reset's time goes, fm2gym/Grasp-v0 with FM2 features (median of {args.resets} seeds, each part "
+        "timed alone):",
+        "",
+        "| part | ms |",
+        "|---|---:|",
+        *(f"| {name} | {ms:.1f} |" for name, ms in parts.items()),
         "",
         END,
     ]

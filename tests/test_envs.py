@@ -94,6 +94,21 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
         env.close()
 
 
+@pytest.mark.parametrize("features", ["fm2", "none"])
+def test_obs_layout_tiles_the_observation_and_names_its_parts(envs, features):
+    env = _env(envs, "fm2gym/ApproachGrasp-v0", features=features)
+    obs, _ = env.reset(seed=2)
+    layout, w = env.unwrapped.obs_layout, env.unwrapped.world
+    ends = [(sl.start, sl.stop) for sl in layout.values()]
+    assert ends[0][0] == 0 and ends[-1][1] == env.observation_space["observation"].shape[0]
+    assert all(a[1] == b[0] for a, b in zip(ends[:-1], ends[1:], strict=True))  # contiguous, nothing left over
+    assert ("fm2_points" in layout) == (features == "fm2")
+    o = obs["observation"]
+    np.testing.assert_allclose(o[layout["palm_position"]], w.palm_pose()[0], atol=1e-6)
+    np.testing.assert_allclose(o[layout["fingertips"]], w.fingertips().ravel(), atol=1e-6)
+    np.testing.assert_allclose(o[layout["object_position"]], w.object_pose()[0], atol=1e-6)
+
+
 def test_the_whole_plan_is_made_only_when_asked_for(envs):
     env = _env(envs, "fm2gym/ApproachGrasp-v0")
     obs, _ = env.reset(seed=4)
