@@ -436,7 +436,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
     t0 = time.perf_counter()
     palm_path = pre.waves.path(start)
-    timings["approach_fm2"] = time.perf_counter() - t0
+    timings["approach_descent"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     route = np.vstack([palm_path.points, pregrasp[None]])

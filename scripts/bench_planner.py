@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_planner:begin -->", "<!-- bench_planner:end -->"
-STAGES = ("contacts", "approach_grid", "approach_fm2", "approach_laws", "grasp_fm2", "grasp_ik")
+STAGES = ("contacts", "approach_grid", "approach_waves", "approach_descent", "approach_laws", "grasp_fm2", "grasp_ik")
 
 
 def main():

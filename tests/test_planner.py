@@ -83,7 +83,15 @@ def test_same_seed_same_plan():
 
 def test_planning_time_is_reported_by_stage():
     m = plan_grasp(sample_scene(3, "box")).metrics
-    stages = ("contacts", "approach_grid", "approach_fm2", "approach_laws", "grasp_fm2", "grasp_ik")
+    stages = (
+        "contacts",
+        "approach_grid",
+        "approach_waves",
+        "approach_descent",
+        "approach_laws",
+        "grasp_fm2",
+        "grasp_ik",
+    )
     assert all(m[f"time_{s}"] > 0 for s in stages)
     assert m["time_total"] >= sum(m[f"time_{s}"] for s in stages)
 
