@@ -15,7 +15,7 @@ desired ones (m); for the grasping tasks, how often a precision grasp was made a
 length (steps), palm path length (m) and turning per metre (rad/m), the fingertips' mean path length (m),
 the palm's minimum clearance (m, its centre to the nearest solid), the final contact error (m) and grasp
 epsilon (over the episodes that end with all three fingertips on the object), and wall time per episode
-(s, reset and planning included). Writes ``results.json`` and
+(s, resets included; for the expert, its whole plan too, made on its first action). Writes ``results.json`` and
 ``results.md`` into ``--out`` and, with ``--curves``, ``curves.png``: success and mean return against
 timesteps from the training runs' evaluations.
 """

@@ -85,9 +85,11 @@ class FM2GraspEnv(gym.Env):
         Each reset samples a scene (``env.scene``) and makes the first stage of its FM2 plan, ``env.pregrasp``
         (a :class:`~fm2gym.planner.Pregrasp`: the contact points, the pre-grasp pose, the pre-shape and the
         approach's two FM2 waves), which is all the observations and rewards need; a scene whose object the
-        palm cannot reach, or that has no feasible grasp, is replaced by the next sample. The whole plan,
-        ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
-        kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use.
+        palm cannot reach, or that has no feasible contact set, is replaced by the next sample. The whole
+        plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
+        kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it is None
+        where a fingertip's FM2 path does not exist (``env.plan_error`` says why; measured: 1 of 200
+        scenes with ``clutter=5``, none of 200 with ``clutter=2``).
 
     Versions
         - v0: initial release.
@@ -197,6 +199,7 @@ class FM2GraspEnv(gym.Env):
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
+        self.plan_error: Exception | None = None  # why the episode has no whole plan, if it has none
         self.plan_id = 0
         self.step_count = 0
         self._fields = None
@@ -213,7 +216,7 @@ class FM2GraspEnv(gym.Env):
             break
         else:
             raise RuntimeError("20 sampled scenes in a row had no feasible grasp plan")
-        self.scene, self.pregrasp, self._plan = scene, pre, None
+        self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
         self.plan_id, self.step_count = self.plan_id + 1, 0
         if self.task == "grasp":
             start_palm, start_q = pre.pregrasp, pre.preshape
@@ -234,9 +237,13 @@ class FM2GraspEnv(gym.Env):
     @property
     def plan(self) -> Plan | None:
         """The episode's whole kinematic plan (approach, precision grasp), made on first use from
-        :attr:`pregrasp`, so that resets pay only for what the observations need; None before a reset."""
-        if self._plan is None and self.pregrasp is not None:
-            self._plan = plan_grasp(self.scene, self.planner_config, pregrasp=self.pregrasp)
+        :attr:`pregrasp`, so that resets pay only for what the observations need. None before a reset, and
+        where no whole plan exists (:attr:`plan_error` then holds the planner's error)."""
+        if self._plan is None and self.pregrasp is not None and self.plan_error is None:
+            try:
+                self._plan = plan_grasp(self.scene, self.planner_config, pregrasp=self.pregrasp)
+            except (fm2.NoPathError, GraspPlanningError) as err:
+                self.plan_error = err
         return self._plan
 
     def _feature_fields(self, pre: Pregrasp):

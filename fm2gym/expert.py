@@ -3,19 +3,22 @@
 ``FM2Expert(env).predict(observation, state=None, episode_start=None, deterministic=True)`` returns the
 action that takes the environment's commanded palm and joint targets to the plan's next step, so
 ``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
-the one the environment made at reset (``env.plan``); when the palm drifts more than ``replan_distance``
+the environment's ``env.plan``, made on the episode's first action; when the palm drifts more than ``replan_distance``
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
 presses the fingertips into their contacts along the contact normals: ``grasp_squeeze`` metres in the grasp
 task, whose episode ends with the precision grasp (pressed harder, a phalanx may touch a ball too), and
 ``squeeze`` metres before a lift, for ``settle`` steps (so the grip holds). In the ``approach_grasp`` task
 it then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time the object falls
 ``slip`` metres further behind the palm it presses the fingertips ``squeeze_step`` deeper, up to
-``max_squeeze``; then it holds.
+``max_squeeze``; then it holds. Where the environment could make no whole plan (``env.plan`` is None and
+``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert holds the hand still
+for the episode and warns once.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 
@@ -48,7 +51,7 @@ class _Track:
     """What the expert follows in one environment: its plan and the targets it has commanded."""
 
     plan_id: int
-    plan: Plan
+    plan: Plan | None  # None where the environment could make no whole plan
     offset: int  # plan step of the episode's first step (the grasp task starts at the grasp phase)
     palm_target: np.ndarray
     joint_targets: np.ndarray
@@ -112,7 +115,12 @@ class FM2Expert:
         if tr is None or tr.plan_id != plan_id:
             plan = self._attr("plan", i)
             task = self._attr("task", i)
-            offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" else 0
+            if plan is None:
+                warnings.warn(
+                    f"no plan for this episode ({self._attr('plan_error', i)}): the expert holds the hand still",
+                    stacklevel=3,
+                )
+            offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" and plan is not None else 0
             tr = _Track(
                 plan_id,
                 plan,
@@ -132,6 +140,8 @@ class FM2Expert:
     def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
         tr = self._track(i)
         task = tr.task
+        if tr.plan is None:  # nothing to follow: the targets stay where they are
+            return np.zeros(len(tr.palm_target) * (task != "grasp") + tr.joint_targets.size)
         step_count = self._attr("step_count", i)
         k = step_count + tr.offset
         plan = tr.plan

@@ -292,17 +292,19 @@ class Path:
         return self.points[-1]
 
 
-@dataclass
+@dataclass(eq=False)
 class Waves:
     """FM2's two waves toward one ``goal`` on one grid, ready to give paths from any start.
 
-    ``distance`` (m) to the nearest obstacle, the velocity map ``velocity`` (``W``) and the masked arrival
+    ``occupancy`` the grid it was made on, ``distance`` (m) to the nearest obstacle, the velocity map
+    ``velocity`` (``W``) and the masked arrival
     time ``arrival`` (s), with the seconds each wave took in ``timings``. Made by :func:`waves`; an
     environment keeps them as observation features and a planner descends them (:meth:`path`).
     """
 
     grid: VoxelGrid
     goal: np.ndarray
+    occupancy: np.ndarray
     distance: np.ndarray
     velocity: np.ndarray
     arrival: np.ma.MaskedArray
@@ -311,8 +313,7 @@ class Waves:
 
     def check_start(self, start) -> np.ndarray:
         """``start`` as an array; :class:`NoPathError` when it is off the grid, in an obstacle or cut off."""
-        occupancy = self.velocity <= 0
-        start = _check_point(self.grid, start, "start", occupancy)
+        start = _check_point(self.grid, start, "start", self.occupancy)
         if self.arrival.mask[tuple(self.grid.nearest_index(start))]:
             raise NoPathError(
                 f"goal {fmt_point(self.goal)} is unreachable from start {fmt_point(start)}: no free corridor joins them"
@@ -365,7 +366,7 @@ def waves(
     t0 = time.perf_counter()
     arrival = arrival_time(speed, goal, spacing, grid.origin)
     timings["arrival_time"] = time.perf_counter() - t0
-    return Waves(grid, goal, dist, speed, arrival, method, timings)
+    return Waves(grid, goal, occupancy, dist, speed, arrival, method, timings)
 
 
 def plan(
@@ -389,6 +390,10 @@ def plan(
     for paths from many starts, come from :func:`waves`.
     """
     occupancy = _check_occupancy(occupancy)
+    if method not in ("fm2", "fm"):
+        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
+    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
+        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
     grid = VoxelGrid(
         np.zeros(occupancy.ndim) if origin is None else origin, as_spacing(spacing, occupancy.ndim), occupancy.shape
     )

@@ -73,7 +73,7 @@ def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float
     retreats = np.asarray(retreats, dtype=float)
     d = np.linspace(0.0, reach, samples)[1:]
     out = spec.open_angles()
-    pts = targets[:, None, None, :] + d[None, None, :, None] * retreats[:, :, None, :]  # (F, R, samples, 3)
+    pts = targets[:, None, None, :] + d[None, None, :, None] * retreats[:, :, None, :]  # (F, R, samples - 1, 3)
     w_all = tip_velocity(pts)
     for f in range(len(targets)):
         ok, angles = spec.reachable(f, pts[f].reshape(-1, 3))

@@ -327,12 +327,18 @@ class HandSpec:
         Returns ``(reachable (N,), angles (N, 3))``."""
         i = self.finger_index(finger)
         t = np.atleast_2d(np.asarray(targets, dtype=float))
-        if t.ndim != 2 or t.shape[1] != 3 or not np.all(np.isfinite(t)):
-            raise ValueError(f"targets must be (N, 3) finite coordinates (m), got shape {np.shape(targets)}")
+        if t.ndim != 2 or t.shape[1] != 3:
+            raise ValueError(f"targets must have shape (N, 3) (m), got shape {np.shape(targets)}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"targets must be finite, got {t[~np.all(np.isfinite(t), axis=1)][:3].tolist()}")
         rot = rotation_matrix(palm_rotation)
         pos = np.zeros(3) if palm_position is None else np.asarray(palm_position, dtype=float)
-        angles, ok = _finger_ik(self, i).solve_many((t - pos) @ rot, tol)
-        return ok, angles
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"palm_position must be 3 finite coordinates (m), got {palm_position!r}")
+        local = (t - pos) @ rot
+        ik = _finger_ik(self, i)
+        parts = [ik.solve_many(local[k : k + 4096], tol) for k in range(0, len(local), 4096)]  # bounded memory
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def workspace(self, finger: int | str, spacing: float = 0.005, cache: bool = True) -> Workspace:
         """The finger's reachable fingertip region as a voxel mask in the palm frame (see :class:`Workspace`)."""
@@ -447,9 +453,11 @@ class _FingerIK:
         return self._closest(local, tol, best)
 
     def solve_many(self, local: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`solve` with ``closest=False`` for many palm-frame points (N, 3) at once: the angles (N, 3;
-        rad) of each point's best analytic candidate (the open angles where there is none) and whether it
-        is reachable (N,). The same candidates in the same order as one call per point, in arrays."""
+        """:meth:`solve` with ``closest=False`` for many palm-frame points (N, 3) at once: whether each is
+        reachable (N,) and the angles (N, 3; rad) of its best analytic candidate (the open angles where there
+        is none). The same candidates in the same order as one call per point, in arrays; the arithmetic is
+        numpy's, so where the chain's length is flat in alpha (alpha at its lower limit) the angles may differ
+        from :meth:`solve`'s by more than round-off, both reaching the point. Memory grows as N times 257."""
         local = np.atleast_2d(np.asarray(local, dtype=float))
         n = len(local)
         d = (local - self.base) @ self.frame  # components along c, y, z
@@ -499,7 +507,7 @@ class _FingerIK:
         first = first[np.isfinite(res[first])]
         angles[cand_point[first]] = q[first]
         reachable[cand_point[first]] = res[first] <= tol
-        return angles, reachable
+        return reachable, angles
 
     def _chain_many(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_chain_scalar` for an array of alphas."""

@@ -322,7 +322,7 @@ def _approach_grid(scene, spec, rot, pre, cfg):
     return grid, sdf, cspace
 
 
-@dataclass
+@dataclass(eq=False)
 class Pregrasp:
     """The plan's first stage and the approach's FM2 waves: what an environment needs at reset.
 
@@ -331,10 +331,12 @@ class Pregrasp:
     position, ``standoff`` (m) its distance behind the object's centre and ``preshape`` (F, 3; rad) the angles
     the approach closes to. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
     solids and ``cspace`` the open hand's configuration-space obstacles; ``waves`` the FM2 waves on it toward
-    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose. ``timings`` in seconds per stage.
+    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose. ``config`` is the planner's settings and
+    ``timings`` the seconds per stage.
     """
 
     scene: Scene
+    config: PlannerConfig
     palm_rotation: np.ndarray
     contacts: np.ndarray
     normals: np.ndarray
@@ -399,6 +401,7 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
     timings["approach_waves"] = time.perf_counter() - t0
     return Pregrasp(
         scene=scene,
+        config=cfg,
         palm_rotation=rot,
         contacts=contacts.points,
         normals=contacts.normals,
@@ -418,17 +421,23 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
 def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Pregrasp | None = None) -> Plan:
     """Plan the whole grasp of ``scene``: approach with the formation laws, then the precision grasp.
 
-    ``pregrasp``, the first stage already made by :func:`plan_pregrasp` for this scene and config, is reused.
-    Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
-    obstacle, or the object enclosed) and :class:`GraspPlanningError` when no contact set is feasible.
+    ``pregrasp``, the first stage already made by :func:`plan_pregrasp` for this scene, is reused, with its
+    config unless ``config`` is given (which must then be the same). Raises :class:`fm2gym.fm2.NoPathError`
+    when the palm cannot reach the object (its start inside an obstacle, or the object enclosed) or a
+    fingertip its contact, and :class:`GraspPlanningError` when no contact set is feasible.
     """
-    cfg = config or PlannerConfig()
+    if pregrasp is None:
+        pre = plan_pregrasp(scene, config)
+    else:
+        pre = pregrasp
+        if pre.scene is not scene and pre.scene != scene:
+            raise ValueError("pregrasp was planned for another scene")
+        if config is not None and config != pre.config:
+            raise ValueError(f"pregrasp was planned with another config: {pre.config}, not {config}")
+    cfg = pre.config
     spec = scene.hand
-    pre = pregrasp if pregrasp is not None else plan_pregrasp(scene, cfg)
-    if pre.scene is not scene:
-        raise ValueError("pregrasp was planned for another scene")
     timings = dict(pre.timings)
-    rot, tip_targets, preshape, pregrasp = pre.palm_rotation, pre.tip_targets, pre.preshape, pre.pregrasp
+    rot, tip_targets, preshape, palm_pre = pre.palm_rotation, pre.tip_targets, pre.preshape, pre.pregrasp
     _, length = _hand_extent(spec)
     grid, sdf = pre.grid, pre.distance
     start = np.asarray(scene.palm_start, dtype=float)
@@ -439,7 +448,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     timings["approach_descent"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    route = np.vstack([palm_path.points, pregrasp[None]])
+    route = np.vstack([palm_path.points, palm_pre[None]])
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
     w = PointSampler(grid, np.minimum(np.maximum(sdf, 0.0) / cfg.laws_saturation, 1.0))
 
@@ -476,9 +485,9 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
 
     # --- grasp: one FM2 path per fingertip inside its workspace, the palm fixed ---------------------------
     t0 = time.perf_counter()
-    tips_now = spec.fingertips(q, pregrasp, rot)
+    tips_now = spec.fingertips(q, palm_pre, rot)
     finger_paths = [
-        _finger_path(scene, spec, f, pregrasp, rot, tips_now[f], tip_targets[f], cfg) for f in range(spec.n_fingers)
+        _finger_path(scene, spec, f, palm_pre, rot, tips_now[f], tip_targets[f], cfg) for f in range(spec.n_fingers)
     ]
     timings["grasp_fm2"] = time.perf_counter() - t0
 
@@ -489,14 +498,14 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
         q = q.copy()
         for f in range(spec.n_fingers):
             target = tip_targets[f] if k == n - 1 else sampled[f][k]
-            sol = spec.inverse(f, target, pregrasp, rot, seed=q[f])
+            sol = spec.inverse(f, target, palm_pre, rot, seed=q[f])
             q[f] = sol.angles
         angles.append(q)
         phases.append("grasp")
     timings["grasp_ik"] = time.perf_counter() - t0
 
     n_total = len(angles)
-    palm_all = np.vstack([palm_positions, np.repeat(pregrasp[None], n - 1, axis=0)])
+    palm_all = np.vstack([palm_positions, np.repeat(palm_pre[None], n - 1, axis=0)])
     angles = np.stack(angles)
     followers = spec.forward(angles, None, None).points @ rot.T + palm_all[:, None, None, :]
     plan = Plan(
@@ -510,7 +519,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
         contacts=pre.contacts,
         normals=pre.normals,
         tip_targets=tip_targets,
-        pregrasp=pregrasp,
+        pregrasp=palm_pre,
         standoff=pre.standoff,
         palm_path=palm_path,
         finger_paths=finger_paths,

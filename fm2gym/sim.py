@@ -166,6 +166,7 @@ class World:
             for body in [self.object, self.table, *self.obstacles]:
                 if body is not None:
                     c.removeBody(body)
+        self.object, self.table, self.obstacles = None, None, []  # Bullet reuses the ids of removed bodies
         self.scene = scene
         obj = scene.object
         self.object = self._shape(obj.primitive(), obj.mass, obj.friction, [0.85, 0.55, 0.2, 1])

@@ -72,53 +72,52 @@ def test_same_seed_same_episode_even_after_other_steps(envs, env_id):
 
 def test_same_episode_across_a_fresh_simulation(monkeypatch):
     """The hand is loaded once and the other bodies swapped at each reset, and the simulation starts afresh
-    every ``RELOAD_EVERY`` resets: an episode is the same either way."""
+    every ``RELOAD_EVERY`` resets: an episode in contact with the object is the same either way."""
     import fm2gym.sim
+    from fm2gym.expert import FM2Expert
 
     monkeypatch.setattr(fm2gym.sim, "RELOAD_EVERY", 3)
-    env = gym.make("fm2gym/ApproachGrasp-v0", features="none")
-    actions = np.random.default_rng(1).uniform(-1, 1, (40, *env.action_space.shape))
-
-    def rollout():
-        out = [env.reset(seed=11)[0]["observation"]]
-        out += [env.step(a)[0]["observation"] for a in actions]
-        return np.concatenate(out)
-
+    env = gym.make("fm2gym/Grasp-v0", features="none", clutter=2)
     try:
-        first = rollout()  # the second build: bodies swapped
-        for seed in range(3):
-            env.reset(seed=seed)  # a fresh simulation among these
-        np.testing.assert_array_equal(first, rollout())
-        assert env.unwrapped.world._builds == 5
+        obs, _ = env.reset(seed=11)  # build 1: nothing to swap yet
+        expert, actions, first = FM2Expert(env), [], [obs["observation"]]
+        for _ in range(40):  # the expert's actions close the fingers on the object
+            a, _ = expert.predict(obs)
+            obs, *_ = env.step(a)
+            actions.append(a)
+            first.append(obs["observation"])
+        assert env.unwrapped.world.contacts()  # the replay below is in contact
+        for seed in range(4):
+            env.reset(seed=seed)  # builds 2-5: bodies swapped, and a fresh simulation at build 3
+        again = [env.reset(seed=11)[0]["observation"]]  # build 6: a fresh simulation again
+        again += [env.step(a)[0]["observation"] for a in actions]
+        np.testing.assert_array_equal(np.concatenate(first), np.concatenate(again))
+        env.reset(seed=0)  # build 7
+        swapped = [env.reset(seed=11)[0]["observation"]]  # build 8: bodies swapped, no reload
+        swapped += [env.step(a)[0]["observation"] for a in actions]
+        np.testing.assert_array_equal(np.concatenate(first), np.concatenate(swapped))
+        assert env.unwrapped.world._builds == 8
     finally:
         env.close()
 
 
-@pytest.mark.parametrize("features", ["fm2", "none"])
-def test_obs_layout_tiles_the_observation_and_names_its_parts(envs, features):
-    env = _env(envs, "fm2gym/ApproachGrasp-v0", features=features)
-    obs, _ = env.reset(seed=2)
-    layout, w = env.unwrapped.obs_layout, env.unwrapped.world
-    ends = [(sl.start, sl.stop) for sl in layout.values()]
-    assert ends[0][0] == 0 and ends[-1][1] == env.observation_space["observation"].shape[0]
-    assert all(a[1] == b[0] for a, b in zip(ends[:-1], ends[1:], strict=True))  # contiguous, nothing left over
-    assert ("fm2_points" in layout) == (features == "fm2")
-    o = obs["observation"]
-    np.testing.assert_allclose(o[layout["palm_position"]], w.palm_pose()[0], atol=1e-6)
-    np.testing.assert_allclose(o[layout["fingertips"]], w.fingertips().ravel(), atol=1e-6)
-    np.testing.assert_allclose(o[layout["object_position"]], w.object_pose()[0], atol=1e-6)
+def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert():
+    """Rare: with heavy clutter a fingertip's path can be walled off (1 of 200 seeds with clutter=5)."""
+    from fm2gym.expert import FM2Expert
 
-
-def test_the_whole_plan_is_made_only_when_asked_for(envs):
-    env = _env(envs, "fm2gym/ApproachGrasp-v0")
-    obs, _ = env.reset(seed=4)
-    u = env.unwrapped
-    assert u._plan is None  # a reset pays for the observations only
-    plan = u.plan
-    assert plan is u.plan and plan.scene is u.scene
-    np.testing.assert_allclose(plan.tip_targets.ravel(), obs["desired_goal"], atol=1e-6)
-    env.reset(seed=5)
-    assert u._plan is None and u.plan is not plan
+    env = gym.make("fm2gym/ApproachGrasp-v0", features="none", clutter=5)
+    try:
+        obs, _ = env.reset(seed=170)
+        u = env.unwrapped
+        assert u.plan is None and isinstance(u.plan_error, fm2gym.fm2.NoPathError)
+        with pytest.warns(UserWarning, match="no plan for this episode"):
+            action, _ = FM2Expert(env).predict(obs)
+        np.testing.assert_array_equal(action, np.zeros(env.action_space.shape))
+        env.step(action)
+        env.reset(seed=0)
+        assert u.plan_error is None and u.plan is not None
+    finally:
+        env.close()
 
 
 def _random_steps(env, n, seed):

@@ -219,5 +219,18 @@ def test_reachable_for_many_targets_agrees_with_one_inverse_per_target():
         np.testing.assert_array_equal(ok, [s.reachable for s in single])
         np.testing.assert_allclose(angles, [s.angles for s in single], atol=1e-9)
         assert ok[:200].all() and not ok.all()  # every point of the finger's own reach, and not the rest
-    with pytest.raises(ValueError, match="targets"):
+        # At the joint limits, where the chain's length is flat in alpha, the angles may differ; both reach.
+        lo, hi = np.array(finger.lower()), np.array(finger.upper())
+        q_lim = lo + (hi - lo) * rng.integers(0, 2, (100, 3))
+        at = np.array(
+            [spec.forward(np.where(np.arange(3)[:, None] == f, qi, spec.open_angles())).fingertips[f] for qi in q_lim]
+        )
+        ok, angles = spec.reachable(f, at)
+        np.testing.assert_array_equal(ok, [spec.inverse(f, p, closest=False).reachable for p in at])
+        full = np.broadcast_to(spec.open_angles(), (100, 3, 3)).copy()
+        full[:, f] = angles
+        assert ok.sum() > 50 and np.linalg.norm(spec.fingertips(full)[:, f] - at, axis=1)[ok].max() <= 1e-6
+    with pytest.raises(ValueError, match="targets must be finite"):
         spec.reachable(0, [[np.nan, 0.0, 0.1]])
+    with pytest.raises(ValueError, match="palm_position"):
+        spec.reachable(0, [[0.0, 0.0, 0.1]], palm_position=(0.0, 0.0))

@@ -172,3 +172,7 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
     assert not pre.waves.arrival.mask[tuple(start)]  # the waves reach the palm's start: a path exists
     with pytest.raises(ValueError, match="another scene"):
         plan_grasp(sample_scene(6, "box"), pregrasp=pre)
+    with pytest.raises(ValueError, match="another config"):
+        plan_grasp(scene, PlannerConfig(grasp_steps=30), pregrasp=pre)
+    custom = plan_pregrasp(scene, PlannerConfig(grasp_steps=30))
+    assert (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum() == 29  # the pregrasp's config, kept
