@@ -102,10 +102,15 @@ class FingerSpec:
 
     @property
     def frame(self) -> np.ndarray:
-        """The finger's base frame as columns ``(c, y, z)`` in the palm frame."""
-        c = np.asarray(self.closing, dtype=float)
-        z = np.array([0.0, 0.0, 1.0])
-        return np.stack([c, np.cross(z, c), z], axis=1)
+        """The finger's base frame as columns ``(c, y, z)`` in the palm frame (read-only, made once)."""
+        frame = self.__dict__.get("_frame")
+        if frame is None:
+            c = np.asarray(self.closing, dtype=float)
+            z = np.array([0.0, 0.0, 1.0])
+            frame = np.stack([c, np.cross(z, c), z], axis=1)
+            frame.flags.writeable = False
+            object.__setattr__(self, "_frame", frame)  # a cache, not a field: equality and hash ignore it
+        return frame
 
     @property
     def reach(self) -> float:

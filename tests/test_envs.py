@@ -120,6 +120,33 @@ def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert():
         env.close()
 
 
+@pytest.mark.parametrize("features", ["fm2", "none"])
+def test_obs_layout_tiles_the_observation_and_names_its_parts(envs, features):
+    env = _env(envs, "fm2gym/ApproachGrasp-v0", features=features)
+    obs, _ = env.reset(seed=2)
+    layout, w = env.unwrapped.obs_layout, env.unwrapped.world
+    ends = [(sl.start, sl.stop) for sl in layout.values()]
+    assert ends[0][0] == 0 and ends[-1][1] == env.observation_space["observation"].shape[0]
+    assert all(a[1] == b[0] for a, b in zip(ends[:-1], ends[1:], strict=True))  # contiguous, nothing left over
+    assert ("fm2_points" in layout) == (features == "fm2")
+    o = obs["observation"]
+    np.testing.assert_allclose(o[layout["palm_position"]], w.palm_pose()[0], atol=1e-6)
+    np.testing.assert_allclose(o[layout["fingertips"]], w.fingertips().ravel(), atol=1e-6)
+    np.testing.assert_allclose(o[layout["object_position"]], w.object_pose()[0], atol=1e-6)
+
+
+def test_the_whole_plan_is_made_only_when_asked_for(envs):
+    env = _env(envs, "fm2gym/ApproachGrasp-v0")
+    obs, _ = env.reset(seed=4)
+    u = env.unwrapped
+    assert u._plan is None  # a reset pays for the observations only
+    plan = u.plan
+    assert plan is u.plan and plan.scene is u.scene
+    np.testing.assert_allclose(plan.tip_targets.ravel(), obs["desired_goal"], atol=1e-6)
+    env.reset(seed=5)
+    assert u._plan is None and u.plan is not plan
+
+
 def _random_steps(env, n, seed):
     env.action_space.seed(seed)
     obs, info = env.reset(seed=seed)
