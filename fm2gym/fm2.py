@@ -339,6 +339,13 @@ class Waves:
         )
 
 
+def _check_options(method: str, saturation: float | None):
+    if method not in ("fm2", "fm"):
+        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
+    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
+        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+
+
 def waves(
     occupancy: np.ndarray,
     goal,
@@ -352,10 +359,7 @@ def waves(
     as :func:`plan`'s. Raises :class:`NoPathError` when the goal is outside the grid or in an obstacle."""
     occupancy = _check_occupancy(occupancy)
     spacing = as_spacing(spacing, occupancy.ndim)
-    if method not in ("fm2", "fm"):
-        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
-    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
-        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    _check_options(method, saturation)
     grid = VoxelGrid(np.zeros(occupancy.ndim) if origin is None else origin, spacing, occupancy.shape)
     goal = _check_point(grid, goal, "goal", occupancy)
     timings = {}
@@ -390,10 +394,7 @@ def plan(
     for paths from many starts, come from :func:`waves`.
     """
     occupancy = _check_occupancy(occupancy)
-    if method not in ("fm2", "fm"):
-        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
-    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
-        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    _check_options(method, saturation)
     grid = VoxelGrid(
         np.zeros(occupancy.ndim) if origin is None else origin, as_spacing(spacing, occupancy.ndim), occupancy.shape
     )
