@@ -88,8 +88,7 @@ class FM2GraspEnv(gym.Env):
         palm cannot reach, or that has no feasible contact set, is replaced by the next sample. The whole
         plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
         kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it is None
-        where a fingertip's FM2 path does not exist (``env.plan_error`` says why; measured: 1 of 200
-        scenes with ``clutter=5``, none of 200 with ``clutter=2``).
+        where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy clutter).
 
     Versions
         - v0: initial release.

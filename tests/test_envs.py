@@ -102,7 +102,7 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
 
 
 def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert():
-    """Rare: with heavy clutter a fingertip's path can be walled off (1 of 200 seeds with clutter=5)."""
+    """Rare: with heavy clutter a fingertip's path can be walled off, as in seed 170 with clutter=5."""
     from fm2gym.expert import FM2Expert
 
     env = gym.make("fm2gym/ApproachGrasp-v0", features="none", clutter=5)
