@@ -62,34 +62,39 @@ def is_open(spec: HandSpec, angles: np.ndarray, tol: float) -> bool:
 
 
 def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float = 0.04, samples: int = 9):
-    """Angles (F, 3) that put each fingertip at its first local maximum of ``W`` on a ray leaving its contact
-    target: the first of the retreat directions on which the finger reaches any point.
+    """Angles (..., F, 3) that put each fingertip at its first local maximum of ``W`` on a ray leaving its
+    contact target: the first of the retreat directions on which the finger reaches any point.
 
-    ``targets`` is (F, 3) and ``retreats`` (F, R, 3) unit directions in order of preference, in the palm
-    frame; ``tip_velocity`` gives ``W`` at (..., 3) palm-frame points. The contact itself is not a candidate
-    (the approach must not touch); a finger that reaches no candidate keeps its open angles.
+    ``targets`` is (F, 3), or (H, F, 3) for H palm poses at once, and ``retreats`` (F, R, 3) unit directions
+    in order of preference, in the palm frame; ``tip_velocity`` gives ``W`` at (H, F, R, samples - 1, 3)
+    palm-frame points (H = 1 for a single pose). The contact itself is not a candidate (the approach must not
+    touch); a finger that reaches no candidate keeps its open angles.
     """
     targets = np.asarray(targets, dtype=float)
+    single = targets.ndim == 2
+    t = targets[None] if single else targets  # (H, F, 3)
     retreats = np.asarray(retreats, dtype=float)
     d = np.linspace(0.0, reach, samples)[1:]
-    out = spec.open_angles()
-    pts = targets[:, None, None, :] + d[None, None, :, None] * retreats[:, :, None, :]  # (F, R, samples - 1, 3)
+    n_h, n_f, n_r = len(t), t.shape[1], retreats.shape[1]
+    out = np.tile(spec.open_angles(), (n_h, 1, 1))
+    pts = t[:, :, None, None, :] + d[None, None, None, :, None] * retreats[None, :, :, None, :]  # (H, F, R, S, 3)
     w_all = tip_velocity(pts)
-    for f in range(len(targets)):
-        ok, angles = spec.reachable(f, pts[f].reshape(-1, 3))
-        ok, angles = ok.reshape(pts.shape[1:3]), angles.reshape(pts.shape[1:])
-        for r in range(pts.shape[1]):
-            w = w_all[f, r]
-            best = None  # (W, angles) of the last reachable point while W rises
-            for k in range(len(d)):
-                if best is not None and w[k] <= best[0] + 1e-12:
-                    break  # W stopped rising: the local maximum is behind
-                if ok[r, k]:
-                    best = (w[k], angles[r, k])
-            if best is not None:
-                out[f] = best[1]
-                break
-    return out
+    for f in range(n_f):
+        ok, angles = spec.reachable(f, pts[:, f].reshape(-1, 3))
+        ok, angles = ok.reshape(n_h, n_r, len(d)), angles.reshape(n_h, n_r, len(d), 3)
+        for k in range(n_h):
+            for r in range(n_r):
+                w = w_all[k, f, r]
+                best = None  # (W, angles) of the last reachable point while W rises
+                for j in range(len(d)):
+                    if best is not None and w[j] <= best[0] + 1e-12:
+                        break  # W stopped rising: the local maximum is behind
+                    if ok[k, r, j]:
+                        best = (w[j], angles[k, r, j])
+                if best is not None:
+                    out[k, f] = best[1]
+                    break
+    return out[0] if single else out
 
 
 def interpolate(start: np.ndarray, target: np.ndarray, fraction: float) -> np.ndarray:

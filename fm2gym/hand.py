@@ -342,7 +342,7 @@ class HandSpec:
             raise ValueError(f"palm_position must be 3 finite coordinates (m), got {palm_position!r}")
         local = (t - pos) @ rot
         ik = _finger_ik(self, i)
-        parts = [ik.solve_many(local[k : k + 4096], tol) for k in range(0, len(local), 4096)]  # bounded memory
+        parts = [ik.solve_many(local[k : k + 4096], tol) for k in range(0, max(len(local), 1), 4096)]  # bounded
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def workspace(self, finger: int | str, spacing: float = 0.005, cache: bool = True) -> Workspace:

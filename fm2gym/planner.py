@@ -203,12 +203,13 @@ def _retreats(normals_palm: np.ndarray) -> np.ndarray:
     return rays / np.linalg.norm(rays, axis=2, keepdims=True)
 
 
-def _tip_velocity(scene: Scene, palm, rot, saturation: float):
-    """W at fingertips (..., 3) in the frame of a palm at ``palm``, from the exact distance to the scene's
-    solids and to the palm plane (a solid for the fingertips too)."""
+def _tip_velocity(scene: Scene, palms, rot, saturation: float):
+    """W at fingertips (H, ..., 3) in the frames of palms at ``palms`` (H, 3), from the exact distance to the
+    scene's solids and to the palm plane (a solid for the fingertips too)."""
+    palms = np.asarray(palms, dtype=float)
 
     def w(tips_palm):
-        world = tips_palm @ rot.T + palm
+        world = tips_palm @ rot.T + palms.reshape((len(palms),) + (1,) * (tips_palm.ndim - 2) + (3,))
         d = scene.signed_distance(world.reshape(-1, 3)).reshape(world.shape[:-1])
         return np.clip(np.minimum(d, tips_palm[..., 2]) / saturation, 0.0, 1.0)
 
@@ -243,6 +244,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         # Each finger's inverse kinematics at every height at once (palm frame: the contact h further ahead).
         ik = [spec.reachable(i, targets_axes[i] + np.outer(heights, (0.0, 0.0, 1.0))) for i in range(spec.n_fingers)]
         targets_world = centre + targets_axes @ rot.T
+        clear = []  # (height, palm, angles, clearance) where the closed hand touches nothing else
         for k, h in enumerate(heights):
             palm = centre - h * approach
             if not all(ok[k] for ok, _ in ik):
@@ -252,9 +254,16 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             if clearance < 0.0002:
                 touching += 1
                 continue
-            targets_palm = (targets_world - palm) @ rot
-            tip_w = _tip_velocity(scene, palm, rot, cfg.tip_saturation)
-            preshape = formation.closing_target(spec, targets_palm, _retreats(cand.normals), tip_w, cfg.preshape_reach)
+            clear.append((h, palm, angles, clearance))
+        # The pre-shapes at every such height at once.
+        preshapes = []
+        if clear:
+            palms = np.array([c[1] for c in clear])
+            targets_palm = (targets_world[None] - palms[:, None, :]) @ rot
+            tip_w = _tip_velocity(scene, palms, rot, cfg.tip_saturation)
+            retreats = _retreats(cand.normals)
+            preshapes = formation.closing_target(spec, targets_palm, retreats, tip_w, cfg.preshape_reach)
+        for (h, palm, angles, clearance), preshape in zip(clear, preshapes, strict=True):
             pre_clear = _hand_clearance(spec, scene, palm, rot, preshape)
             if pre_clear < 0.0002:
                 no_preshape += 1

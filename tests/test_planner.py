@@ -176,3 +176,24 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
         plan_grasp(scene, PlannerConfig(grasp_steps=30), pregrasp=pre)
     custom = plan_pregrasp(scene, PlannerConfig(grasp_steps=30))
     assert (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum() == 29  # the pregrasp's config, kept
+
+
+def test_closing_target_for_many_palm_poses_equals_one_pose_at_a_time():
+    from fm2gym import formation
+    from fm2gym.hand import HandSpec
+
+    spec = HandSpec.three_finger()
+    rng = np.random.default_rng(4)
+    tips = spec.fingertips(spec.open_angles())
+    targets = tips[None] + rng.normal(0, 0.01, (4, 3, 3))  # (H, F, 3): four palm poses
+    targets[3, 0] = (0.0, 0.0, 0.5)  # out of the thumb's reach: it keeps its open angles
+    retreats = np.broadcast_to(np.eye(3)[None], (3, 3, 3))
+
+    def tip_w(pts):  # rises with the distance from the palm plane's centre, up to 4 cm
+        return np.clip(np.linalg.norm(pts, axis=-1) / 0.04, 0.0, 1.0)
+
+    many = formation.closing_target(spec, targets, retreats, tip_w)
+    one = np.stack([formation.closing_target(spec, t, retreats, tip_w) for t in targets])
+    np.testing.assert_array_equal(many, one)
+    np.testing.assert_array_equal(many[3, 0], spec.open_angles()[0])
+    assert not np.array_equal(many[0], spec.open_angles())
