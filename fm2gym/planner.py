@@ -170,29 +170,36 @@ def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotat
     return points, np.concatenate([radii, np.zeros(len(faces))]), np.concatenate([is_tip, np.zeros(len(faces), bool)])
 
 
-def _final_clearance(spec, scene, palm, rot, angles, targets_world) -> float:
-    """Smallest surface clearance (m) of the hand closed on its contacts: to the object, leaving out the
-    fingertips (they touch it), and to the table and the obstacles, fingertips included."""
-    fol = spec.forward(angles, palm, rot).points
-    pts, radii, tips = hand_points(spec, fol, palm, rot)
+def _closed_hand(spec, palms, rot, angles):
+    """Points on the hand's centre lines (H, M, 3) for palms (H, 3) and angles (H, F, 3), with each point's
+    link radius and fingertip flag (M,): :func:`hand_points` for several palm positions at once."""
+    fol = spec.forward(angles, None, rot).points + palms[:, None, None, :]
+    return hand_points(spec, fol, palms, rot)
+
+
+def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarray:
+    """Smallest surface clearance (m) of the hand closed on its contacts, per palm position (H,): to the
+    object, leaving out the fingertips (they touch it), and to the table and the obstacles, fingertips
+    included. ``palms`` (H, 3), ``angles`` (H, F, 3), ``targets_world`` (F, 3)."""
+    pts, radii, tips = _closed_hand(spec, palms, rot, angles)
     # Points within a fingertip radius of the tip are part of the fingertip's contact, not a second contact.
-    near_tip = np.zeros(len(pts), bool)
+    near_tip = np.zeros(pts.shape[:2], bool)
     for f, finger in enumerate(spec.fingers):
-        near_tip |= np.linalg.norm(pts - targets_world[f], axis=1) < 1.5 * finger.radius
+        near_tip |= np.linalg.norm(pts - targets_world[f], axis=-1) < 1.5 * finger.radius
     keep = ~(tips | near_tip)
-    to_object = scene.object.primitive().signed_distance(pts[keep]) - radii[keep]
-    others = scene.primitives(include_object=False)
-    if not others:
-        return float(to_object.min())
-    to_rest = scene.signed_distance(pts, include_object=False) - radii
-    return float(min(to_object.min(), to_rest.min()))
+    flat = pts.reshape(-1, 3)
+    to_object = scene.object.primitive().signed_distance(flat).reshape(pts.shape[:2]) - radii
+    out = np.where(keep, to_object, np.inf).min(axis=1)
+    if scene.primitives(include_object=False):
+        to_rest = scene.signed_distance(flat, include_object=False).reshape(pts.shape[:2]) - radii
+        out = np.minimum(out, to_rest.min(axis=1))
+    return out
 
 
-def _hand_clearance(spec, scene, palm, rot, angles) -> float:
-    """Smallest surface clearance (m) of the hand at ``angles`` with its palm at ``palm``."""
-    fol = spec.forward(angles, palm, rot).points
-    pts, radii, _ = hand_points(spec, fol, palm, rot)
-    return float((scene.signed_distance(pts) - radii).min())
+def _hand_clearance(spec, scene, palms, rot, angles) -> np.ndarray:
+    """Smallest surface clearance (m) of the hand at ``angles`` (H, F, 3) with its palm at ``palms`` (H, 3)."""
+    pts, radii, _ = _closed_hand(spec, palms, rot, angles)
+    return (scene.signed_distance(pts.reshape(-1, 3)).reshape(pts.shape[:2]) - radii).min(axis=1)
 
 
 def _retreats(normals_palm: np.ndarray) -> np.ndarray:
@@ -244,27 +251,27 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         # Each finger's inverse kinematics at every height at once (palm frame: the contact h further ahead).
         ik = [spec.reachable(i, targets_axes[i] + np.outer(heights, (0.0, 0.0, 1.0))) for i in range(spec.n_fingers)]
         targets_world = centre + targets_axes @ rot.T
+        reach = np.all([ok for ok, _ in ik], axis=0) if len(heights) else np.zeros(0, bool)
+        palms = centre - heights[reach, None] * approach  # the stand-offs every contact is reachable from
+        closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
+        finals = _final_clearance(spec, scene, palms, rot, closed, targets_world) if len(palms) else []
         clear = []  # (height, palm, angles, clearance) where the closed hand touches nothing else
-        for k, h in enumerate(heights):
-            palm = centre - h * approach
-            if not all(ok[k] for ok, _ in ik):
-                continue
-            angles = np.stack([a[k] for _, a in ik])
-            clearance = _final_clearance(spec, scene, palm, rot, angles, targets_world)
+        for h, palm, angles, clearance in zip(heights[reach], palms, closed, finals, strict=True):
             if clearance < 0.0002:
                 touching += 1
                 continue
-            clear.append((h, palm, angles, clearance))
+            clear.append((h, palm, angles, float(clearance)))
         # The pre-shapes at every such height at once.
-        preshapes = []
+        preshapes, pre_clears = [], []
         if clear:
             palms = np.array([c[1] for c in clear])
             targets_palm = (targets_world[None] - palms[:, None, :]) @ rot
             tip_w = _tip_velocity(scene, palms, rot, cfg.tip_saturation)
             retreats = _retreats(cand.normals)
             preshapes = formation.closing_target(spec, targets_palm, retreats, tip_w, cfg.preshape_reach)
-        for (h, palm, angles, clearance), preshape in zip(clear, preshapes, strict=True):
-            pre_clear = _hand_clearance(spec, scene, palm, rot, preshape)
+            pre_clears = _hand_clearance(spec, scene, palms, rot, preshapes)
+        for (h, _, angles, clearance), preshape, pre_clear in zip(clear, preshapes, pre_clears, strict=True):
+            pre_clear = float(pre_clear)
             if pre_clear < 0.0002:
                 no_preshape += 1
             else:
