@@ -311,6 +311,7 @@ class FM2GraspEnv(gym.Env):
         q, dq = w.joint_state()
         tips = w.fingertips()
         obj_pos, obj_quat = w.object_pose()
+        self._object_position = obj_pos  # read once a step: the success tests below use it too
         self._contacts = w.contacts()
         touching = {c.link for c in self._contacts if c.other == "object"}
         flags = np.array([f"{f.name}_tip" in touching for f in self.hand.fingers], dtype=float)
@@ -370,7 +371,7 @@ class FM2GraspEnv(gym.Env):
             success = grasped
             if self.task == "approach_grasp":
                 self.grasped_once = self.grasped_once or grasped
-                height = self.world.object_pose()[0][2] - self.object_start[2]
+                height = self._object_position[2] - self.object_start[2]
                 self.lifted = self.lifted or height >= 0.05
                 # Held: up in the hand after a precision grasp (which link holds it during the lift is free).
                 held = self.grasped_once and bool(on_object) and height >= 0.05
@@ -392,7 +393,7 @@ class FM2GraspEnv(gym.Env):
             c = max(mine, key=lambda c: c.force)
             points.append(c.position)
             normals.append(-c.normal)  # into the object
-        centre = self.world.object_pose()[0]
+        centre = self._object_position
         targets = self.pregrasp.contacts + (centre - self.object_start)  # the contact targets move with the object
         error = float(np.linalg.norm(np.array(points) - targets, axis=1).max())
         epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.scene.object.friction))

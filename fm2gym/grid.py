@@ -51,6 +51,21 @@ def _unit_corners(ndim: int) -> np.ndarray:
     return corners
 
 
+def _cell(idx: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous grid coordinates (N, D), clamped into the grid, as each point's lower cell corner and its
+    fractional offset in that cell."""
+    idx = np.clip(idx, 0.0, shape - 1.0)
+    base = np.minimum(np.floor(idx).astype(int), shape - 2)
+    return base, idx - base
+
+
+def _nlinear(frac: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """n-linear interpolation of each point's cell block (N, 2^D, *channels) at its offsets ``frac`` (N, D)."""
+    corners = _unit_corners(frac.shape[1])
+    weight = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)
+    return np.einsum("nk,nk...->n...", weight, block)
+
+
 @dataclass(frozen=True)
 class VoxelGrid:
     """A regular grid: ``origin`` is the world position of cell 0's centre, ``spacing`` the cell size (m)."""
@@ -129,11 +144,8 @@ class VoxelGrid:
     # --- sampling -------------------------------------------------------------------------------------
     def _corners(self, points):
         """Lower corner indices, fractional offsets and single-point flag for n-linear interpolation."""
-        idx = np.atleast_2d(self.world_to_index(points))
-        shape = np.asarray(self.shape)
-        idx = np.clip(idx, 0.0, shape - 1.0)
-        base = np.minimum(np.floor(idx).astype(int), shape - 2)
-        return base, idx - base, np.ndim(points) == 1
+        base, frac = _cell(np.atleast_2d(self.world_to_index(points)), np.asarray(self.shape))
+        return base, frac, np.ndim(points) == 1
 
     def _check_field(self, values: np.ndarray, channels: bool = False):
         shape = np.shape(values)[: self.ndim] if channels else np.shape(values)
@@ -148,11 +160,8 @@ class VoxelGrid:
         """
         self._check_field(values, channels=True)
         base, frac, single = self._corners(points)
-        corners = _unit_corners(self.ndim)  # (2^D, D)
-        idx = base[:, None, :] + corners[None]  # (N, 2^D, D): every point's cell block, gathered at once
-        block = values[tuple(idx[..., k] for k in range(self.ndim))]  # (N, 2^D, *channels)
-        weight = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)
-        out = np.einsum("nk,nk...->n...", weight, block)
+        idx = base[:, None, :] + _unit_corners(self.ndim)[None]  # (N, 2^D, D): every point's cell block at once
+        out = _nlinear(frac, values[tuple(idx[..., k] for k in range(self.ndim))])
         if single:
             return float(out[0]) if out.ndim == 1 else out[0]
         return out
@@ -373,17 +382,11 @@ class FieldSampler:
         self._shape = np.asarray(grid.shape)
         strides = np.cumprod((self._shape[1:])[::-1])[::-1].tolist() + [1]  # C order, in cells
         self._strides = np.asarray(strides)
-        self._corners = _unit_corners(grid.ndim)
-        self._offsets = self._corners @ self._strides  # (2^D,) flat offsets of a cell's corners
+        self._offsets = _unit_corners(grid.ndim) @ self._strides  # (2^D,) flat offsets of a cell's corners
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
-        idx = (np.asarray(points, dtype=float) - self._lower) / self._spacing
-        idx = np.clip(idx, 0.0, self._shape - 1.0)
-        base = np.minimum(np.floor(idx).astype(int), self._shape - 2)
-        frac = idx - base
-        block = self._flat[(base @ self._strides)[:, None] + self._offsets[None]]  # (N, 2^D, *channels)
-        weight = np.prod(np.where(self._corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)
-        return np.einsum("nk,nk...->n...", weight, block)
+        base, frac = _cell((np.asarray(points, dtype=float) - self._lower) / self._spacing, self._shape)
+        return _nlinear(frac, self._flat[(base @ self._strides)[:, None] + self._offsets[None]])
 
 
 class PointSampler:

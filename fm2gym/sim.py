@@ -156,8 +156,9 @@ class World:
         """The object, table and clutter of ``scene`` in place of the last episode's, and the hand at rest at
         its start (or at the given palm position and angles). The palm keeps ``palm_rotation`` throughout.
 
-        The hand is loaded once per world (loading it is the slowest part of a reset) and every other body
-        is made anew, so each episode starts from the same physics state whatever ran before it."""
+        The hand stays loaded (loading it is the slowest part of a reset; it is reloaded with a fresh
+        simulation every ``RELOAD_EVERY`` builds) and every other body is made anew, so each episode starts
+        from the same physics state whatever ran before it."""
         c = self.client
         self._builds += 1
         if self._builds % RELOAD_EVERY == 0:
@@ -170,7 +171,6 @@ class World:
         self.scene = scene
         obj = scene.object
         self.object = self._shape(obj.primitive(), obj.mass, obj.friction, [0.85, 0.55, 0.2, 1])
-        self.table = None
         if scene.table_height is not None:
             top = Box((0.0, 0.0, scene.table_height - 0.02), (0.4, 0.4, 0.02))
             # Some rolling resistance: without it Bullet's sphere-box contact sets a ball at rest rolling by itself
