@@ -9,6 +9,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
 from fm2gym.grasp import grasp_quality
@@ -51,7 +52,10 @@ class FM2GraspEnv(gym.Env):
         object's position (3) and quaternion (4), a contact flag per fingertip (F), and with
         ``features="fm2"``: at the palm and at each fingertip, the velocity-map value, its gradient (3),
         the FM2 descent direction (3) and arrival time (s, at 1 m/s) toward the current goal; then a
-        ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m).
+        ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m). In
+        ``grasp`` the palm is held at its goal, so its arrival time and descent direction are 0. A fingertip's
+        wave covers the box that the fingertip can reach with the palm at the pre-grasp pose; beyond the box
+        its arrival time grows with the distance to it, so the descent direction points back toward it.
         ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
         (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
         ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its
@@ -84,8 +88,9 @@ class FM2GraspEnv(gym.Env):
     Planning
         Each reset samples a scene (``env.scene``) and makes the first stage of its FM2 plan, ``env.pregrasp``
         (a :class:`~fm2gym.planner.Pregrasp`: the contact points, the pre-grasp pose, the pre-shape and the
-        approach's two FM2 waves), which is all the observations and rewards need; a scene whose object the
-        palm cannot reach, or that has no feasible contact set, is replaced by the next sample. The whole
+        approach's two FM2 waves, which ``grasp``, its palm starting at the pre-grasp pose, leaves to
+        ``env.plan``): all that the observations and rewards need. A scene whose object the palm cannot
+        reach, or that has no feasible contact set, is replaced by the next sample. The whole
         plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
         kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it is None
         where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy clutter).
@@ -195,6 +200,8 @@ class FM2GraspEnv(gym.Env):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
+        self._reach_boxes = _reach_boxes(self.hand)
+        self._workspaces = {}
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
@@ -209,7 +216,7 @@ class FM2GraspEnv(gym.Env):
         for _ in range(20):  # a sampled scene the planner cannot grasp is replaced by the next one
             scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)
             try:
-                pre = plan_pregrasp(scene, self.planner_config)
+                pre = plan_pregrasp(scene, self.planner_config, approach=self.moves_palm)
             except (fm2.NoPathError, GraspPlanningError):
                 continue
             break
@@ -233,6 +240,12 @@ class FM2GraspEnv(gym.Env):
         info = self._info(obs)
         return obs, info
 
+    def _workspace(self, finger: int):
+        """Finger ``finger``'s workspace (palm frame), at the planner's fingertip resolution; loaded once."""
+        if finger not in self._workspaces:
+            self._workspaces[finger] = self.hand.workspace(finger, self.planner_config.grasp_spacing)
+        return self._workspaces[finger]
+
     @property
     def plan(self) -> Plan | None:
         """The episode's whole kinematic plan (approach, precision grasp), made on first use from
@@ -250,8 +263,11 @@ class FM2GraspEnv(gym.Env):
         cfg = self.planner_config
         grid = pre.grid
         palm_w = np.minimum(np.maximum(pre.distance, 0.0) / cfg.laws_saturation, 1.0)
-        palm_t = pre.waves.arrival
-        palm_t = palm_t.filled(palm_t.max() * 1.5 + 1.0)
+        if pre.waves is None:  # grasp: the palm is held at its goal, the pre-grasp pose (T = 0, no descent)
+            palm_t = np.zeros(grid.shape)
+        else:
+            palm_t = pre.waves.arrival
+            palm_t = palm_t.filled(palm_t.max() * 1.5 + 1.0)
         if self.task == "approach":  # the descent's last stretch: straight down to the pre-grasp pose
             palm_t = palm_t + np.linalg.norm(pre.pre_approach - pre.pregrasp)
         # A small grid around the object for the fingertips: 8 mm cells, 10 cm around the centre.
@@ -266,13 +282,28 @@ class FM2GraspEnv(gym.Env):
         occ = tip_w <= 0
         tip_t = []
         # While approaching, the fingertips have no goal of their own: their arrival times are not needed.
-        for target in pre.tip_targets if self.task != "approach" else []:
-            cell = tuple(tip_grid.nearest_index(target))
-            occ_f = occ.copy()
-            occ_f[cell] = False
-            w_f = np.where(occ_f, 0.0, np.maximum(tip_w, 1e-3))
-            t = fm2.arrival_time(w_f, target, tip_grid.spacing, tip_grid.origin)
-            tip_t.append(t.filled(t.max() * 1.5 + 1.0))
+        for f, target in enumerate(pre.tip_targets if self.task != "approach" else []):
+            # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
+            # pre-grasp pose (about a tenth of the grid), so it costs a tenth. Elsewhere T is that of the
+            # nearest cell the wave reached plus the distance to it: it keeps one minimum, at the target.
+            lo, hi = self._reach_boxes[f]
+            corners = np.stack(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij"), -1).reshape(-1, 3)
+            world = np.vstack([corners @ pre.palm_rotation.T + pre.pregrasp, target])
+            shape = np.array(tip_grid.shape)
+            i_lo = np.clip(np.floor(tip_grid.world_to_index(world.min(0))).astype(int) - 1, 0, shape - 2)
+            i_hi = np.clip(np.ceil(tip_grid.world_to_index(world.max(0))).astype(int) + 1, i_lo + 1, shape - 1)
+            box = tuple(slice(a, b + 1) for a, b in zip(i_lo, i_hi, strict=True))
+            origin = tuple(tip_grid.index_to_world(i_lo.astype(float)))
+            sub = VoxelGrid(origin, tip_grid.spacing, tuple(i_hi - i_lo + 1))
+            inside = self._workspace(f).contains((sub.cell_centres().reshape(-1, 3) - pre.pregrasp) @ pre.palm_rotation)
+            # One cell of slack: the palm's constraint gives a little, and the grid is coarser than the mask.
+            inside = binary_dilation(inside.reshape(sub.shape), iterations=1)
+            occ_f = occ[box] | ~inside
+            occ_f[tuple(sub.nearest_index(target))] = False
+            w_f = np.where(occ_f, 0.0, np.maximum(tip_w[box], 1e-3))
+            t = fm2.arrival_time(w_f, target, sub.spacing, sub.origin)
+            gap, nearest = distance_transform_edt(np.ma.getmaskarray(t), sampling=sub.spacing, return_indices=True)
+            tip_t.append(_extend_box(t.data[tuple(nearest)] + gap, i_lo, tip_grid))
         # Each grid's fields and their gradients stacked as channels, so one interpolation serves them all.
         palm_stack = _with_gradients(grid, [palm_w, palm_t])  # W, grad W, T, grad T
         tip_stack = _with_gradients(tip_grid, [tip_w, *tip_t])  # W, grad W, then T, grad T per finger
@@ -458,6 +489,32 @@ class FM2GraspEnv(gym.Env):
 
     def __setstate__(self, state):
         self.__init__(**state["kwargs"])
+
+
+def _reach_boxes(hand: HandSpec, samples: int = 9) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each finger's fingertip reach as a box in the palm frame (lower, upper corners; m): the fingertips of a
+    ``samples``-cubed grid of joint angles within the limits, widened by the fingertip radius."""
+    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, samples)] * 3, indexing="ij"), -1).reshape(-1, 1, 3)
+    lo, hi = hand.lower(), hand.upper()
+    tips = hand.forward(lo + u * (hi - lo)).fingertips  # (samples**3, F, 3)
+    return [
+        (tips[:, f].min(0) - finger.radius, tips[:, f].max(0) + finger.radius) for f, finger in enumerate(hand.fingers)
+    ]
+
+
+def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) -> np.ndarray:
+    """A field computed on a box of ``grid``'s cells (starting at cell ``lower_index``) over the whole grid:
+    outside the box, the value at the nearest box cell plus the distance to it (m). An arrival time so
+    extended still has its single minimum inside the box, and rises away from it at unit slope."""
+    index, gap = [], []
+    for axis, (n, start, size, h) in enumerate(zip(grid.shape, lower_index, values.shape, grid.spacing, strict=True)):
+        cells = np.arange(n)
+        nearest = np.clip(cells, start, start + size - 1)
+        shape = [1] * grid.ndim
+        shape[axis] = n
+        index.append((nearest - start).reshape(shape))
+        gap.append(((cells - nearest) * h).reshape(shape) ** 2)
+    return values[tuple(index)] + np.sqrt(sum(gap))
 
 
 def _with_gradients(grid: VoxelGrid, fields) -> np.ndarray:

@@ -347,8 +347,8 @@ class Pregrasp:
     position, ``standoff`` (m) its distance behind the object's centre and ``preshape`` (F, 3; rad) the angles
     the approach closes to. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
     solids and ``cspace`` the open hand's configuration-space obstacles; ``waves`` the FM2 waves on it toward
-    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose. ``config`` is the planner's settings and
-    ``timings`` the seconds per stage.
+    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose (None when made with ``approach=False``).
+    ``config`` is the planner's settings and ``timings`` the seconds per stage.
     """
 
     scene: Scene
@@ -364,16 +364,18 @@ class Pregrasp:
     distance: np.ndarray
     cspace: np.ndarray
     pre_approach: np.ndarray
-    waves: fm2.Waves
+    waves: fm2.Waves | None
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
+def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: bool = True) -> Pregrasp:
     """The contacts, the pre-grasp pose and the approach's FM2 waves of ``scene``: the first stage of
     :func:`plan_grasp`, and a proof that the palm can reach the object (the waves reach its start).
 
-    Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
-    obstacle, or the object enclosed) and :class:`GraspPlanningError` when no contact set is feasible.
+    ``approach=False`` leaves the waves out (``waves`` is None), for a palm that starts at the pre-grasp pose;
+    :func:`plan_grasp` then makes them. Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the
+    object (its start inside an obstacle, or, with the waves, the object enclosed) and
+    :class:`GraspPlanningError` when no contact set is feasible.
     """
     cfg = config or PlannerConfig()
     spec = scene.hand
@@ -389,9 +391,9 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
             errors.append(str(err))
     else:
         raise GraspPlanningError(" | ".join(errors))
-    approach = rot[:, 2]
+    axis = rot[:, 2]
     centre = np.asarray(scene.object.position)
-    pregrasp = centre - standoff * approach
+    pregrasp = centre - standoff * axis
 
     t0 = time.perf_counter()
     grid, sdf, cspace = _approach_grid(scene, spec, rot, pregrasp, cfg)
@@ -401,20 +403,17 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
     # The FM2 goal: the first free configuration back along the approach axis from the pre-grasp pose.
     pre_approach = None
     for d in np.arange(0.0, 0.6, cfg.approach_spacing / 2):
-        p = pregrasp - d * approach
+        p = pregrasp - d * axis
         if not grid.contains(p):
             break
         cell = tuple(grid.nearest_index(p))
         if not cspace[cell]:
-            pre_approach = p - 2 * cfg.approach_spacing * approach
+            pre_approach = p - 2 * cfg.approach_spacing * axis
             break
     if pre_approach is None or not grid.contains(pre_approach) or cspace[tuple(grid.nearest_index(pre_approach))]:
         raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
-    palm_waves.check_start(start)
-    timings["approach_waves"] = time.perf_counter() - t0
+    palm_waves = _approach_waves(grid, cspace, pre_approach, start, cfg, timings) if approach else None
     return Pregrasp(
         scene=scene,
         config=cfg,
@@ -432,6 +431,15 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
         waves=palm_waves,
         timings=timings,
     )
+
+
+def _approach_waves(grid, cspace, pre_approach, start, cfg, timings) -> fm2.Waves:
+    """The approach's two FM2 waves toward ``pre_approach``, checked to reach the palm's ``start``."""
+    t0 = time.perf_counter()
+    waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    waves.check_start(start)
+    timings["approach_waves"] = time.perf_counter() - t0
+    return waves
 
 
 def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Pregrasp | None = None) -> Plan:
@@ -459,8 +467,9 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     start = np.asarray(scene.palm_start, dtype=float)
 
     # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
+    waves = pre.waves or _approach_waves(grid, pre.cspace, pre.pre_approach, start, cfg, timings)
     t0 = time.perf_counter()
-    palm_path = pre.waves.path(start)
+    palm_path = waves.path(start)
     timings["approach_descent"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

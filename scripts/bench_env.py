@@ -72,10 +72,10 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
 
     for seed in range(resets):
         env.reset(seed=seed)
-        pre = timed("first stage of the plan (`plan_pregrasp`)", plan_pregrasp, u.scene, u.planner_config)
+        pre = timed("first stage of the plan (`plan_pregrasp`)", plan_pregrasp, u.scene, u.planner_config, u.moves_palm)
         parts.setdefault("... of which contacts and stand-off", []).append(pre.timings["contacts"])
-        parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings["approach_waves"])
-        timed("FM2 feature maps (three fingertip waves, gradients)", u._feature_fields, pre)
+        parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings.get("approach_waves", 0))
+        timed("FM2 feature maps (fingertip waves, gradients)", u._feature_fields, pre)
         start = (pre.pregrasp, pre.preshape) if u.task == "grasp" else (u.scene.palm_start, u.scene.start_angles)
         timed("physics: swap the bodies, place the hand", u.world.build, u.scene, pre.palm_rotation, *start)
         timed("first observation and info", lambda: u._info(u._observation()))  # noqa: B023 - called at once
@@ -127,7 +127,8 @@ def main():
         )
     else:
         rows.append("| PandaPickAndPlace-v3 | - | not installed (`pip install -e '.[bench]'`) | - | - |")
-    parts = reset_parts("fm2gym/Grasp-v0", args.resets)
+    split = ("fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
+    parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
     lines = [
         BEGIN,
@@ -143,12 +144,14 @@ def main():
         "|---|---|---:|---:|---:|",
         *rows,
         "",
-        f"Where a reset's time goes, fm2gym/Grasp-v0 with FM2 features (median of {args.resets} seeds, each part "
-        "timed alone):",
+        f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone):",
         "",
-        "| part | ms |",
-        "|---|---:|",
-        *(f"| {name} | {ms:.1f} |" for name, ms in parts.items()),
+        "| part | " + " | ".join(split) + " |",
+        "|---|" + "---:|" * len(split),
+        *(
+            f"| {name} | " + " | ".join(f"{parts[env_id][name]:.1f}" for env_id in split) + " |"
+            for name in parts[split[0]]
+        ),
         "",
         END,
     ]

@@ -9,6 +9,7 @@ from fm2gym.envs import ENV_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
+from fm2gym.grid import VoxelGrid
 
 
 @pytest.fixture(scope="module")
@@ -170,6 +171,36 @@ def test_random_steps_keep_observations_finite(envs, env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_1000_random_steps_with_resets(envs, env_id):
     _random_steps(_env(envs, env_id), 1000, seed=2)
+
+
+def test_extend_box_adds_the_distance_to_the_box():
+    from envs.grasp_env import _extend_box
+
+    grid = VoxelGrid((0.0, 0.0, 0.0), (0.01, 0.01, 0.01), (6, 5, 4))
+    values = np.arange(2 * 2 * 2, dtype=float).reshape(2, 2, 2)
+    out = _extend_box(values, np.array([1, 2, 1]), grid)
+    assert out.shape == grid.shape
+    np.testing.assert_array_equal(out[1:3, 2:4, 1:3], values)  # the box itself, unchanged
+    assert out[5, 0, 3] == pytest.approx(values[1, 0, 1] + 0.01 * np.sqrt(3**2 + 2**2 + 1**2))
+
+
+def test_fingertip_waves_have_their_minimum_at_the_targets_and_the_grasp_palm_is_at_its_goal(envs):
+    env = _env(envs, "fm2gym/Grasp-v0")
+    obs, _ = env.reset(seed=3)
+    u = env.unwrapped
+    assert u.pregrasp.waves is None  # the palm starts at the pre-grasp pose: no approach waves at reset
+    rows = obs["observation"][u.obs_layout["fm2_points"]].reshape(4, 8)  # W, grad W, descent, T per point
+    np.testing.assert_array_equal(rows[0, 4:], 0.0)  # the palm: no descent, zero arrival time
+    tips = u.world.fingertips()
+    values = u._fields["tip"]
+    for f, target in enumerate(u.pregrasp.tip_targets):
+        t_here = values(tips[f][None])[0, 4 + 4 * f]
+        t_target = values(target[None])[0, 4 + 4 * f]
+        grid = values.grid  # its corner farthest from the target, out of the finger's reach
+        far = np.where(target - grid.lower > grid.upper - target, grid.lower, grid.upper)
+        t_far = values(far[None])[0, 4 + 4 * f]
+        assert t_target < t_here < t_far
+    assert u.plan is not None and u.plan.metrics["success"]  # the whole plan still comes on demand
 
 
 def test_features_none_ablates_the_fm2_features(envs):

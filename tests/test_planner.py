@@ -178,6 +178,20 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
     assert (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum() == 29  # the pregrasp's config, kept
 
 
+def test_a_pregrasp_without_the_approach_waves_gives_the_same_plan():
+    from fm2gym.planner import plan_pregrasp
+
+    scene = sample_scene(5, "cylinder", clutter=1)
+    pre = plan_pregrasp(scene, approach=False)
+    assert pre.waves is None and "approach_waves" not in pre.timings
+    whole = plan_pregrasp(scene)
+    np.testing.assert_array_equal(pre.pregrasp, whole.pregrasp)
+    np.testing.assert_array_equal(pre.preshape, whole.preshape)
+    plan = plan_grasp(scene, pregrasp=pre)  # makes the waves itself
+    np.testing.assert_array_equal(plan.palm_positions, plan_grasp(scene, pregrasp=whole).palm_positions)
+    assert plan.metrics["time_approach_waves"] > 0
+
+
 def test_closing_target_for_many_palm_poses_equals_one_pose_at_a_time():
     from fm2gym import formation
     from fm2gym.hand import HandSpec
