@@ -100,19 +100,17 @@ def contact_candidates(kind: str, size, n_fingers: int = 3) -> list[Contacts]:
 
 def _wrenches(points, normals, friction: float, edges: int, torque_scale: float) -> np.ndarray:
     """Unit-normal-force wrenches of the linearised friction cones' edges, (F * edges, 6)."""
-    out = []
-    for p, n in zip(points, normals, strict=True):
-        n = n / np.linalg.norm(n)
-        t1 = np.cross(n, [1.0, 0.0, 0.0])
-        if np.linalg.norm(t1) < 1e-6:
-            t1 = np.cross(n, [0.0, 1.0, 0.0])
-        t1 /= np.linalg.norm(t1)
-        t2 = np.cross(n, t1)
-        for k in range(edges):
-            phi = 2 * math.pi * k / edges
-            f = n + friction * (math.cos(phi) * t1 + math.sin(phi) * t2)
-            out.append(np.concatenate([f, np.cross(p, f) / torque_scale]))
-    return np.array(out)
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    t1 = np.cross(n, [1.0, 0.0, 0.0])
+    parallel = np.linalg.norm(t1, axis=1) < 1e-6  # a normal along x: take the tangent from y instead
+    t1[parallel] = np.cross(n[parallel], [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(n, t1)
+    phi = [2 * math.pi * k / edges for k in range(edges)]
+    cos, sin = np.array([math.cos(a) for a in phi]), np.array([math.sin(a) for a in phi])
+    f = n[:, None] + friction * (cos[None, :, None] * t1[:, None] + sin[None, :, None] * t2[:, None])  # (F, E, 3)
+    torque = np.cross(points[:, None], f) / torque_scale
+    return np.concatenate([f, torque], axis=2).reshape(-1, 6)
 
 
 def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: int = 8, torque_scale=None) -> float:

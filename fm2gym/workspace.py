@@ -21,7 +21,7 @@ from scipy import ndimage
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec, Workspace, cache_dir
 
-__all__ = ["finger_workspace", "standoff_range"]
+__all__ = ["finger_workspace", "standoff_range", "file_name", "shipped_dir", "save"]
 
 
 def _planar_distance(finger, res: float):
@@ -72,23 +72,47 @@ def _compute(spec: HandSpec, index: int, spacing: float) -> Workspace:
     return Workspace(grid=grid, mask=mask, finger=finger.name)
 
 
-@functools.lru_cache(maxsize=32)
-def _cached(spec: HandSpec, index: int, spacing: float, disk: bool) -> Workspace:
-    if not disk:
-        return _compute(spec, index, spacing)
-    path = cache_dir() / "workspaces" / f"{spec.key()}_{spec.fingers[index].name}_{spacing:.6f}.npz"
-    if path.exists():
-        try:
-            with np.load(path) as data:
-                grid = VoxelGrid(tuple(data["origin"]), tuple(data["spacing"]), tuple(data["shape"]))
-                return Workspace(grid=grid, mask=data["mask"].astype(bool), finger=spec.fingers[index].name)
-        except (OSError, KeyError, ValueError):
-            pass  # a broken cache file is recomputed and overwritten
-    ws = _compute(spec, index, spacing)
+def file_name(spec: HandSpec, index: int, spacing: float) -> str:
+    """The file of finger ``index``'s mask at ``spacing``, keyed by the spec's hash."""
+    return f"{spec.key()}_{spec.fingers[index].name}_{spacing:.6f}.npz"
+
+
+def shipped_dir():
+    """Where the package ships precomputed masks (the three-finger hand's at the planner's grasp spacing, made by
+    ``scripts/make_workspaces.py``), so that no first reset spends a minute computing them."""
+    from importlib.resources import files
+
+    return files("fm2gym") / "assets" / "workspaces"
+
+
+def _load(path, finger: str) -> Workspace | None:
+    try:
+        with path.open("rb") as f, np.load(f) as data:
+            grid = VoxelGrid(tuple(data["origin"]), tuple(data["spacing"]), tuple(data["shape"]))
+            return Workspace(grid=grid, mask=data["mask"].astype(bool), finger=finger)
+    except (OSError, KeyError, ValueError):
+        return None  # missing or broken: computed (and a broken cache file overwritten)
+
+
+def save(ws: Workspace, path) -> None:
+    """Write a workspace mask where :func:`finger_workspace` finds it (atomically)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
     np.savez_compressed(tmp, origin=ws.grid.origin, spacing=ws.grid.spacing, shape=ws.grid.shape, mask=ws.mask)
     tmp.replace(path)
+
+
+@functools.lru_cache(maxsize=32)
+def _cached(spec: HandSpec, index: int, spacing: float, disk: bool) -> Workspace:
+    if not disk:
+        return _compute(spec, index, spacing)
+    name = file_name(spec, index, spacing)
+    for path in (shipped_dir() / name, cache_dir() / "workspaces" / name):
+        ws = _load(path, spec.fingers[index].name)
+        if ws is not None:
+            return ws
+    ws = _compute(spec, index, spacing)
+    save(ws, cache_dir() / "workspaces" / name)
     return ws
 
 

@@ -155,6 +155,34 @@ def test_workspace_is_cached_in_memory_and_on_disk(tmp_path, monkeypatch):
         finger_workspace(spec, 1, 0.0)
 
 
+def test_the_shipped_workspaces_are_the_current_specs_and_load_without_computing(tmp_path, monkeypatch):
+    from fm2gym import workspace
+    from fm2gym.planner import PlannerConfig
+
+    monkeypatch.setenv("FM2GYM_CACHE", str(tmp_path))  # an empty user cache
+    spec, spacing = HandSpec.three_finger(), PlannerConfig().grasp_spacing
+    for f in range(spec.n_fingers):
+        shipped = workspace.shipped_dir() / workspace.file_name(spec, f, spacing)
+        assert shipped.is_file(), "run `python scripts/make_workspaces.py` and commit fm2gym/assets/workspaces/"
+    workspace._cached.cache_clear()
+    monkeypatch.setattr(workspace, "_compute", lambda *a: pytest.fail("a shipped workspace was computed"))
+    masks = [finger_workspace(spec, f, spacing) for f in range(spec.n_fingers)]
+    assert all(ws.mask.any() for ws in masks) and not (tmp_path / "workspaces").exists()
+    workspace._cached.cache_clear()
+
+
+@pytest.mark.slow
+def test_the_shipped_workspaces_equal_a_fresh_computation():
+    from fm2gym import workspace
+    from fm2gym.planner import PlannerConfig
+
+    spec, spacing = HandSpec.three_finger(), PlannerConfig().grasp_spacing
+    for f in range(spec.n_fingers):
+        shipped = finger_workspace(spec, f, spacing)
+        fresh = workspace._compute(spec, f, spacing)
+        assert shipped.grid == fresh.grid and np.array_equal(shipped.mask, fresh.mask)
+
+
 def test_standoff_range_makes_every_contact_reachable():
     spec = HandSpec.three_finger()
     contacts = np.array([[0.0, -0.02, 0.0], [0.015, 0.02, 0.0], [-0.015, 0.02, 0.0]])  # a 4 cm object
