@@ -200,7 +200,6 @@ class FM2GraspEnv(gym.Env):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        self._reach_boxes = _reach_boxes(self.hand)
         self._workspaces = {}
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
@@ -240,10 +239,12 @@ class FM2GraspEnv(gym.Env):
         info = self._info(obs)
         return obs, info
 
-    def _workspace(self, finger: int):
-        """Finger ``finger``'s workspace (palm frame), at the planner's fingertip resolution; loaded once."""
+    def _workspace_voxels(self, finger: int) -> np.ndarray:
+        """The centres (palm frame, m) of finger ``finger``'s workspace voxels, at the planner's fingertip grid
+        spacing; loaded once."""
         if finger not in self._workspaces:
-            self._workspaces[finger] = self.hand.workspace(finger, self.planner_config.grasp_spacing)
+            ws = self.hand.workspace(finger, self.planner_config.grasp_spacing)
+            self._workspaces[finger] = ws.grid.cell_centres()[ws.mask]
         return self._workspaces[finger]
 
     @property
@@ -284,20 +285,22 @@ class FM2GraspEnv(gym.Env):
         # While approaching, the fingertips have no goal of their own: their arrival times are not needed.
         for f, target in enumerate(pre.tip_targets if self.task != "approach" else []):
             # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
-            # pre-grasp pose (about a tenth of the grid), so it costs a tenth. Elsewhere T is that of the
-            # nearest cell the wave reached plus the distance to it: it keeps one minimum, at the target.
-            lo, hi = self._reach_boxes[f]
-            corners = np.stack(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij"), -1).reshape(-1, 3)
-            world = np.vstack([corners @ pre.palm_rotation.T + pre.pregrasp, target])
-            shape = np.array(tip_grid.shape)
-            i_lo = np.clip(np.floor(tip_grid.world_to_index(world.min(0))).astype(int) - 1, 0, shape - 2)
-            i_hi = np.clip(np.ceil(tip_grid.world_to_index(world.max(0))).astype(int) + 1, i_lo + 1, shape - 1)
+            # pre-grasp pose (about a twentieth of the grid). Elsewhere T is that of the nearest cell the wave
+            # reached plus the distance to it, so T keeps its one minimum, at the target.
+            voxels = self._workspace_voxels(f) @ pre.palm_rotation.T + pre.pregrasp
+            cells = np.rint(tip_grid.world_to_index(np.vstack([voxels, target]))).astype(int)
+            cells = cells[np.all((cells >= 0) & (cells < tip_grid.shape), axis=1)]
+            # A box around them, one cell wider: the mask grows by a cell (the palm's constraint gives a little,
+            # and it joins cells that touch only at an edge, which a wave cannot cross).
+            i_lo = np.maximum(cells.min(0) - 1, 0)
+            i_hi = np.minimum(cells.max(0) + 1, np.array(tip_grid.shape) - 1)
             box = tuple(slice(a, b + 1) for a, b in zip(i_lo, i_hi, strict=True))
-            origin = tuple(tip_grid.index_to_world(i_lo.astype(float)))
-            sub = VoxelGrid(origin, tip_grid.spacing, tuple(i_hi - i_lo + 1))
-            inside = self._workspace(f).contains((sub.cell_centres().reshape(-1, 3) - pre.pregrasp) @ pre.palm_rotation)
-            # One cell of slack: the palm's constraint gives a little, and the grid is coarser than the mask.
-            inside = binary_dilation(inside.reshape(sub.shape), iterations=1)
+            sub = VoxelGrid(
+                tuple(tip_grid.index_to_world(i_lo.astype(float))), tip_grid.spacing, tuple(i_hi - i_lo + 1)
+            )
+            inside = np.zeros(sub.shape, dtype=bool)
+            inside[tuple((cells - i_lo).T)] = True
+            inside = binary_dilation(inside, iterations=1)
             occ_f = occ[box] | ~inside
             occ_f[tuple(sub.nearest_index(target))] = False
             w_f = np.where(occ_f, 0.0, np.maximum(tip_w[box], 1e-3))
@@ -491,17 +494,6 @@ class FM2GraspEnv(gym.Env):
         self.__init__(**state["kwargs"])
 
 
-def _reach_boxes(hand: HandSpec, samples: int = 9) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Each finger's fingertip reach as a box in the palm frame (lower, upper corners; m): the fingertips of a
-    ``samples``-cubed grid of joint angles within the limits, widened by the fingertip radius."""
-    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, samples)] * 3, indexing="ij"), -1).reshape(-1, 1, 3)
-    lo, hi = hand.lower(), hand.upper()
-    tips = hand.forward(lo + u * (hi - lo)).fingertips  # (samples**3, F, 3)
-    return [
-        (tips[:, f].min(0) - finger.radius, tips[:, f].max(0) + finger.radius) for f, finger in enumerate(hand.fingers)
-    ]
-
-
 def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) -> np.ndarray:
     """A field computed on a box of ``grid``'s cells (starting at cell ``lower_index``) over the whole grid:
     outside the box, the value at the nearest box cell plus the distance to it (m). An arrival time so
@@ -518,9 +510,13 @@ def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) ->
 
 
 def _with_gradients(grid: VoxelGrid, fields) -> np.ndarray:
-    """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields))."""
+    """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields)).
+
+    In float32, as the observations are: half the memory to fill at each reset, and no loss that they show.
+    """
     out = []
     for f in fields:
+        f = np.asarray(f, dtype=np.float32)
         out.append(f)
         out.extend(np.gradient(f, *grid.spacing))
     return np.stack(out, axis=-1)
