@@ -54,8 +54,9 @@ class FM2GraspEnv(gym.Env):
         the FM2 descent direction (3) and arrival time (s, at 1 m/s) toward the current goal; then a
         ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m). In
         ``grasp`` the palm is held at its goal, so its arrival time and descent direction are 0. A fingertip's
-        wave covers the box that the fingertip can reach with the palm at the pre-grasp pose; beyond the box
-        its arrival time grows with the distance to it, so the descent direction points back toward it.
+        wave runs inside its finger's workspace with the palm at the pre-grasp pose (the paper's grasp phase);
+        elsewhere its arrival time is that of the nearest cell the wave reached plus the distance to it, so
+        the descent direction leads back into the workspace.
         ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
         (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
         ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its

@@ -18,8 +18,9 @@
 The palm's orientation is fixed throughout (the paper moves the leader only): the palm faces the approach
 direction, its x axis along the object's.
 
-:func:`plan_pregrasp` makes stage 1 and the approach's two FM2 waves (a :class:`Pregrasp`), which is what an
-environment needs at reset; :func:`plan_grasp` goes on from there to the whole :class:`Plan`.
+:func:`plan_pregrasp` makes stage 1 and the approach's two FM2 waves (a :class:`Pregrasp`; ``approach=False``
+leaves the waves out), which is what an environment needs at reset; :func:`plan_grasp` goes on from there to
+the whole :class:`Plan`.
 """
 
 from __future__ import annotations
