@@ -201,7 +201,7 @@ class FM2GraspEnv(gym.Env):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        self._workspaces = {}
+        self._workspace_points = {}
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
@@ -243,10 +243,10 @@ class FM2GraspEnv(gym.Env):
     def _workspace_voxels(self, finger: int) -> np.ndarray:
         """The centres (palm frame, m) of finger ``finger``'s workspace voxels, at the planner's fingertip grid
         spacing; loaded once."""
-        if finger not in self._workspaces:
+        if finger not in self._workspace_points:
             ws = self.hand.workspace(finger, self.planner_config.grasp_spacing)
-            self._workspaces[finger] = ws.grid.cell_centres()[ws.mask]
-        return self._workspaces[finger]
+            self._workspace_points[finger] = ws.grid.cell_centres()[ws.mask]
+        return self._workspace_points[finger]
 
     @property
     def plan(self) -> Plan | None:
@@ -286,8 +286,8 @@ class FM2GraspEnv(gym.Env):
         # While approaching, the fingertips have no goal of their own: their arrival times are not needed.
         for f, target in enumerate(pre.tip_targets if self.task != "approach" else []):
             # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
-            # pre-grasp pose (about a twentieth of the grid). Elsewhere T is that of the nearest cell the wave
-            # reached plus the distance to it, so T keeps its one minimum, at the target.
+            # pre-grasp pose (about 1,000 of the grid's 17,576 cells). Elsewhere T is that of the nearest cell
+            # the wave reached plus the distance to it: it rises away from the workspace.
             voxels = self._workspace_voxels(f) @ pre.palm_rotation.T + pre.pregrasp
             cells = np.rint(tip_grid.world_to_index(np.vstack([voxels, target]))).astype(int)
             cells = cells[np.all((cells >= 0) & (cells < tip_grid.shape), axis=1)]
