@@ -55,8 +55,8 @@ class FM2GraspEnv(gym.Env):
         ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m). In
         ``grasp`` the palm is held at its goal, so its arrival time and descent direction are 0. A fingertip's
         wave runs inside its finger's workspace with the palm at the pre-grasp pose (the paper's grasp phase);
-        elsewhere its arrival time is that of the nearest cell the wave reached plus the distance to it, so
-        the descent direction leads back into the workspace.
+        elsewhere its arrival time grows with the distance to the cells the wave reached, so the descent
+        direction leads back into the workspace.
         ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
         (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
         ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its
@@ -90,8 +90,9 @@ class FM2GraspEnv(gym.Env):
         Each reset samples a scene (``env.scene``) and makes the first stage of its FM2 plan, ``env.pregrasp``
         (a :class:`~fm2gym.planner.Pregrasp`: the contact points, the pre-grasp pose, the pre-shape and the
         approach's two FM2 waves, which ``grasp``, its palm starting at the pre-grasp pose, leaves to
-        ``env.plan``): all that the observations and rewards need. A scene whose object the palm cannot
-        reach, or that has no feasible contact set, is replaced by the next sample. The whole
+        ``env.plan``): all that the observations and rewards need. A scene that has no feasible contact set,
+        or (in the tasks that move the palm) whose object the palm cannot reach, is replaced by the next
+        sample. The whole
         plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
         kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it is None
         where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy clutter).
@@ -513,7 +514,8 @@ def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) ->
 def _with_gradients(grid: VoxelGrid, fields) -> np.ndarray:
     """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields)).
 
-    In float32, as the observations are: half the memory to fill at each reset, and no loss that they show.
+    In float32, as the observations are: half the memory to fill at each reset. Features differ from float64
+    stacks by about 1e-7, which is enough to change a trained agent's rollouts now and then.
     """
     out = []
     for f in fields:

@@ -371,7 +371,7 @@ class Pregrasp:
 
 def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: bool = True) -> Pregrasp:
     """The contacts, the pre-grasp pose and the approach's FM2 waves of ``scene``: the first stage of
-    :func:`plan_grasp`, and a proof that the palm can reach the object (the waves reach its start).
+    :func:`plan_grasp`, and (with the waves) a proof that the palm can reach the object (they reach its start).
 
     ``approach=False`` leaves the waves out (``waves`` is None), for a palm that starts at the pre-grasp pose;
     :func:`plan_grasp` then makes them. Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the

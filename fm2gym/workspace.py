@@ -14,6 +14,7 @@ stand from given contact points, so that every contact is reachable by its finge
 from __future__ import annotations
 
 import functools
+import zipfile
 
 import numpy as np
 from scipy import ndimage
@@ -79,7 +80,7 @@ def file_name(spec: HandSpec, index: int, spacing: float) -> str:
 
 def shipped_dir():
     """Where the package ships precomputed masks (the three-finger hand's at the planner's grasp spacing, made by
-    ``scripts/make_workspaces.py``), so that no first reset spends a minute computing them."""
+    ``scripts/make_workspaces.py``), so that no first reset spends up to a minute computing them."""
     from importlib.resources import files
 
     return files("fm2gym") / "assets" / "workspaces"
@@ -90,7 +91,7 @@ def _load(path, finger: str) -> Workspace | None:
         with path.open("rb") as f, np.load(f) as data:
             grid = VoxelGrid(tuple(data["origin"]), tuple(data["spacing"]), tuple(data["shape"]))
             return Workspace(grid=grid, mask=data["mask"].astype(bool), finger=finger)
-    except (OSError, KeyError, ValueError):
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
         return None  # missing or broken: computed (and a broken cache file overwritten)
 
 
@@ -119,7 +120,8 @@ def _cached(spec: HandSpec, index: int, spacing: float, disk: bool) -> Workspace
 def finger_workspace(spec: HandSpec, index: int, spacing: float = 0.005, cache: bool = True) -> Workspace:
     """The workspace mask of finger ``index`` at ``spacing`` (m), computed once per spec and spacing.
 
-    With ``cache`` the mask is kept in memory and in ``cache_dir()/workspaces`` keyed by the spec's hash.
+    With ``cache`` the mask is kept in memory, read from the masks the package ships (:func:`shipped_dir`) or
+    else from ``cache_dir()/workspaces``, and saved there once computed; files are keyed by the spec's hash.
     """
     if not (np.isfinite(spacing) and spacing > 0):
         raise ValueError(f"spacing must be a positive voxel size in metres, got {spacing!r}")

@@ -1,19 +1,25 @@
 """Regenerate the workspace masks shipped under fm2gym/assets/workspaces/: the three-finger hand's, at the
 planner's fingertip grid spacing (``PlannerConfig.grasp_spacing``), which the expert's fingertip paths and the
-environments' fingertip waves use. Shipped, a first reset does not spend a minute computing them.
+environments' fingertip waves use. Shipped, a first reset does not spend up to a minute computing them.
 
 python scripts/make_workspaces.py
 """
 
+from pathlib import Path
+
 from fm2gym.hand import HandSpec
 from fm2gym.planner import PlannerConfig
-from fm2gym.workspace import file_name, save, shipped_dir
+from fm2gym.workspace import file_name, save
+
+OUT = Path(__file__).resolve().parents[1] / "fm2gym" / "assets" / "workspaces"
 
 if __name__ == "__main__":
     spec, spacing = HandSpec.three_finger(), PlannerConfig().grasp_spacing
-    for old in shipped_dir().glob("*.npz"):
-        old.unlink()  # masks of an earlier spec
+    written = []
     for f in range(spec.n_fingers):
-        path = shipped_dir() / file_name(spec, f, spacing)
+        path = OUT / file_name(spec, f, spacing)
         save(spec.workspace(f, spacing, cache=False), path)
+        written.append(path)
         print(path)
+    for old in set(OUT.glob("*.npz")) - set(written):
+        old.unlink()  # masks of an earlier spec

@@ -184,22 +184,24 @@ def test_extend_box_adds_the_distance_to_the_box():
     assert out[5, 0, 3] == pytest.approx(values[1, 0, 1] + 0.01 * np.sqrt(3**2 + 2**2 + 1**2))
 
 
-def test_fingertip_waves_have_their_minimum_at_the_targets_and_the_grasp_palm_is_at_its_goal(envs):
+def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_its_goal(envs):
     env = _env(envs, "fm2gym/Grasp-v0")
-    obs, _ = env.reset(seed=3)
-    u = env.unwrapped
-    assert u.pregrasp.waves is None  # the palm starts at the pre-grasp pose: no approach waves at reset
-    rows = obs["observation"][u.obs_layout["fm2_points"]].reshape(4, 8)  # W, grad W, descent, T per point
-    np.testing.assert_array_equal(rows[0, 4:], 0.0)  # the palm: no descent, zero arrival time
-    tips = u.world.fingertips()
-    values = u._fields["tip"]
-    for f, target in enumerate(u.pregrasp.tip_targets):
-        t_here = values(tips[f][None])[0, 4 + 4 * f]
-        t_target = values(target[None])[0, 4 + 4 * f]
-        grid = values.grid  # its corner farthest from the target, out of the finger's reach
-        far = np.where(target - grid.lower > grid.upper - target, grid.lower, grid.upper)
-        t_far = values(far[None])[0, 4 + 4 * f]
-        assert t_target < t_here < t_far
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        u = env.unwrapped
+        assert u.pregrasp.waves is None  # the palm starts at the pre-grasp pose: no approach waves at reset
+        rows = obs["observation"][u.obs_layout["fm2_points"]].reshape(4, 8)  # W, grad W, descent, T per point
+        np.testing.assert_array_equal(rows[0, 4:], 0.0)  # the palm: no descent, zero arrival time
+        tips = u.world.fingertips()
+        values = u._fields["tip"]  # W, grad W, then T, grad T per finger
+        grid = values.grid
+        for f, target in enumerate(u.pregrasp.tip_targets):
+            far = np.where(target - grid.lower > grid.upper - target, grid.lower, grid.upper)  # out of reach
+            far = far + 0.5 * (target - far) / np.linalg.norm(target - far) * grid.spacing[0]  # just inside
+            at = values(np.vstack([target, tips[f], far]))[:, 4 + 4 * f : 8 + 4 * f]  # T, grad T
+            t_target, t_here, t_far = at[:, 0]
+            assert max(t_target, t_here) < t_far
+            assert at[2, 1:] @ (target - far) < 0  # T falls toward the target: the descent leads back
     assert u.plan is not None and u.plan.metrics["success"]  # the whole plan still comes on demand
 
 
