@@ -92,10 +92,10 @@ class FM2GraspEnv(gym.Env):
         approach's two FM2 waves, which ``grasp``, its palm starting at the pre-grasp pose, leaves to
         ``env.plan``): all that the observations and rewards need. A scene that has no feasible contact set,
         or (in the tasks that move the palm) whose object the palm cannot reach, is replaced by the next
-        sample. The whole
-        plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and their inverse
-        kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it is None
-        where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy clutter).
+        sample. The whole plan, ``env.plan`` (the palm path with the formation laws, the fingertip paths and
+        their inverse kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it
+        is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
+        clutter).
 
     Versions
         - v0: initial release.
@@ -296,10 +296,7 @@ class FM2GraspEnv(gym.Env):
             # and it joins cells that touch only at an edge, which a wave cannot cross).
             i_lo = np.maximum(cells.min(0) - 1, 0)
             i_hi = np.minimum(cells.max(0) + 1, np.array(tip_grid.shape) - 1)
-            box = tuple(slice(a, b + 1) for a, b in zip(i_lo, i_hi, strict=True))
-            sub = VoxelGrid(
-                tuple(tip_grid.index_to_world(i_lo.astype(float))), tip_grid.spacing, tuple(i_hi - i_lo + 1)
-            )
+            sub, box = tip_grid.window(i_lo, i_hi)
             inside = np.zeros(sub.shape, dtype=bool)
             inside[tuple((cells - i_lo).T)] = True
             inside = binary_dilation(inside, iterations=1)

@@ -136,6 +136,13 @@ class VoxelGrid:
         inside = np.all((idx >= -1e-9) & (idx <= np.asarray(self.shape) - 1 + 1e-9), axis=1)
         return bool(inside[0]) if np.ndim(points) == 1 else inside
 
+    def window(self, lower, upper) -> tuple[VoxelGrid, tuple[slice, ...]]:
+        """The cells from index ``lower`` to ``upper`` (both included) as a grid of their own, with the slices
+        that cut a field of this grid down to it."""
+        lo, hi = np.asarray(lower, dtype=int), np.asarray(upper, dtype=int)
+        sub = VoxelGrid(tuple(self.index_to_world(lo.astype(float))), self.spacing, tuple(hi - lo + 1))
+        return sub, tuple(slice(a, b + 1) for a, b in zip(lo, hi, strict=True))
+
     def cell_centres(self) -> np.ndarray:
         """World positions (m) of every cell centre, shape ``(*shape, ndim)``."""
         axes = [o + s * np.arange(n) for o, s, n in zip(self.origin, self.spacing, self.shape, strict=True)]

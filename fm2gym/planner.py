@@ -584,8 +584,7 @@ def _finger_path(scene, spec, f, palm, rot, start_world, target_world, cfg) -> n
     hi_i = np.ceil(ws.grid.world_to_index(np.maximum(start, goal) + 0.025)).astype(int)
     lo_i = np.clip(lo_i, 0, np.array(ws.grid.shape) - 2)
     hi_i = np.clip(hi_i, lo_i + 1, np.array(ws.grid.shape) - 1)
-    sl = tuple(slice(a, b + 1) for a, b in zip(lo_i, hi_i, strict=True))
-    sub = VoxelGrid(tuple(ws.grid.index_to_world(lo_i.astype(float))), ws.grid.spacing, tuple(hi_i - lo_i + 1))
+    sub, sl = ws.grid.window(lo_i, hi_i)
     centres = sub.cell_centres().reshape(-1, 3)
     world = centres @ rot.T + palm
     obj_sdf = scene.object.primitive().signed_distance(world)
