@@ -217,7 +217,7 @@ class FM2GraspEnv(gym.Env):
         for _ in range(20):  # a sampled scene the planner cannot grasp is replaced by the next one
             scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)
             try:
-                pre = plan_pregrasp(scene, self.planner_config, approach=self.moves_palm)
+                pre = plan_pregrasp(scene, self.planner_config)
             except (fm2.NoPathError, GraspPlanningError):
                 continue
             break
@@ -266,7 +266,7 @@ class FM2GraspEnv(gym.Env):
         cfg = self.planner_config
         grid = pre.grid
         palm_w = np.minimum(np.maximum(pre.distance, 0.0) / cfg.laws_saturation, 1.0)
-        if pre.waves is None:  # grasp: the palm is held at its goal, the pre-grasp pose (T = 0, no descent)
+        if self.task == "grasp":  # the palm is held at its goal, the pre-grasp pose (T = 0, no descent)
             palm_t = np.zeros(grid.shape)
         else:
             palm_t = pre.waves.arrival

@@ -1,33 +1,45 @@
 """The formation laws of the approach phase (the paper's eqs. 4-7): how the followers (the finger joints)
 move as the leader (the palm centre) follows its FM2 path, driven by the velocity map ``W``.
 
-Opening (eqs. 4-5), while ``W`` at the leader does not decrease along the path::
+The laws' map
+-------------
+``W`` is the grey level of one velocity map, :func:`laws_map`: the distance from a point to the nearest
+solid of the scene *or wall of the environment* (the box of the approach grid), over a saturation
+``s`` (``PlannerConfig.laws_saturation``, 0.15 m, longer than the hand's 0.1 m reach), capped at 1::
 
-    alpha_i = min(alpha_{i-1}, alpha_open + (1 - W_leader) (alpha_limit - alpha_open))     (4)
-    beta_i  = max(beta_{i-1},  W_leader * beta_open)                                        (5)
+    W(x) = min(1, D(x) / s),     D(x) = min(distance to the solids, distance to the environment's walls)
 
-with ``alpha_limit`` the flexion limit (90 deg) and the paper's open angles alpha_open = 0, beta_open = 90 deg;
-gamma moves toward its open value (+-10 deg) too. As printed in the MED'13 version, eq. (4) multiplies
-``(1 - W)`` by alpha_max = 0, which would snap alpha to 0 in one step; reading alpha_max as the flexion
-limit is the version that opens the hand gradually as the text describes. Every step is also limited to
-``rate`` radians, so a plan never jumps.
+The paper makes its map from "all the obstacles and walls" as wave sources and normalises it to [0, 1];
+its hand starts at the environment's border, so ``W`` at the leader first rises (the opening, its Fig. 5's
+blue ellipse) and falls once the object is nearer than any wall (the closing, the green ellipse). Read
+with the walls, the same holds here: the palm starts 0.11 m below the approach grid's top face, where
+``W`` is 0.7 and rises as the palm leaves it. Without the walls (the solids only), ``W`` at the leader was
+1.0 during the whole opening stage in 36 of 36 plans, and the opening never depended on it. ``W`` is
+evaluated exactly at the leader (the scene's analytic distances), not interpolated on the grid.
 
-Closing (eqs. 6-7), once ``W`` at the leader decreases (the hand nears the object)::
+Opening (eqs. 4-5), while the gradient of ``W`` along the leader's motion is positive or null::
 
-    alpha_i = alpha_{i-1} + dalpha_j        beta_i = beta_{i-1} + dbeta_j                   (6), (7)
+    alpha_i = min(alpha_{i-1}, (1 - W) alpha_limit)                                 (4)
+    beta_i  = max(beta_{i-1},  W beta_open)                                          (5)
+    |gamma_i - gamma_open| <= (1 - W) |gamma_limit - gamma_open|                     (the same law for gamma)
 
-The paper closes each finger "so that the position of each fingertip gets as close as possible to its local
-maximum in the grey level map", a safe place that also "makes the grasping phase shorter since a part of the
-movement is already done", and scales the steps by constants K1, K2 and the fingertip's velocity-map
-gradient, stopping a finger where that gradient's sign says the maximum is reached. Here
-:func:`closing_target` finds that maximum where it serves the grasp: the first local maximum of ``W`` on a
-short ray leaving the contact point (outward along the surface normal and back toward the palm; outward
-only, or back only, where the finger cannot reach the first), and the closing stage moves each finger there
-in equal joint steps (``dalpha_j``, ``dbeta_j``) while the palm covers the rest of its path. A first-order gradient
-climbed from the straight open pose cannot do this: curling a straight finger lifts its tip only to second
-order, so the gradient reads "toward the object" while the palm's descent takes the fingertip to the
-table. ``W`` is the scene's velocity map with the palm plane added as a solid. (The MED'13 and IROS'13
-versions print (6)-(7) with opposite signs on gradients taken along opposite motions; both mean closing.)
+with the paper's open configuration alpha_open = 0, beta_open = 90 deg, gamma_open = +-10 deg. As printed,
+eq. (4) multiplies ``(1 - W)`` by alpha_max = 0, which would snap alpha to 0 at the first step; it is read
+with the flexion limit alpha_limit (90 deg) in its place, the form that opens the hand as ``W`` grows, as
+eq. (5) does for beta. The paper gives no law for gamma; it follows the same rule.
+
+Closing (eqs. 6-7), from the first step at which the gradient turns negative (the switch)::
+
+    alpha_i = alpha_{i-1} - K1 dW_i                                                  (6)
+    beta_i  = beta_{i-1}  + K2 dW_i                                                  (7)
+
+Sign conventions, once: ``dW_i = W(p_i) - W(p_{i-1})`` is the change of the grey level at the leader over
+plan step ``i``, the gradient along its motion times the step's length (negative while closing, so eq. 6
+raises alpha and eq. 7 lowers beta: both close the finger); ``K1`` and ``K2`` are in radians per unit of
+``W``, so a stage over which ``W`` falls by ``dW`` closes alpha by ``K1 dW`` whatever the step length. Each
+finger closes until the grey level at its fingertip, on the fingertips' map :func:`tip_map`, stops rising
+(the step at which its change turns negative: the local maximum the paper closes toward); it then holds.
+Angles stay within the joint limits (a clamp, as a hand's limits are).
 """
 
 from __future__ import annotations
@@ -36,67 +48,66 @@ import numpy as np
 
 from fm2gym.hand import HandSpec
 
-__all__ = ["opening_step", "closing_target", "interpolate", "is_open"]
+__all__ = ["laws_map", "tip_map", "opening_step", "closing_step", "tip_past_maximum"]
 
 
-def _toward(current, target, rate):
-    return current + np.clip(target - current, -rate, rate)
+def laws_map(scene, lower, upper, saturation: float):
+    """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids and to the walls of
+    the box ``lower``-``upper`` (m), over ``saturation`` (m), in [0, 1]."""
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+
+    def w(points):
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 3)
+        walls = np.minimum(flat - lower, upper - flat).min(axis=1)
+        d = np.minimum(scene.signed_distance(flat), walls)
+        return np.clip(d / saturation, 0.0, 1.0).reshape(p.shape[:-1])
+
+    return w
 
 
-def opening_step(spec: HandSpec, angles: np.ndarray, w_leader: float, rate: float) -> np.ndarray:
-    """One step of eqs. (4)-(5): the hand opens as ``W`` at the leader grows; (F, 3) angles in radians."""
+def tip_map(scene, palm, rot, radii, saturation: float):
+    """``W`` at fingertips (..., F, 3; world) on the fingertips' map: the distance (m) from each fingertip's
+    surface (``radii`` (F,), m) to the scene's solids and to the palm plane of a palm at ``palm`` with
+    rotation ``rot``, over ``saturation`` (m), in [0, 1]."""
+    radii = np.asarray(radii, dtype=float)
+
+    def w(tips):
+        t = np.asarray(tips, dtype=float)
+        d = scene.signed_distance(t.reshape(-1, 3)).reshape(t.shape[:-1])
+        plane = (t - np.asarray(palm, dtype=float)) @ np.asarray(rot)[:, 2]
+        return np.clip((np.minimum(d, plane) - radii) / saturation, 0.0, 1.0)
+
+    return w
+
+
+def opening_step(spec: HandSpec, angles: np.ndarray, w_leader: float) -> np.ndarray:
+    """One step of eqs. (4)-(5) (and gamma's like law) at grey level ``w_leader``: (F, 3) angles in radians,
+    (gamma, beta, alpha) per finger."""
     q = np.array(angles, dtype=float)
     open_ = spec.open_angles()
-    alpha_limit = spec.upper()[:, 2]
-    alpha_target = np.minimum(q[:, 2], open_[:, 2] + (1.0 - w_leader) * (alpha_limit - open_[:, 2]))
-    beta_target = np.where(q[:, 1] <= open_[:, 1], np.maximum(q[:, 1], w_leader * open_[:, 1]), open_[:, 1])
-    q[:, 2] = _toward(q[:, 2], alpha_target, rate)
-    q[:, 1] = _toward(q[:, 1], beta_target, rate)
-    q[:, 0] = _toward(q[:, 0], open_[:, 0], rate)
-    return q
+    lo, hi = spec.lower(), spec.upper()
+    w = float(np.clip(w_leader, 0.0, 1.0))
+    q[:, 2] = np.minimum(q[:, 2], (1.0 - w) * hi[:, 2])  # (4), alpha_open = 0
+    q[:, 1] = np.maximum(q[:, 1], w * open_[:, 1])  # (5)
+    g_open = open_[:, 0]
+    g_room = (1.0 - w) * np.maximum(hi[:, 0] - g_open, g_open - lo[:, 0])
+    q[:, 0] = g_open + np.clip(q[:, 0] - g_open, -g_room, g_room)
+    return np.clip(q, lo, hi)
 
 
-def is_open(spec: HandSpec, angles: np.ndarray, tol: float) -> bool:
-    """Whether every angle is within ``tol`` (rad) of the open configuration."""
-    return bool(np.all(np.abs(np.asarray(angles) - spec.open_angles()) <= tol))
+def closing_step(spec: HandSpec, angles: np.ndarray, dw: float, k1: float, k2: float, active) -> np.ndarray:
+    """One step of eqs. (6)-(7): the fingers in ``active`` (F,) move by ``-K1 dw`` in alpha and ``K2 dw`` in
+    beta, ``dw`` the change of ``W`` at the leader over the step (see the module's sign conventions)."""
+    q = np.array(angles, dtype=float)
+    on = np.asarray(active, dtype=bool)
+    q[on, 2] -= k1 * dw  # (6)
+    q[on, 1] += k2 * dw  # (7)
+    return np.clip(q, spec.lower(), spec.upper())
 
 
-def closing_target(spec: HandSpec, targets, retreats, tip_velocity, reach: float = 0.04, samples: int = 9):
-    """Angles (..., F, 3) that put each fingertip at its first local maximum of ``W`` on a ray leaving its
-    contact target: the first of the retreat directions on which the finger reaches any point.
-
-    ``targets`` is (F, 3), or (H, F, 3) for H palm poses at once, and ``retreats`` (F, R, 3) unit directions
-    in order of preference, in the palm frame; ``tip_velocity`` gives ``W`` at (H, F, R, samples - 1, 3)
-    palm-frame points (H = 1 for a single pose). The contact itself is not a candidate (the approach must not
-    touch); a finger that reaches no candidate keeps its open angles.
-    """
-    targets = np.asarray(targets, dtype=float)
-    single = targets.ndim == 2
-    t = targets[None] if single else targets  # (H, F, 3)
-    retreats = np.asarray(retreats, dtype=float)
-    d = np.linspace(0.0, reach, samples)[1:]
-    n_h, n_f, n_r = len(t), t.shape[1], retreats.shape[1]
-    out = np.tile(spec.open_angles(), (n_h, 1, 1))
-    pts = t[:, :, None, None, :] + d[None, None, None, :, None] * retreats[None, :, :, None, :]  # (H, F, R, S, 3)
-    w_all = tip_velocity(pts)
-    for f in range(n_f):
-        ok, angles = spec.reachable(f, pts[:, f].reshape(-1, 3))
-        ok, angles = ok.reshape(n_h, n_r, len(d)), angles.reshape(n_h, n_r, len(d), 3)
-        for k in range(n_h):
-            for r in range(n_r):
-                w = w_all[k, f, r]
-                best = None  # (W, angles) of the last reachable point while W rises
-                for j in range(len(d)):
-                    if best is not None and w[j] <= best[0] + 1e-12:
-                        break  # W stopped rising: the local maximum is behind
-                    if ok[k, r, j]:
-                        best = (w[j], angles[k, r, j])
-                if best is not None:
-                    out[k, f] = best[1]
-                    break
-    return out[0] if single else out
-
-
-def interpolate(start: np.ndarray, target: np.ndarray, fraction: float) -> np.ndarray:
-    """Angles a ``fraction`` in [0, 1] of the way from ``start`` to ``target`` (the equal steps dt_j)."""
-    return start + (target - start) * float(np.clip(fraction, 0.0, 1.0))
+def tip_past_maximum(change) -> np.ndarray:
+    """Whether each fingertip's grey level has reached its local maximum (F,): its change over the step is
+    negative, after changes that were positive or null (a finger that was closing stops at the first fall;
+    one whose grey level already falls at the switch does not close)."""
+    return np.asarray(change) < -1e-12

@@ -132,7 +132,7 @@ def _finger(name, base, closing_angle, lengths, gamma, open_gamma, radius):
         base=base,
         closing=c,
         lengths=lengths,
-        limits=((-gamma, gamma), (0.0, 120 * DEG), (0.0, 90 * DEG)),
+        limits=((-gamma, gamma), (0.0, 90 * DEG), (0.0, 90 * DEG)),
         open=(open_gamma, 90 * DEG, 0.0),
         radius=radius,
     )
@@ -167,32 +167,40 @@ class HandSpec:
         """The default hand: a thumb opposing two fingers, approximately human-sized like Gifu Hand III.
 
         Gifu Hand III's exact link table is not public; the numbers are a human hand's, rounded: phalanges
-        of 45/25/20 mm (fingers) and 40/30/25 mm (thumb), 8 and 9 mm link radii, a 90 x 100 mm palm. The
-        thumb's base sits 40 mm from the palm centre on one side and the two fingers' bases 40 mm on the other,
-        20 mm apart, so the straight open fingers frame an 80 mm aperture and a contact triangle (thumb
-        against two fingertips) encloses the object's centre of mass. Limits: gamma +-15 deg (the paper's open
-        +-10 deg inside); beta 0-120 deg, so the paper's open beta = 90 deg lies inside and up to 30 deg of
-        hyperextension lets the fingertips reach contacts on objects narrower than the aperture without
-        standing on their very tips (with beta <= 90 deg, a 4 cm object's contacts admit no common palm
-        stand-off for all three fingers); alpha 0-90 deg (the paper's open alpha = 0 at the limit);
-        coupling 1 (distal = alpha).
+        of 45/25/20 mm (fingers) and 40/30/25 mm (thumb), 8 and 9 mm link radii, a 90 x 100 mm palm.
+
+        Joint limits are the paper's open configuration, which it imposes "by software ... which imitate the
+        mechanical limits of the system" (section III-B): alpha in [0, 90 deg] (open at alpha_max = 0),
+        beta in [0, 90 deg] (open at beta_max = 90 deg: no hyperextension) and gamma in [-10, 10 deg]
+        (open at gamma_max = +-10 deg); coupling 1 (distal = alpha, the paper's linked 3rd and 4th joints).
+
+        With beta <= 90 deg a finger's tip can only move toward the grasp axis by curling, which shortens it
+        to second order: a nearly straight finger's tip height above the palm is almost fixed. Two placements
+        make the precision grasps plan within those limits (36 of 36 pre-grasps on seeds 20000-20011, against
+        1 of 12 boxes with the fingers' bases of the earlier hand): the thumb's base sits 10 mm behind the palm
+        face (z = -0.01), so the longer thumb's straight tip is level with the fingers' curled tips, as a human
+        thumb's carpometacarpal joint lies deep in the palm and Gifu Hand III's thumb base is mounted below
+        the fingers' on the palm; and the two fingers' bases are 60 mm apart (x = +-0.03), so their links
+        pass outside a 35 mm box's x faces when the fingertips press on them, like a human hand's index and
+        ring fingers. The thumb's base is 40 mm from the palm centre on one side and the fingers' 40 mm on
+        the other, so the straight open fingers frame an 80 mm aperture.
         """
         fingers = (
-            _finger("thumb", (0.0, -0.04, 0.0), math.pi / 2, (0.040, 0.030, 0.025), 15 * DEG, 0.0, 0.009),
-            _finger("index", (0.02, 0.04, 0.0), -math.pi / 2, (0.045, 0.025, 0.020), 15 * DEG, 10 * DEG, 0.008),
-            _finger("middle", (-0.02, 0.04, 0.0), -math.pi / 2, (0.045, 0.025, 0.020), 15 * DEG, -10 * DEG, 0.008),
+            _finger("thumb", (0.0, -0.05, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009),
+            _finger("index", (0.03, 0.04, 0.0), -math.pi / 2, (0.045, 0.025, 0.020), 10 * DEG, 10 * DEG, 0.008),
+            _finger("middle", (-0.03, 0.04, 0.0), -math.pi / 2, (0.045, 0.025, 0.020), 10 * DEG, -10 * DEG, 0.008),
         )
         return cls(fingers=fingers, name="three_finger_hand")
 
     @classmethod
     def five_finger(cls) -> HandSpec:
         """The paper's future work: a thumb opposing four fingers on a wider palm (same phalanx sizes)."""
-        fingers = [_finger("thumb", (0.0, -0.045, 0.0), math.pi / 2, (0.040, 0.030, 0.025), 15 * DEG, 0.0, 0.009)]
+        fingers = [_finger("thumb", (0.0, -0.045, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009)]
         for i, (name, x) in enumerate((("index", 0.033), ("middle", 0.011), ("ring", -0.011), ("little", -0.033))):
             spread = (10 - 20 * i / 3) * DEG
             scale = 1.0 if name in ("index", "middle") else 0.9
             lengths = tuple(round(v * scale, 4) for v in (0.045, 0.025, 0.020))
-            fingers.append(_finger(name, (x, 0.045, 0.0), -math.pi / 2, lengths, 15 * DEG, spread, 0.008))
+            fingers.append(_finger(name, (x, 0.045, 0.0), -math.pi / 2, lengths, 10 * DEG, spread, 0.008))
         return cls(fingers=tuple(fingers), palm_half_extents=(0.05, 0.055, 0.01), name="five_finger_hand")
 
     # --- identity ----------------------------------------------------------------------------------

@@ -43,6 +43,8 @@ __all__ = [
     "Plan",
     "Pregrasp",
     "GraspPlanningError",
+    "NoSwitchError",
+    "Approach",
     "plan_grasp",
     "plan_pregrasp",
     "hand_points",
@@ -56,20 +58,26 @@ class GraspPlanningError(ValueError):
     """No feasible precision grasp: no contact set is reachable from a collision-free palm stand-off."""
 
 
+class NoSwitchError(GraspPlanningError):
+    """The paper's switch never fired: the grey level at the leader did not fall before the stop."""
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Planner settings; lengths in metres, angles in radians.
 
     ``approach_spacing`` and ``grasp_spacing`` are the cell sizes of the approach grid and of the fingers'
-    grids; ``saturation`` the distance beyond which the palm path's velocity map is 1, and
-    ``laws_saturation`` the same for the map whose value at the leader switches the approach from opening to
-    closing (longer than the fingers, so the hand starts closing before its fingertips reach the table), and
-    ``tip_saturation`` for the map the fingertips climb while closing (short, so a fingertip moves only when a
-    solid is near it); ``palm_step`` and ``close_step`` the palm's
-    advance per plan step while the hand opens and while it closes, and ``dt`` the time of one step;
-    ``open_rate`` the largest joint change per step while opening; ``preshape_reach`` how far from its
-    contact (m) a fingertip's closing target may lie; ``grasp_steps`` the steps of the grasp phase;
-    ``open_tol`` how close to the open angles counts as open; ``margin`` the room around the scene.
+    grids; ``saturation`` the distance beyond which the palm path's velocity map is 1. ``laws_saturation``
+    is the same for the laws' map (:func:`fm2gym.formation.laws_map`, the grey level at the leader that
+    drives eqs. 4-7), and ``tip_saturation`` for the fingertips' map (:func:`fm2gym.formation.tip_map`,
+    whose grey level stops each finger's closing). ``k1`` and ``k2`` are the closing gains of eqs. (6)-(7)
+    (rad per unit of grey level). ``palm_step`` and ``close_step`` are the palm's advance per plan step
+    while the hand opens and while it closes, and ``dt`` the time of one step. ``grasp_saturation`` is the
+    saturation of the fingertips' FM2 maps in the grasp phase, ``tip_step`` the longest fingertip's advance
+    per grasp step (the others arrive with it) and ``contact_tol`` the fingertip gap to the object (m) at
+    which the grey level says a contact is reached. ``standoff_step`` is the resolution of the stand-off
+    scan (the thumb's feasible stand-offs can span under a millimetre) and ``margin`` the room around the
+    scene.
     """
 
     approach_spacing: float = 0.015
@@ -77,13 +85,15 @@ class PlannerConfig:
     saturation: float = 0.06
     laws_saturation: float = 0.15
     tip_saturation: float = 0.04
+    k1: float = 1.0
+    k2: float = 1.0
     palm_step: float = 0.004
     close_step: float = 0.002
     dt: float = 0.02
-    open_rate: float = 3 * DEG
-    preshape_reach: float = 0.04
-    grasp_steps: int = 50
-    open_tol: float = 1 * DEG
+    grasp_saturation: float = 0.02
+    tip_step: float = 0.0008
+    contact_tol: float = 0.0005
+    standoff_step: float = 0.0005
     margin: float = 0.05
 
     def __post_init__(self):
@@ -95,14 +105,19 @@ class PlannerConfig:
             "tip_saturation",
             "palm_step",
             "close_step",
-            "preshape_reach",
+            "grasp_saturation",
+            "tip_step",
+            "contact_tol",
+            "standoff_step",
         )
-        for name in positive + ("dt", "open_rate", "margin"):
+        for name in positive + ("dt", "margin"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"PlannerConfig.{name} must be positive, got {v!r}")
-        if int(self.grasp_steps) != self.grasp_steps or self.grasp_steps < 2:
-            raise ValueError(f"PlannerConfig.grasp_steps must be an integer >= 2, got {self.grasp_steps!r}")
+        for name in ("k1", "k2"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"PlannerConfig.{name} must be a non-negative gain (rad per unit W), got {v!r}")
 
 
 @dataclass
@@ -111,7 +126,9 @@ class Plan:
 
     ``palm_positions`` (N, 3) and the fixed ``palm_rotation`` (3, 3); ``angles`` (N, F, 3) in radians;
     ``phase`` (N,) of "open", "close" (the approach's two stages) and "grasp"; ``followers`` (N, F, 4, 3)
-    every joint and fingertip in the world. ``contacts`` and ``normals`` (F, 3, world; normals inward),
+    every joint and fingertip in the world. What the laws read: ``leader_grey`` (N,) the grey level at the
+    leader on the laws' map, ``leader_grey_gradient`` (N,; 1/m) its gradient along the leader's motion
+    (0 where the palm stands still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map. ``contacts`` and ``normals`` (F, 3, world; normals inward),
     ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp position and
     ``standoff`` its distance behind the object's centre. ``metrics`` holds the path and grasp measures and
     the planning time per stage (s).
@@ -131,12 +148,15 @@ class Plan:
     standoff: float
     palm_path: fm2.Path
     finger_paths: list[np.ndarray]
+    leader_grey: np.ndarray | None = None
+    leader_grey_gradient: np.ndarray | None = None
+    tip_grey: np.ndarray | None = None
     metrics: dict[str, float] = field(default_factory=dict)
     approach_grid: VoxelGrid | None = None  # the scene grid of the approach ...
     approach_distance: np.ndarray | None = None  # ... the distance (m) to the scene's solids on it ...
     approach_cspace: np.ndarray | None = None  # ... and the open hand's configuration-space obstacles
     pre_approach: np.ndarray | None = None  # the FM2 goal of the palm, above the pre-grasp pose
-    preshape: np.ndarray | None = None  # the angles the closing stage ends at
+    preshape: np.ndarray | None = None  # the angles the approach ends at (the laws' pre-shape)
 
     @property
     def n_steps(self) -> int:
@@ -203,32 +223,11 @@ def _hand_clearance(spec, scene, palms, rot, angles) -> np.ndarray:
     return (scene.signed_distance(pts.reshape(-1, 3)).reshape(pts.shape[:2]) - radii).min(axis=1)
 
 
-def _retreats(normals_palm: np.ndarray) -> np.ndarray:
-    """Directions (F, 3, 3) in which a fingertip may back off its contact: outward and back toward the palm,
-    outward, back."""
-    out, back = -normals_palm, np.array([0.0, 0.0, -1.0])
-    rays = np.stack([out + 0.7 * back, out, np.broadcast_to(back, out.shape)], axis=1)
-    return rays / np.linalg.norm(rays, axis=2, keepdims=True)
-
-
-def _tip_velocity(scene: Scene, palms, rot, saturation: float):
-    """W at fingertips (H, ..., 3) in the frames of palms at ``palms`` (H, 3), from the exact distance to the
-    scene's solids and to the palm plane (a solid for the fingertips too)."""
-    palms = np.asarray(palms, dtype=float)
-
-    def w(tips_palm):
-        world = tips_palm @ rot.T + palms.reshape((len(palms),) + (1,) * (tips_palm.ndim - 2) + (3,))
-        d = scene.signed_distance(world.reshape(-1, 3)).reshape(world.shape[:-1])
-        return np.clip(np.minimum(d, tips_palm[..., 2]) / saturation, 0.0, 1.0)
-
-    return w
-
-
 def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerConfig, timings: dict):
     """The first candidate contact set (best guess first) with force closure and a stand-off from which the
-    contacts are reachable, the closed hand touches nothing else, and every finger has a collision-free
-    pre-shape (its closing target, :func:`fm2gym.formation.closing_target`). Returns (contacts world,
-    tip targets world, stand-off, final angles, pre-shape angles, epsilon)."""
+    contacts are reachable (the offline workspace analysis), the closed hand touches nothing else, and the
+    open hand touches nothing. Returns (contacts world, tip targets world, stand-off, final angles,
+    epsilon)."""
     t0 = time.perf_counter()
     obj = scene.object
     centre = np.asarray(obj.position)
@@ -241,7 +240,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         size = tuple(np.abs(rot.T @ obj.rotation) @ np.asarray(obj.size))
     for cand in contact_candidates(obj.kind, size, spec.n_fingers):
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
-        rng_h = standoff_range(spec, targets_axes, step=0.002)
+        rng_h = standoff_range(spec, targets_axes, step=cfg.standoff_step)
         if rng_h is None:
             reasons.append(f"{cand.label}: no stand-off reaches every contact")
             continue
@@ -262,28 +261,25 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                 touching += 1
                 continue
             clear.append((h, palm, angles, float(clearance)))
-        # The pre-shapes at every such height at once.
-        preshapes, pre_clears = [], []
+        # The open hand at every such height at once: the approach opens it before it closes.
+        open_clears = []
         if clear:
             palms = np.array([c[1] for c in clear])
-            targets_palm = (targets_world[None] - palms[:, None, :]) @ rot
-            tip_w = _tip_velocity(scene, palms, rot, cfg.tip_saturation)
-            retreats = _retreats(cand.normals)
-            preshapes = formation.closing_target(spec, targets_palm, retreats, tip_w, cfg.preshape_reach)
-            pre_clears = _hand_clearance(spec, scene, palms, rot, preshapes)
-        for (h, _, angles, clearance), preshape, pre_clear in zip(clear, preshapes, pre_clears, strict=True):
-            pre_clear = float(pre_clear)
-            if pre_clear < 0.0002:
+            open_hand = np.repeat(spec.open_angles()[None], len(clear), axis=0)
+            open_clears = _hand_clearance(spec, scene, palms, rot, open_hand)
+        for (h, _, angles, clearance), open_clear in zip(clear, open_clears, strict=True):
+            open_clear = float(open_clear)
+            if open_clear < 0.0002:
                 no_preshape += 1
             else:
                 # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
                 # still squeeze (a finger at its limit cannot press on).
                 margin = float(np.min(np.minimum(angles - spec.lower(), spec.upper() - angles)))
-                key = (min(clearance, pre_clear) >= 0.001, margin, min(clearance, pre_clear))
+                key = (min(clearance, open_clear) >= 0.001, margin, min(clearance, open_clear))
                 if best is None or key > best[0]:
-                    best = (key, h, angles, preshape, targets_world)
+                    best = (key, h, angles, targets_world)
         if best is None:
-            why = "the closed hand would touch the object or the table" if touching else "no collision-free pre-shape"
+            why = "the closed hand would touch the object or the table" if touching else "the open hand would touch"
             reasons.append(f"{cand.label}: {why if touching or no_preshape else 'no stand-off clear of the object'}")
             continue
         eps = grasp_quality(cand.points, cand.normals, friction=obj.friction)
@@ -291,9 +287,9 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             reasons.append(f"{cand.label}: no force closure")
             continue
         timings["contacts"] = time.perf_counter() - t0
-        _, h, angles, preshape, targets_world = best
+        _, h, angles, targets_world = best
         contacts = Contacts(centre + cand.points @ rot.T, cand.normals @ rot.T, cand.label)
-        return contacts, targets_world, h, angles, preshape, eps
+        return contacts, targets_world, h, angles, eps
     raise GraspPlanningError("no feasible precision grasp: " + "; ".join(reasons))
 
 
@@ -320,6 +316,11 @@ def _approach_grid(scene, spec, rot, pre, cfg):
     pts = np.array([scene.palm_start, pre, scene.object.position])
     lower = pts.min(axis=0) - lateral - cfg.margin
     upper = pts.max(axis=0) + lateral + cfg.margin
+    # The grid's box is the environment whose walls the laws' map sees (fm2gym.formation): walls nearer the
+    # object than the laws' saturation would make the grey level at the leader fall before the object does.
+    room = cfg.laws_saturation + lateral
+    lower = np.minimum(lower, np.asarray(scene.object.position) - room)
+    upper = np.maximum(upper, np.asarray(scene.object.position) + room)
     if scene.table_height is not None:
         lower[2] = scene.table_height - 2 * cfg.approach_spacing
     grid = VoxelGrid.from_bounds(lower, upper, cfg.approach_spacing)
@@ -340,16 +341,37 @@ def _approach_grid(scene, spec, rot, pre, cfg):
 
 
 @dataclass(eq=False)
+class Approach:
+    """The approach phase as the formation laws made it, one row per plan step: ``palm_positions`` (N, 3),
+    ``angles`` (N, F, 3; rad), ``phase`` (N,) "open" or "close", ``leader_grey`` (N,) and
+    ``leader_grey_gradient`` (N,; 1/m) the laws' map at the leader and its gradient along the motion,
+    ``tip_grey`` (N, F) the fingertips' map at each fingertip. ``switch_step`` is the first "close" row (the
+    paper's rule: the first negative gradient) and ``stop_step`` the last row (the grey level at the leader
+    reached ``stop_grey``, the stop the workspace analysis gives). ``palm_path`` is the leader's FM2 path."""
+
+    palm_positions: np.ndarray
+    angles: np.ndarray
+    phase: np.ndarray
+    leader_grey: np.ndarray
+    leader_grey_gradient: np.ndarray
+    tip_grey: np.ndarray
+    switch_step: int
+    stop_step: int
+    stop_grey: float
+    palm_path: fm2.Path
+
+
+@dataclass(eq=False)
 class Pregrasp:
-    """The plan's first stage and the approach's FM2 waves: what an environment needs at reset.
+    """The plan's first stage and the approach phase: what an environment needs at reset.
 
     ``palm_rotation`` (3, 3) the palm's fixed orientation; ``contacts`` and ``normals`` (F, 3, world; normals
     inward), ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp
     position, ``standoff`` (m) its distance behind the object's centre and ``preshape`` (F, 3; rad) the angles
-    the approach closes to. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
+    the approach's laws end at. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
     solids and ``cspace`` the open hand's configuration-space obstacles; ``waves`` the FM2 waves on it toward
-    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose (None when made with ``approach=False``).
-    ``config`` is the planner's settings and ``timings`` the seconds per stage.
+    ``pre_approach``, the palm's FM2 goal above the pre-grasp pose; ``approach`` the laws' rows
+    (:class:`Approach`). ``config`` is the planner's settings and ``timings`` the seconds per stage.
     """
 
     scene: Scene
@@ -365,18 +387,19 @@ class Pregrasp:
     distance: np.ndarray
     cspace: np.ndarray
     pre_approach: np.ndarray
-    waves: fm2.Waves | None
+    waves: fm2.Waves
+    approach: Approach
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: bool = True) -> Pregrasp:
-    """The contacts, the pre-grasp pose and the approach's FM2 waves of ``scene``: the first stage of
-    :func:`plan_grasp`, and (with the waves) a proof that the palm can reach the object (they reach its start).
+def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
+    """The contacts, the pre-grasp pose, the approach's FM2 waves and the approach phase of ``scene`` (the
+    palm's FM2 path with the formation laws of eqs. 4-7): :func:`plan_grasp` goes on from there.
 
-    ``approach=False`` leaves the waves out (``waves`` is None), for a palm that starts at the pre-grasp pose;
-    :func:`plan_grasp` then makes them. Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the
-    object (its start inside an obstacle, or, with the waves, the object enclosed) and
-    :class:`GraspPlanningError` when no contact set is feasible.
+    Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
+    obstacle, or the object enclosed), :class:`NoSwitchError` when the grey level at the leader never falls
+    before the stop, and :class:`GraspPlanningError` when no contact set is feasible or the laws bring the
+    hand into a solid.
     """
     cfg = config or PlannerConfig()
     spec = scene.hand
@@ -386,7 +409,7 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: b
     errors = []
     for rot in (base, base @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])):
         try:
-            contacts, tip_targets, standoff, _, preshape, _ = _choose_grasp(scene, spec, rot, cfg, timings)
+            contacts, tip_targets, standoff, _, _ = _choose_grasp(scene, spec, rot, cfg, timings)
             break
         except GraspPlanningError as err:
             errors.append(str(err))
@@ -414,7 +437,16 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: b
     if pre_approach is None or not grid.contains(pre_approach) or cspace[tuple(grid.nearest_index(pre_approach))]:
         raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
-    palm_waves = _approach_waves(grid, cspace, pre_approach, start, cfg, timings) if approach else None
+    t0 = time.perf_counter()
+    palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    palm_waves.check_start(start)
+    timings["approach_waves"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    palm_path = palm_waves.path(start)
+    timings["approach_descent"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    approach = _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg)
+    timings["approach_laws"] = time.perf_counter() - t0
     return Pregrasp(
         scene=scene,
         config=cfg,
@@ -424,32 +456,99 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None, approach: b
         tip_targets=tip_targets,
         standoff=float(standoff),
         pregrasp=pregrasp,
-        preshape=preshape,
+        preshape=approach.angles[-1].copy(),
         grid=grid,
         distance=sdf,
         cspace=cspace,
         pre_approach=pre_approach,
         waves=palm_waves,
+        approach=approach,
         timings=timings,
     )
 
 
-def _approach_waves(grid, cspace, pre_approach, start, cfg, timings) -> fm2.Waves:
-    """The approach's two FM2 waves toward ``pre_approach``, checked to reach the palm's ``start``."""
-    t0 = time.perf_counter()
-    waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
-    waves.check_start(start)
-    timings["approach_waves"] = time.perf_counter() - t0
-    return waves
+def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
+    """The leader along its route (the FM2 path, then the approach axis to the pre-grasp pose) with the
+    formation laws: eqs. (4)-(5) while the grey level at the leader does not fall, eqs. (6)-(7) from the
+    first step at which it falls, each finger until its fingertip's grey level passes its maximum, and the
+    stop where the grey level at the leader reaches its value at the pre-grasp pose (the workspace
+    analysis's stand-off)."""
+    route = np.vstack([palm_path.points, pregrasp[None]])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+    w_leader = formation.laws_map(scene, grid.lower, grid.upper, cfg.laws_saturation)
+    radii = np.array([f.radius for f in spec.fingers])
+    stop_grey = float(w_leader(pregrasp))
+
+    def at(s):
+        return np.array([np.interp(s, arc, route[:, k]) for k in range(3)])
+
+    # The fingertips' grey level is read where the fingertips will be at the stop, with the palm at the
+    # pre-grasp pose: closing climbs toward each fingertip's local maximum there, so the pre-shape the palm
+    # carries down is safe where the approach ends (see fm2gym.formation).
+    # Along the final straight stretch too (every 5 mm), where the fingertips pass the object's widest part.
+    seg = pregrasp - palm_path.points[-1]
+    stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
+    final_grey = [formation.tip_map(scene, palm, rot, radii, cfg.tip_saturation) for palm in stretch]
+
+    def tip_grey(q, p):
+        return np.min([g(spec.fingertips(q, palm, rot)) for g, palm in zip(final_grey, stretch, strict=True)], axis=0)
+
+    q = np.asarray(scene.start_angles, dtype=float)
+    p, s_along, stage = route[0], 0.0, "open"
+    w, grad, tips = float(w_leader(p)), 0.0, tip_grey(q, route[0])
+    active = np.ones(spec.n_fingers, bool)
+    rows = [(p, q, stage, w, grad, tips)]
+    switch_step = None
+    while s_along < arc[-1] and not (stage == "close" and w <= stop_grey + 1e-12):
+        ds = min(cfg.palm_step if stage == "open" else cfg.close_step, arc[-1] - s_along)
+        s_along += ds
+        p_new = at(s_along)
+        w_new = float(w_leader(p_new))
+        dw = w_new - w
+        grad = dw / ds
+        if stage == "open" and grad < -1e-9:
+            stage, switch_step = "close", len(rows)
+        if stage == "open":
+            q = formation.opening_step(spec, q, w_new)
+            tips_new = tip_grey(q, p_new)
+        else:
+            q_new = formation.closing_step(spec, q, dw, cfg.k1, cfg.k2, active)
+            tips_new = tip_grey(q_new, p_new)
+            # A finger whose fingertip's grey level falls has passed its local maximum: it holds.
+            passed = active & formation.tip_past_maximum(tips_new - tips)
+            if passed.any():
+                active &= ~passed
+                q_new[passed] = q[passed]
+                tips_new = tip_grey(q_new, p_new)
+            q = q_new
+        p, w, tips = p_new, w_new, tips_new
+        rows.append((p, q.copy(), stage, w, grad, tips))
+    if switch_step is None:
+        raise NoSwitchError(
+            f"the grey level at the leader never fell before the stop (W from {rows[0][3]:.3f} to {w:.3f}): "
+            "no switch from opening to closing"
+        )
+    if np.linalg.norm(p - pregrasp) > 1e-6:
+        raise GraspPlanningError(
+            f"the stop (grey level {stop_grey:.3f} at the leader) fired {np.linalg.norm(p - pregrasp) * 1000:.1f} mm "
+            "before the pre-grasp pose"
+        )
+    pos, ang, ph, wl, gl, tg = (np.array(c) for c in zip(*rows, strict=True))
+    clear = _hand_clearance(spec, scene, pos, rot, ang)
+    if clear.min() <= 0:
+        k = int(np.argmin(clear))
+        raise GraspPlanningError(
+            f"the approach's laws bring the hand {-clear[k] * 1000:.1f} mm into a solid at step {k} ({ph[k]} stage)"
+        )
+    return Approach(pos, ang, ph, wl, gl, tg, int(switch_step), len(rows) - 1, stop_grey, palm_path)
 
 
 def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Pregrasp | None = None) -> Plan:
     """Plan the whole grasp of ``scene``: approach with the formation laws, then the precision grasp.
 
     ``pregrasp``, the first stage already made by :func:`plan_pregrasp` for this scene, is reused, with its
-    config unless ``config`` is given (which must then be the same). Raises :class:`fm2gym.fm2.NoPathError`
-    when the palm cannot reach the object (its start inside an obstacle, or the object enclosed) or a
-    fingertip its contact, and :class:`GraspPlanningError` when no contact set is feasible.
+    config unless ``config`` is given (which must then be the same). Raises what :func:`plan_pregrasp`
+    raises, and :class:`fm2gym.fm2.NoPathError` when a fingertip cannot reach its contact.
     """
     if pregrasp is None:
         pre = plan_pregrasp(scene, config)
@@ -462,77 +561,50 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     cfg = pre.config
     spec = scene.hand
     timings = dict(pre.timings)
-    rot, tip_targets, preshape, palm_pre = pre.palm_rotation, pre.tip_targets, pre.preshape, pre.pregrasp
-    _, length = _hand_extent(spec)
-    grid, sdf = pre.grid, pre.distance
-    start = np.asarray(scene.palm_start, dtype=float)
-
-    # --- approach: FM2 path of the leader in the open hand's configuration space -------------------------
-    waves = pre.waves or _approach_waves(grid, pre.cspace, pre.pre_approach, start, cfg, timings)
-    t0 = time.perf_counter()
-    palm_path = waves.path(start)
-    timings["approach_descent"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    route = np.vstack([palm_path.points, palm_pre[None]])
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
-    w = PointSampler(grid, np.minimum(np.maximum(sdf, 0.0) / cfg.laws_saturation, 1.0))
-
-    q = np.asarray(scene.start_angles, dtype=float)
-    positions, angles, phases = [], [], []
-    stage = "open"
-    w_prev = w.value(route[0])
-    s_along = 0.0
-    while True:
-        p = np.array([np.interp(s_along, arc, route[:, k]) for k in range(3)])
-        w_here = w.value(p)
-        if stage == "open":
-            # Close once open and W at the leader falls -- or, open, once the fingertips are a finger's
-            # length from the end of the path, should W not have fallen by then.
-            falling = w_here < w_prev - 1e-9 or arc[-1] - s_along <= length + cfg.margin
-            if formation.is_open(spec, q, cfg.open_tol) and falling:
-                stage = "close"
-                close_from, s_close = q.copy(), s_along
-                close_to = preshape
-            else:
-                q = formation.opening_step(spec, q, w_here, cfg.open_rate)
-        if stage == "close":
-            fraction = (s_along - s_close) / max(arc[-1] - s_close, 1e-9)
-            q = formation.interpolate(close_from, close_to, fraction)
-        w_prev = w_here
-        positions.append(p)
-        angles.append(q.copy())
-        phases.append(stage)
-        if s_along >= arc[-1]:
-            break
-        s_along = min(arc[-1], s_along + (cfg.palm_step if stage == "open" else cfg.close_step))
-    palm_positions = np.array(positions)
-    timings["approach_laws"] = time.perf_counter() - t0
+    rot, tip_targets, palm_pre = pre.palm_rotation, pre.tip_targets, pre.pregrasp
+    app = pre.approach
 
     # --- grasp: one FM2 path per fingertip inside its workspace, the palm fixed ---------------------------
     t0 = time.perf_counter()
+    q = app.angles[-1].copy()
     tips_now = spec.fingertips(q, palm_pre, rot)
     finger_paths = [
         _finger_path(scene, spec, f, palm_pre, rot, tips_now[f], tip_targets[f], cfg) for f in range(spec.n_fingers)
     ]
     timings["grasp_fm2"] = time.perf_counter() - t0
 
+    # Step 3: each fingertip covers its path, the longest at tip_step a step and the others in proportion so
+    # that they arrive together, until the grey level at the fingertip says its contact is reached.
     t0 = time.perf_counter()
-    n = cfg.grasp_steps
+    radii = np.array([f.radius for f in spec.fingers])
+    def contact_grey(tips):  # each fingertip's grey level on its contact's map: distance to it, normalised
+        return np.clip(np.linalg.norm(tips - tip_targets, axis=1) / cfg.tip_saturation, 0.0, 1.0)
+
+    reached_grey = cfg.contact_tol / cfg.tip_saturation
+    longest = max(_length(path) for path in finger_paths)
+    n = max(2, int(np.ceil(longest / cfg.tip_step)) + 1)
     sampled = [_resample_n(path, n) for path in finger_paths]
+    reached = np.zeros(spec.n_fingers, bool)
+    angles, tip_rows = [], []
     for k in range(1, n):
         q = q.copy()
-        for f in range(spec.n_fingers):
-            target = tip_targets[f] if k == n - 1 else sampled[f][k]
-            sol = spec.inverse(f, target, palm_pre, rot, seed=q[f])
-            q[f] = sol.angles
+        for f in np.nonzero(~reached)[0]:
+            q[f] = spec.inverse(f, sampled[f][k], palm_pre, rot, seed=q[f]).angles
+        tip_w = contact_grey(spec.fingertips(q, palm_pre, rot))
+        reached |= tip_w <= reached_grey
         angles.append(q)
-        phases.append("grasp")
+        tip_rows.append(tip_w)
+        if reached.all():
+            break
+    if not reached.all():
+        names = [spec.fingers[f].name for f in np.nonzero(~reached)[0]]
+        raise fm2.NoPathError(f"the fingertips of {names} end their FM2 paths short of their contacts")
     timings["grasp_ik"] = time.perf_counter() - t0
 
-    n_total = len(angles)
-    palm_all = np.vstack([palm_positions, np.repeat(palm_pre[None], n - 1, axis=0)])
-    angles = np.stack(angles)
+    n_grasp = len(angles)
+    n_total = len(app.angles) + n_grasp
+    palm_all = np.vstack([app.palm_positions, np.repeat(palm_pre[None], n_grasp, axis=0)])
+    angles = np.concatenate([app.angles, np.stack(angles)])
     followers = spec.forward(angles, None, None).points @ rot.T + palm_all[:, None, None, :]
     plan = Plan(
         scene=scene,
@@ -540,27 +612,56 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
         palm_positions=palm_all,
         palm_rotation=rot,
         angles=angles,
-        phase=np.array(phases),
+        phase=np.concatenate([app.phase, np.full(n_grasp, "grasp")]),
         followers=followers,
         contacts=pre.contacts,
         normals=pre.normals,
         tip_targets=tip_targets,
         pregrasp=palm_pre,
         standoff=pre.standoff,
-        palm_path=palm_path,
+        palm_path=app.palm_path,
         finger_paths=finger_paths,
-        approach_grid=grid,
-        approach_distance=sdf,
+        leader_grey=np.concatenate([app.leader_grey, np.full(n_grasp, app.leader_grey[-1])]),
+        leader_grey_gradient=np.concatenate([app.leader_grey_gradient, np.zeros(n_grasp)]),
+        tip_grey=np.concatenate([app.tip_grey, np.array(tip_rows)]),
+        approach_grid=pre.grid,
+        approach_distance=pre.distance,
         approach_cspace=pre.cspace,
         pre_approach=pre.pre_approach,
-        preshape=preshape,
+        preshape=pre.preshape,
     )
     t0 = time.perf_counter()
     plan.metrics = _metrics(plan, cfg)
+    plan.metrics.update(_law_metrics(plan, app))
     timings["metrics"] = time.perf_counter() - t0
     plan.metrics.update({f"time_{k}": v for k, v in timings.items()})
     plan.metrics["time_total"] = float(sum(timings.values()))
     return plan
+
+
+def _length(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def _law_metrics(plan: Plan, app: Approach) -> dict:
+    """What the laws did: the switch and the stop, and the final straight segment of the palm's route."""
+    fm2_pts = app.palm_path.points
+    seg = plan.pregrasp - fm2_pts[-1]
+    seg_len = float(np.linalg.norm(seg))
+    turn = 0.0
+    if seg_len > 1e-9:
+        back = fm2_pts[-1] - fm2_pts[max(0, len(fm2_pts) - 3)]
+        if np.linalg.norm(back) > 1e-12:
+            c = back @ seg / (np.linalg.norm(back) * seg_len)
+            turn = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    return {
+        "switch": "grey_gradient",
+        "switch_step": int(app.switch_step),
+        "stop_step": int(app.stop_step),
+        "stop_grey": float(app.stop_grey),
+        "final_segment_length": seg_len,
+        "final_segment_turn_deg": turn,
+    }
 
 
 def _resample_n(points: np.ndarray, n: int) -> np.ndarray:
@@ -598,7 +699,7 @@ def _finger_path(scene, spec, f, palm, rot, start_world, target_world, cfg) -> n
     # The ends are free by construction (reachable, clear of solids); keep their cells open for the waves.
     for p in (start, goal):
         occupancy[tuple(sub.nearest_index(p))] = False
-    path = fm2.plan(occupancy, start, goal, sub.spacing, sub.origin, saturation=0.02)
+    path = fm2.plan(occupancy, start, goal, sub.spacing, sub.origin, saturation=cfg.grasp_saturation)
     return path.points @ rot.T + palm
 
 

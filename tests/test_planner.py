@@ -146,15 +146,17 @@ def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
 def test_bad_planner_config_and_scene_input():
     with pytest.raises(ValueError, match="approach_spacing"):
         PlannerConfig(approach_spacing=0.0)
-    with pytest.raises(ValueError, match="grasp_steps"):
-        PlannerConfig(grasp_steps=1)
+    with pytest.raises(ValueError, match="tip_step"):
+        PlannerConfig(tip_step=0.0)
+    with pytest.raises(ValueError, match="k1"):
+        PlannerConfig(k1=-1.0)
     with pytest.raises(ValueError, match="object must be one of"):
         sample_scene(0, "teapot")
     with pytest.raises(ValueError, match="size"):
         GraspObject("cylinder", (0.02,), (0, 0, 0))
     with pytest.raises(ValueError, match="start_angles"):
         dataclasses.replace(sample_scene(0, "box"), start_angles=((0.0, 3.0, 0.0),) * 3)
-    assert PlannerConfig().open_rate == pytest.approx(3 * DEG)
+    assert PlannerConfig().standoff_step == pytest.approx(0.0005)
 
 
 def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
@@ -173,41 +175,7 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
     with pytest.raises(ValueError, match="another scene"):
         plan_grasp(sample_scene(6, "box"), pregrasp=pre)
     with pytest.raises(ValueError, match="another config"):
-        plan_grasp(scene, PlannerConfig(grasp_steps=30), pregrasp=pre)
-    custom = plan_pregrasp(scene, PlannerConfig(grasp_steps=30))
-    assert (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum() == 29  # the pregrasp's config, kept
-
-
-def test_a_pregrasp_without_the_approach_waves_gives_the_same_plan():
-    from fm2gym.planner import plan_pregrasp
-
-    scene = sample_scene(5, "cylinder", clutter=1)
-    pre = plan_pregrasp(scene, approach=False)
-    assert pre.waves is None and "approach_waves" not in pre.timings
-    whole = plan_pregrasp(scene)
-    np.testing.assert_array_equal(pre.pregrasp, whole.pregrasp)
-    np.testing.assert_array_equal(pre.preshape, whole.preshape)
-    plan = plan_grasp(scene, pregrasp=pre)  # makes the waves itself
-    np.testing.assert_array_equal(plan.palm_positions, plan_grasp(scene, pregrasp=whole).palm_positions)
-    assert plan.metrics["time_approach_waves"] > 0
-
-
-def test_closing_target_for_many_palm_poses_equals_one_pose_at_a_time():
-    from fm2gym import formation
-    from fm2gym.hand import HandSpec
-
-    spec = HandSpec.three_finger()
-    rng = np.random.default_rng(4)
-    tips = spec.fingertips(spec.open_angles())
-    targets = tips[None] + rng.normal(0, 0.01, (4, 3, 3))  # (H, F, 3): four palm poses
-    targets[3, 0] = (0.0, 0.0, 0.5)  # out of the thumb's reach: it keeps its open angles
-    retreats = np.broadcast_to(np.eye(3)[None], (3, 3, 3))
-
-    def tip_w(pts):  # rises with the distance from the palm plane's centre, up to 4 cm
-        return np.clip(np.linalg.norm(pts, axis=-1) / 0.04, 0.0, 1.0)
-
-    many = formation.closing_target(spec, targets, retreats, tip_w)
-    one = np.stack([formation.closing_target(spec, t, retreats, tip_w) for t in targets])
-    np.testing.assert_array_equal(many, one)
-    np.testing.assert_array_equal(many[3, 0], spec.open_angles()[0])
-    assert not np.array_equal(many[0], spec.open_angles())
+        plan_grasp(scene, PlannerConfig(tip_step=0.0016), pregrasp=pre)
+    custom = plan_pregrasp(scene, PlannerConfig(tip_step=0.0016))
+    n_custom = (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum()
+    assert n_custom < (plan.phase == "grasp").sum()  # the pregrasp's config, kept: longer fingertip steps
