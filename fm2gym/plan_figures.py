@@ -180,7 +180,9 @@ def write_plan_figures(plan: Plan, out_dir) -> list[FilePath]:
     out = FilePath(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [f(plan, out) for f in (fig5_velocity_slice, fig6_7_approach, fig8_workspace_walls, fig9_10_grasp)]
-    metrics = {k: (None if not np.isfinite(v) else float(v)) for k, v in plan.metrics.items()}
+    metrics = {
+        k: v if isinstance(v, str) else (None if not np.isfinite(v) else float(v)) for k, v in plan.metrics.items()
+    }
     info = {"object": plan.scene.object.kind, "seed": plan.scene.seed, "size": list(plan.scene.object.size)}
     path = out / "metrics.json"
     path.write_text(json.dumps({"scene": info, "metrics": metrics}, indent=2) + "\n")

@@ -7,20 +7,21 @@
 2. Approach (section III-B): an FM2 path for the leader (the palm centre) on the scene grid, in the
    configuration space of the open hand (obstacles grown by the hand's half width and swept back along the
    approach by the fingers' length), to a point above the pre-grasp pose, then straight down the approach
-   axis onto it. The formation laws of :mod:`fm2gym.formation` open the hand while the velocity map at the
-   leader does not decrease, then close each finger toward its local maximum of the velocity map. The laws
-   read the velocity map of the scene itself (distance to the real solids, saturated at
-   ``PlannerConfig.laws_saturation`` at the leader and ``tip_saturation`` at the fingertips).
+   axis onto it. The formation laws of :mod:`fm2gym.formation` drive the fingers from the grey level of the
+   laws' map at the leader (the scene's solids and the environment's walls): eqs. (4)-(5) open the hand
+   while the grey level does not fall, the first negative gradient switches to eqs. (6)-(7), which close
+   each finger until its fingertip's grey level passes its maximum, and the approach stops where the grey
+   level at the leader reaches its value at the pre-grasp pose (the stand-off of the workspace analysis).
 3. Grasp (section III-C): the palm fixed, each fingertip a leader: the cells outside its finger's workspace
-   become walls, both FM2 waves are recomputed around it, and its path runs to its contact point; the three
-   paths are timed to arrive together and followed by the fingers' inverse kinematics.
+   become walls, both FM2 waves are recomputed around it, and its path runs to its contact point; the paths
+   are timed to arrive together and followed by the fingers' inverse kinematics until the grey level of each
+   contact's map at its fingertip says the contact is reached.
 
 The palm's orientation is fixed throughout (the paper moves the leader only): the palm faces the approach
 direction, its x axis along the object's.
 
-:func:`plan_pregrasp` makes stage 1 and the approach's two FM2 waves (a :class:`Pregrasp`; ``approach=False``
-leaves the waves out), which is what an environment needs at reset; :func:`plan_grasp` goes on from there to
-the whole :class:`Plan`.
+:func:`plan_pregrasp` makes stages 1 and 2 (a :class:`Pregrasp`), which is what an environment needs at
+reset; :func:`plan_grasp` goes on from there to the whole :class:`Plan`.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ import numpy as np
 
 from fm2gym import fm2, formation
 from fm2gym.grasp import Contacts, contact_candidates, grasp_quality
-from fm2gym.grid import PointSampler, VoxelGrid
-from fm2gym.hand import DEG, HandSpec
+from fm2gym.grid import VoxelGrid
+from fm2gym.hand import HandSpec
 from fm2gym.metrics import path_metrics
 from fm2gym.scene import Scene
 from fm2gym.workspace import standoff_range
@@ -128,7 +129,8 @@ class Plan:
     ``phase`` (N,) of "open", "close" (the approach's two stages) and "grasp"; ``followers`` (N, F, 4, 3)
     every joint and fingertip in the world. What the laws read: ``leader_grey`` (N,) the grey level at the
     leader on the laws' map, ``leader_grey_gradient`` (N,; 1/m) its gradient along the leader's motion
-    (0 where the palm stands still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map. ``contacts`` and ``normals`` (F, 3, world; normals inward),
+    (0 where the palm stands still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map (the
+    approach) and on its contact's map (the grasp). ``contacts`` and ``normals`` (F, 3, world; normals inward),
     ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp position and
     ``standoff`` its distance behind the object's centre. ``metrics`` holds the path and grasp measures and
     the planning time per stage (s).
@@ -576,7 +578,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     # Step 3: each fingertip covers its path, the longest at tip_step a step and the others in proportion so
     # that they arrive together, until the grey level at the fingertip says its contact is reached.
     t0 = time.perf_counter()
-    radii = np.array([f.radius for f in spec.fingers])
+
     def contact_grey(tips):  # each fingertip's grey level on its contact's map: distance to it, normalised
         return np.clip(np.linalg.norm(tips - tip_targets, axis=1) / cfg.tip_saturation, 0.0, 1.0)
 
