@@ -182,8 +182,9 @@ class HandSpec:
         thumb's carpometacarpal joint lies deep in the palm and Gifu Hand III's thumb base is mounted below
         the fingers' on the palm; and the two fingers' bases are 60 mm apart (x = +-0.03), so their links
         pass outside a 35 mm box's x faces when the fingertips press on them, like a human hand's index and
-        ring fingers. The thumb's base is 40 mm from the palm centre on one side and the fingers' 40 mm on
-        the other, so the straight open fingers frame an 80 mm aperture.
+        ring fingers. The thumb's base is 50 mm from the palm centre on one side (at 40 mm, the nearly
+        straight thumb lay along a box's face and its distal links touched it in physics) and the fingers'
+        40 mm on the other, so the straight open fingers frame a 90 mm aperture.
         """
         fingers = (
             _finger("thumb", (0.0, -0.05, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009),

@@ -248,7 +248,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             continue
         lo, hi = rng_h
         lo = max(lo, extent + 0.005)  # the palm stays clear of the object
-        best, touching, no_preshape = None, 0, 0
+        best, touching, open_touching = None, 0, 0
         heights = np.linspace(lo, hi, 5) if hi >= lo else np.empty(0)
         # Each finger's inverse kinematics at every height at once (palm frame: the contact h further ahead).
         ik = [spec.reachable(i, targets_axes[i] + np.outer(heights, (0.0, 0.0, 1.0))) for i in range(spec.n_fingers)]
@@ -272,7 +272,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         for (h, _, angles, clearance), open_clear in zip(clear, open_clears, strict=True):
             open_clear = float(open_clear)
             if open_clear < 0.0002:
-                no_preshape += 1
+                open_touching += 1
             else:
                 # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
                 # still squeeze (a finger at its limit cannot press on).
@@ -282,7 +282,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                     best = (key, h, angles, targets_world)
         if best is None:
             why = "the closed hand would touch the object or the table" if touching else "the open hand would touch"
-            reasons.append(f"{cand.label}: {why if touching or no_preshape else 'no stand-off clear of the object'}")
+            reasons.append(f"{cand.label}: {why if touching or open_touching else 'no stand-off clear of the object'}")
             continue
         eps = grasp_quality(cand.points, cand.normals, friction=obj.friction)
         if eps <= 1e-3:
