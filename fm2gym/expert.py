@@ -5,12 +5,14 @@ action that takes the environment's commanded palm and joint targets to the plan
 ``stable_baselines3.common.evaluation.evaluate_policy`` and vectorised environments work with it. The plan is
 the environment's ``env.plan``, made on the episode's first action; when the palm drifts more than ``replan_distance``
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
-presses the fingertips into their contacts along the contact normals: ``grasp_squeeze`` metres in the grasp
-task, whose episode ends with the precision grasp (pressed harder, a phalanx may touch a ball too), and
-``squeeze`` metres before a lift, for ``settle`` steps (so the grip holds). In the ``approach_grasp`` task
-it then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time the object falls
-``slip`` metres further behind the palm it presses the fingertips ``squeeze_step`` deeper, up to
-``max_squeeze``; then it holds. Where the environment could make no whole plan (``env.plan`` is None and
+presses the fingertips into their contacts along the contact normals, ``grasp_squeeze`` metres: pressed
+harder, a finger's distal phalanx, which lies beside the fingertip, touches the object too and the grasp is no
+longer a precision grasp. The grasp task's episode ends there. In the ``approach_grasp`` task, once every
+fingertip has touched the object for ``touch_steps`` steps (the observation's contact flags), it presses on,
+``squeeze_step`` metres a step, to ``squeeze`` metres (so the grip holds), waits until ``settle`` steps
+after the plan's end, then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time
+the object falls ``slip`` metres further behind the palm it presses the fingertips ``squeeze_step`` deeper, up
+to ``max_squeeze``; then it holds. Where the environment could make no whole plan (``env.plan`` is None and
 ``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert holds the hand still
 for the episode and warns once.
 """
@@ -65,6 +67,7 @@ class _Track:
     lifted: float = 0.0  # how far (m) the palm target has been raised above the pre-grasp pose
     object_start: np.ndarray | None = None  # the object's position (m) when the squeeze began
     lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
+    touched: int = 0  # consecutive steps with every fingertip on the object, since the plan's end
 
 
 class FM2Expert:
@@ -75,19 +78,20 @@ class FM2Expert:
         env,
         replan_distance: float = 0.02,
         squeeze: float = 0.004,
-        grasp_squeeze: float = 0.002,
+        grasp_squeeze: float = 0.0005,
         max_squeeze: float = 0.012,
         squeeze_step: float = 0.0005,
         slip: float = 0.003,
         lift: float = 0.08,
         lift_step: float = 0.0005,
         settle: int = 15,
+        touch_steps: int = 2,
     ):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
         self.max_squeeze, self.squeeze_step, self.slip = float(max_squeeze), float(squeeze_step), float(slip)
         self.grasp_squeeze = float(grasp_squeeze)
-        self.lift_step, self.settle = float(lift_step), int(settle)
+        self.lift_step, self.settle, self.touch_steps = float(lift_step), int(settle), int(touch_steps)
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
 
@@ -132,7 +136,7 @@ class FM2Expert:
                 self._attr("joint_step", i),
                 self._attr("dt", i),
                 self._attr("obs_layout", i),
-                depth=self.grasp_squeeze if task == "grasp" else self.squeeze,
+                depth=self.grasp_squeeze,
             )
             self._tracks[i] = tr
         return tr
@@ -165,8 +169,13 @@ class FM2Expert:
             object_now = obs[layout["object_position"]].astype(float)
             if tr.object_start is None:
                 tr.object_start = object_now  # where the object is when the squeeze begins: the lift's reference
-            if task == "approach_grasp" and after > self.settle:
-                self._lift(tr, palm_now, object_now)
+            if task == "approach_grasp":
+                all_on = bool(np.all(obs[layout["tip_contacts"]] > 0.5))
+                tr.touched = tr.touched + 1 if all_on else 0
+                if tr.touched >= self.touch_steps or tr.depth > self.grasp_squeeze:
+                    tr.depth = min(tr.depth + self.squeeze_step, max(tr.depth, self.squeeze))
+                if after > self.settle and tr.depth >= self.squeeze:
+                    self._lift(tr, palm_now, object_now)
             if tr.squeeze is None or tr.squeeze[0] != tr.depth:
                 tr.squeeze = (tr.depth, self._squeezed(plan, tr.depth))
             q_goal = tr.squeeze[1]

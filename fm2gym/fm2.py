@@ -179,7 +179,9 @@ def _neighbour_offsets(ndim: int) -> np.ndarray:
     return np.array(list(product((-1, 0, 1), repeat=ndim)))
 
 
-def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0.5, max_steps=None):
+def descend(
+    arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0.5, max_steps=None, stats: dict | None = None
+):
     """The path from ``start`` down the arrival time ``arrival`` to its minimum (the goal), world points (m).
 
     Classic fourth-order Runge-Kutta on the unit descent direction ``-grad T / |grad T|`` (central
@@ -187,6 +189,8 @@ def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0
     in a reached cell; where it does not (a saddle, a plateau, a corner of an obstacle) the descent takes
     a discrete step to the neighbouring cell of least ``T`` instead, which always exists on a Fast Marching
     solution, so the descent ends at the goal. Returns an (N, D) array, start first and the goal last.
+    A ``stats`` dict, when given, receives ``steps`` (the descent's steps) and ``fallback_steps`` (how many
+    of them were discrete), which measure the paper's claim that FM2's arrival time has no local minima.
     """
     arrival = np.ma.asarray(arrival)
     ndim = arrival.ndim
@@ -225,6 +229,7 @@ def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0
     path = [start]
     p = start
     t = field.value(p)
+    fallbacks = 0
     for _ in range(max_steps):
         if np.linalg.norm(p - goal) <= stop:
             break
@@ -250,10 +255,13 @@ def descend(arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0
             if not tq < t:
                 # Already at a cell centre whose neighbours are all higher: that cell holds the goal.
                 break
+            fallbacks += 1
         path.append(q)
         p, t = q, tq
     else:
         raise RuntimeError(f"descent did not reach the goal within {max_steps} steps")
+    if stats is not None:
+        stats.update(steps=len(path) - 1, fallback_steps=fallbacks)
     if np.linalg.norm(path[-1] - goal) > 0:
         path.append(goal)
     return np.asarray(path)

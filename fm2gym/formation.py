@@ -53,13 +53,15 @@ __all__ = ["laws_map", "tip_map", "opening_step", "closing_step", "tip_past_maxi
 
 def laws_map(scene, lower, upper, saturation: float):
     """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids and to the walls of
-    the box ``lower``-``upper`` (m), over ``saturation`` (m), in [0, 1]."""
+    the box ``lower``-``upper`` (m; its floor and four sides, not its top), over ``saturation`` (m), in
+    [0, 1]."""
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
     def w(points):
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
-        walls = np.minimum(flat - lower, upper - flat).min(axis=1)
+        # The floor and the four sides; the environment has no ceiling (the space above the hand is open).
+        walls = np.minimum((flat - lower).min(axis=1), (upper - flat)[:, :2].min(axis=1))
         d = np.minimum(scene.signed_distance(flat), walls)
         return np.clip(d / saturation, 0.0, 1.0).reshape(p.shape[:-1])
 

@@ -1,11 +1,13 @@
 """Precision-grasp contacts: three points on the object whose triangle's barycentre is its centre of mass,
 and their quality (force closure, Ferrari-Canny epsilon) with point contacts with friction.
 
-A ball is the exception: its first candidates lie on a circle ``SPHERE_CRADLE`` radii beyond its equator along
-the approach, so the barycentre is on the approach axis through the centre, not at it. Held at its equator a
-ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics, seeds 0-19, the
-expert lifted 2 of 20 balls held at the equator and 20 of 20 held 0.3 radii below it); cradled, the contact
-normals carry its weight.
+A ball is the exception: its first candidates lie on circles ``SPHERE_CRADLE`` radii beyond its equator along
+the approach (the deepest first), so the barycentre is on the approach axis through the centre, not at it. Held
+at its equator a ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics,
+seeds 0-19, the expert lifted 2 of 20 balls held at the equator and 20 of 20 held 0.3 radii below it); cradled,
+the contact normals carry its weight. With the fingers' flexion limited to the paper's beta <= 90 deg, a cradle
+0.3 radii deep is out of reach on 18 of 20 balls (seeds 0-19), which then fell back to the equator and 3 of 20
+slipped out of the lifting hand; 0.1 radii deep reaches all 20 and lifts all 20.
 
 Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
 pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:
@@ -24,7 +26,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure", "SPHERE_CRADLE"]
 
-SPHERE_CRADLE = 0.3  # how far beyond a ball's equator (in radii, along the approach) its first contacts lie
+SPHERE_CRADLE = (0.3, 0.2, 0.1)  # how far beyond a ball's equator (radii, along the approach) its cradles lie
 
 
 @dataclass(frozen=True)
@@ -56,13 +58,13 @@ def _box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
 
 
 def _cradle_candidates(radius: float, n_fingers: int):
-    """A ball's contacts evenly spaced on the circle ``SPHERE_CRADLE`` radii beyond its equator, thumb toward -y."""
-    z = SPHERE_CRADLE * radius
-    ring = math.sqrt(radius**2 - z**2)
-    for offset in (0.0, -10.0, 10.0):
+    """A ball's contacts evenly spaced on circles ``SPHERE_CRADLE`` radii beyond its equator, thumb toward -y."""
+    for depth, offset in itertools.product(SPHERE_CRADLE, (0.0, -10.0, 10.0)):
+        z = depth * radius
+        ring = math.sqrt(radius**2 - z**2)
         rad = np.radians([-90.0 + offset + 360.0 * i / n_fingers for i in range(n_fingers)])
         pts = np.stack([ring * np.cos(rad), ring * np.sin(rad), np.full(n_fingers, z)], axis=1)
-        yield Contacts(pts, -pts / radius, f"ball cradle offset={offset:.0f}deg")
+        yield Contacts(pts, -pts / radius, f"ball cradle depth={depth:.1f} offset={offset:.0f}deg")
 
 
 def _round_candidates(radius: float, height_span: float, n_fingers: int):

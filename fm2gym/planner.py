@@ -37,6 +37,7 @@ from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.metrics import path_metrics
 from fm2gym.scene import Scene
+from fm2gym.urdf import DISTAL_COLLISION_RADIUS
 from fm2gym.workspace import standoff_range
 
 __all__ = [
@@ -78,7 +79,9 @@ class PlannerConfig:
     per grasp step (the others arrive with it) and ``contact_tol`` the fingertip gap to the object (m) at
     which the grey level says a contact is reached. ``standoff_step`` is the resolution of the stand-off
     scan (the thumb's feasible stand-offs can span under a millimetre) and ``margin`` the room around the
-    scene.
+    scene. ``sleeve_length`` is the length of the approach sleeve above the palm's FM2 goal (0: none), a tube
+    of walls around the approach axis, open at its far end, that the palm's FM2 path enters and follows so
+    that it meets the final straight stretch to the pre-grasp pose at a small turn (see :func:`_sleeve`).
     """
 
     approach_spacing: float = 0.015
@@ -96,6 +99,7 @@ class PlannerConfig:
     contact_tol: float = 0.0005
     standoff_step: float = 0.0005
     margin: float = 0.05
+    sleeve_length: float = 0.06
 
     def __post_init__(self):
         positive = (
@@ -115,6 +119,8 @@ class PlannerConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"PlannerConfig.{name} must be positive, got {v!r}")
+        if not (np.isfinite(self.sleeve_length) and self.sleeve_length >= 0):
+            raise ValueError(f"PlannerConfig.sleeve_length must be a length >= 0 (m), got {self.sleeve_length!r}")
         for name in ("k1", "k2"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -169,6 +175,11 @@ class Plan:
         return slice(int(idx[0]), int(idx[-1]) + 1) if len(idx) else slice(0, 0)
 
 
+def _points_per_link(spec: HandSpec, link_step: float = 0.005) -> int:
+    """How many points :func:`hand_points` puts on each phalanx (the same on every one)."""
+    return max(2, int(np.ceil(max(max(f.lengths) for f in spec.fingers) / link_step)) + 1)
+
+
 def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotation, link_step: float = 0.005):
     """Points on the hand's centre lines, for one plan step or a batch of them.
 
@@ -177,8 +188,7 @@ def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotat
     link ``radius`` of each (M,) (0 on the palm, whose faces are its surface) and ``is_tip`` (M,).
     """
     fol = np.asarray(followers, dtype=float)
-    longest = max(max(f.lengths) for f in spec.fingers)
-    n = max(2, int(np.ceil(longest / link_step)) + 1)
+    n = _points_per_link(spec, link_step)
     s = np.linspace(0.0, 1.0, n)[:, None]
     a, b = fol[..., :-1, None, :], fol[..., 1:, None, :]  # (..., F, 3 links, 1, 3)
     links = (a + s * (b - a)).reshape(fol.shape[:-3] + (-1, 3))  # (..., F*3*n, 3)
@@ -205,10 +215,19 @@ def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarr
     object, leaving out the fingertips (they touch it), and to the table and the obstacles, fingertips
     included. ``palms`` (H, 3), ``angles`` (H, F, 3), ``targets_world`` (F, 3)."""
     pts, radii, tips = _closed_hand(spec, palms, rot, angles)
-    # Points within a fingertip radius of the tip are part of the fingertip's contact, not a second contact.
+    # The distal phalanx as the URDF's collision shape has it (fm2gym.urdf): thinner than the fingertip
+    # (DISTAL_COLLISION_RADIUS of its radius) and stopping a fingertip radius short of the tip, whose
+    # sphere is the contact. Counted, it keeps the grasps whose distal phalanx would touch the object
+    # beside the fingertip out (in physics, 11 of 20 boxes on seeds 0-19 when it was left out).
+    radii = np.broadcast_to(radii, pts.shape[:2]).copy()
+    distal = np.zeros(pts.shape[1], bool)
+    n = _points_per_link(spec)
+    for f in range(spec.n_fingers):
+        distal[(3 * f + 2) * n : (3 * f + 3) * n] = True
+        radii[:, (3 * f + 2) * n : (3 * f + 3) * n] *= DISTAL_COLLISION_RADIUS
     near_tip = np.zeros(pts.shape[:2], bool)
     for f, finger in enumerate(spec.fingers):
-        near_tip |= np.linalg.norm(pts - targets_world[f], axis=-1) < 1.5 * finger.radius
+        near_tip |= np.linalg.norm(pts - targets_world[f], axis=-1) < finger.radius
     keep = ~(tips | near_tip)
     flat = pts.reshape(-1, 3)
     to_object = scene.object.primitive().signed_distance(flat).reshape(pts.shape[:2]) - radii
@@ -373,7 +392,9 @@ class Pregrasp:
     the approach's laws end at. ``grid`` is the scene grid of the approach with ``distance`` (m) to the scene's
     solids and ``cspace`` the open hand's configuration-space obstacles; ``waves`` the FM2 waves on it toward
     ``pre_approach``, the palm's FM2 goal above the pre-grasp pose; ``approach`` the laws' rows
-    (:class:`Approach`). ``config`` is the planner's settings and ``timings`` the seconds per stage.
+    (:class:`Approach`), made with the approach ``sleeve``'s walls added to ``cspace`` (None where the route
+    goes without: the palm starts in them or they wall it off). ``config`` is the planner's settings and
+    ``timings`` the seconds per stage.
     """
 
     scene: Scene
@@ -392,6 +413,7 @@ class Pregrasp:
     waves: fm2.Waves
     approach: Approach
     timings: dict[str, float] = field(default_factory=dict)
+    sleeve: np.ndarray | None = None
 
 
 def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
@@ -440,8 +462,22 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
         raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
-    palm_waves.check_start(start)
+    sleeve = _sleeve(grid, pre_approach, axis, cfg) if cfg.sleeve_length > 0 else None
+    if sleeve is not None and (
+        sleeve[tuple(grid.nearest_index(start))] or sleeve[tuple(grid.nearest_index(pre_approach))]
+    ):
+        sleeve = None  # the palm starts in the sleeve's walls: the route goes without
+    palm_waves = None
+    if sleeve is not None:
+        try:
+            palm_waves = fm2.waves(cspace | sleeve, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+            palm_waves.check_start(start)
+        except fm2.NoPathError:
+            palm_waves = None  # the sleeve walls the start off: the route goes without
+    if palm_waves is None:
+        sleeve = None
+        palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+        palm_waves.check_start(start)
     timings["approach_waves"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     palm_path = palm_waves.path(start)
@@ -466,7 +502,23 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
         waves=palm_waves,
         approach=approach,
         timings=timings,
+        sleeve=sleeve,
     )
+
+
+def _sleeve(grid: VoxelGrid, goal: np.ndarray, axis: np.ndarray, cfg: PlannerConfig) -> np.ndarray:
+    """The approach sleeve's walls (boolean, on ``grid``): cells two cells thick around a free tube one cell
+    in radius about the approach ``axis``, from three cells short of the FM2 ``goal`` to ``sleeve_length``
+    back from it. The palm's FM2 path can reach the goal only through the tube's open end, so it arrives
+    along the axis, which the final straight stretch to the pre-grasp pose follows. Without the sleeve the
+    two met at 34 deg (median; at most 42) in 24 plans (seeds 20000-20007 per object), as FM2 heads for its
+    goal in a straight line from wherever the palm starts; with a 6 cm sleeve at 3 deg (at most 7.4). A 9 cm
+    sleeve made the palm climb to its open end and two of the 24 plans fail."""
+    h = float(grid.spacing[0])
+    rel = grid.cell_centres() - goal
+    along = -(rel @ axis)  # how far back from the goal, along the approach
+    radial = np.linalg.norm(rel + along[..., None] * axis, axis=-1)
+    return (along >= -3 * h) & (along <= cfg.sleeve_length) & (radial > h) & (radial <= 3 * h)
 
 
 def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
@@ -634,7 +686,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     )
     t0 = time.perf_counter()
     plan.metrics = _metrics(plan, cfg)
-    plan.metrics.update(_law_metrics(plan, app))
+    plan.metrics.update(_law_metrics(plan, app, cfg.approach_spacing), sleeve=pre.sleeve is not None)
     timings["metrics"] = time.perf_counter() - t0
     plan.metrics.update({f"time_{k}": v for k, v in timings.items()})
     plan.metrics["time_total"] = float(sum(timings.values()))
@@ -645,16 +697,20 @@ def _length(points: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
-def _law_metrics(plan: Plan, app: Approach) -> dict:
-    """What the laws did: the switch and the stop, and the final straight segment of the palm's route."""
+def _law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
+    """What the laws did: the switch and the stop, and the final straight segment of the palm's route: its
+    length (m) and its turn (deg) from the FM2 path's chord over its last two cells of the approach grid
+    (``spacing`` m each; finer, the chord would measure the descent's last sub-cell step, not the path)."""
     fm2_pts = app.palm_path.points
     seg = plan.pregrasp - fm2_pts[-1]
     seg_len = float(np.linalg.norm(seg))
     turn = 0.0
     if seg_len > 1e-9:
-        back = fm2_pts[-1] - fm2_pts[max(0, len(fm2_pts) - 3)]
-        if np.linalg.norm(back) > 1e-12:
-            c = back @ seg / (np.linalg.norm(back) * seg_len)
+        back_arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fm2_pts[::-1], axis=0), axis=1))])
+        k = min(int(np.searchsorted(back_arc, 2 * spacing)), len(fm2_pts) - 1)
+        chord = fm2_pts[-1] - fm2_pts[len(fm2_pts) - 1 - k]
+        if np.linalg.norm(chord) > 1e-12:
+            c = chord @ seg / (np.linalg.norm(chord) * seg_len)
             turn = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
     return {
         "switch": "grey_gradient",

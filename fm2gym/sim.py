@@ -34,7 +34,7 @@ FINGER_GAIN = 0.3  # Bullet's position gain of the finger joints: the joints beh
 # with the expert lifting cylinders of seeds 0-19: 20 lifted with these values, 17 with 30000 and 100, 7 rigid.
 TIP_STIFFNESS = 3000.0
 TIP_DAMPING = 30.0
-SOLVER_ITERATIONS = 50  # fewer lose the grip: at 20 or 10, none of the 20 cylinders was lifted
+SOLVER_ITERATIONS = 100
 
 
 # The hand is loaded once and the other bodies swapped at each build; Bullet keeps the shapes of removed bodies

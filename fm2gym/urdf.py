@@ -21,7 +21,9 @@ from scipy.spatial.transform import Rotation
 
 from fm2gym.hand import HandSpec
 
-__all__ = ["hand_urdf", "joint_names"]
+__all__ = ["hand_urdf", "joint_names", "DISTAL_COLLISION_RADIUS"]
+
+DISTAL_COLLISION_RADIUS = 0.8  # the distal phalanx's collision radius, in fingertip radii
 
 
 def joint_names(spec: HandSpec) -> list[list[str]]:
@@ -58,7 +60,7 @@ def _phalanx(name: str, length: float, radius: float, density: float, distal: bo
     geom = f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/>'
     # The distal phalanx's collision stops a fingertip radius short of the tip, and is a little thinner, so
     # that a touch near the fingertip registers on the fingertip sphere alone (a precision grasp's contact).
-    c_len, c_rad = (length - radius, 0.8 * radius) if distal else (length, radius)
+    c_len, c_rad = (length - radius, DISTAL_COLLISION_RADIUS * radius) if distal else (length, radius)
     c_geom = f'<cylinder radius="{c_rad:.9g}" length="{c_len:.9g}"/>'
     return (
         f'  <link name="{name}">\n'

@@ -1,6 +1,9 @@
 """The FM2 expert's success in physics: N seeded episodes per task and object, written into BENCHMARKS.md.
 
-python scripts/bench_expert.py [--episodes 100] [--jobs 2] [--out BENCHMARKS.md]
+python scripts/bench_expert.py [--episodes 100] [--first-seeds 0 10000] [--jobs 2] [--out BENCHMARKS.md]
+
+Each block of seeds runs ``--episodes`` consecutive seeds from one of ``--first-seeds``: 0-99 are the seeds the
+physics settings were measured on, 10000-10099 seeds that no setting was tuned on.
 
 ``--jobs`` runs that many (task, object) pairs at once, one process each; every pair's episodes are the same
 whatever the number of jobs (the wall time per episode is then measured on a busier machine).
@@ -28,18 +31,22 @@ TASKS = ("fm2gym/Approach-v0", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
 OBJECTS = ("box", "cylinder", "sphere")
 
 
-def run(env_id: str, obj: str, episodes: int) -> dict:
-    """The expert's success, mean length, wall time per episode (s) and replans over seeds 0..episodes-1."""
+def run(env_id: str, obj: str, first: int, episodes: int) -> dict:
+    """The expert's success, failed seeds, mean length, wall time per episode (s) and replans over seeds
+    first..first+episodes-1."""
     env = gym.make(env_id, object=obj)
     expert = FM2Expert(env)
-    wins, lengths, t0 = 0, [], time.perf_counter()
-    for seed in range(episodes):
+    wins, failed, lengths, t0 = 0, [], [], time.perf_counter()
+    for seed in range(first, first + episodes):
         info, steps, _, _ = run_episode(env, expert, seed)
         wins += bool(info["is_success"])
+        if not info["is_success"]:
+            failed.append(seed)
         lengths.append(steps)
     env.close()
     return {
         "success": wins,
+        "failed": failed,
         "episodes": episodes,
         "length": float(np.mean(lengths)),
         "seconds": (time.perf_counter() - t0) / episodes,
@@ -47,9 +54,14 @@ def run(env_id: str, obj: str, episodes: int) -> dict:
     }
 
 
+def _run(args: tuple) -> dict:
+    return run(*args)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--first-seeds", type=int, nargs="+", default=[0, 10000])
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
@@ -57,18 +69,20 @@ def main():
         BEGIN,
         "## FM2 expert in physics (`scripts/bench_expert.py`)",
         "",
-        f"Seeds 0-{args.episodes - 1} per task and object; {machine()}; {args.jobs} job(s) at once. Target: 95% each.",
+        f"{args.episodes} seeds per task, object and block of seeds; {machine()}; {args.jobs} job(s) at once. "
+        "Target: 95% each.",
         "",
-        "| task | object | success | mean length (steps) | wall time per episode (s) | replans |",
-        "|---|---|---:|---:|---:|---:|",
+        "| task | object | seeds | success | failed seeds | mean length (steps) | wall time / episode (s) | replans |",
+        "|---|---|---|---:|---|---:|---:|---:|",
     ]
-    pairs = [(env_id, obj, args.episodes) for env_id in TASKS for obj in OBJECTS]
+    pairs = [(env_id, obj, first, args.episodes) for env_id in TASKS for obj in OBJECTS for first in args.first_seeds]
     with multiprocessing.Pool(args.jobs) as pool:
-        for (env_id, obj, _), r in zip(pairs, pool.starmap(run, pairs), strict=True):
+        for (env_id, obj, first, n), r in zip(pairs, pool.imap(_run, pairs), strict=True):
             pct = 100 * r["success"] / r["episodes"]
+            failed = " ".join(map(str, r["failed"][:10])) + (" ..." if len(r["failed"]) > 10 else "")
             lines.append(
-                f"| {env_id} | {obj} | {r['success']}/{r['episodes']} ({pct:.0f}%) | {r['length']:.0f} | "
-                f"{r['seconds']:.2f} | {r['replans']} |"
+                f"| {env_id} | {obj} | {first}-{first + n - 1} | {r['success']}/{r['episodes']} ({pct:.0f}%) | "
+                f"{failed or '-'} | {r['length']:.0f} | {r['seconds']:.2f} | {r['replans']} |"
             )
             print(lines[-1], flush=True)
     lines += ["", END]

@@ -1,36 +1,65 @@
 """Benchmark of the two-phase grasp planner: planning time of one episode by stage on the default scene
 (a box, seed 3; target under 150 ms in all), and the share of seeded scenes planned to a successful grasp
-(seeds 0-49 per object, 0-19 with three obstacles), written into BENCHMARKS.md.
+(seeds 0-49 per object, 0-19 with three obstacles), written into BENCHMARKS.md; then the paper's claims,
+measured on ``--scenes`` scenes per object from seed ``--first-seed`` (seeds no test uses):
+
+- FM2 against plain FM: the palm path's clearance and turning per metre, same grid, goal and start;
+- no local minima: over ``--starts`` random free starts on each object's first scene, how often the descent
+  of FM2's arrival time needs its discrete fallback (:func:`fm2gym.fm2.descend`);
+- pre-closing shortens the grasp phase: the fingertips' travel and the grasp phase's steps with the closing
+  stage (K1 = K2 = 1) and without it (K1 = K2 = 0: the hand stays as the opening left it);
+- the formation plans fewer degrees of freedom: the approach's planning time (the palm's FM2 and the laws)
+  against one FM2 plan per fingertip from the start pose on the same grid.
 
 The finger workspaces are computed once per hand and cached (in memory and on disk); the first call pays
 for them and is left out, as every later episode of a run reuses them.
 
-    python scripts/bench_planner.py [--repeats 15] [--out BENCHMARKS.md]
+    python scripts/bench_planner.py [--repeats 15] [--scenes 50] [--starts 1000] [--first-seed 30000]
+        [--out BENCHMARKS.md]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
 from pathlib import Path
 
-from fm2gym.planner import PlannerConfig, plan_grasp
+import numpy as np
+
+from fm2gym import fm2
+from fm2gym.planner import GraspPlanningError, PlannerConfig, plan_grasp, plan_pregrasp
 from fm2gym.scene import sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_planner:begin -->", "<!-- bench_planner:end -->"
+CLAIMS_BEGIN, CLAIMS_END = "<!-- bench_planner_claims:begin -->", "<!-- bench_planner_claims:end -->"
+OBJECTS = ("box", "cylinder", "sphere")
 STAGES = ("contacts", "approach_grid", "approach_waves", "approach_descent", "approach_laws", "grasp_fm2", "grasp_ik")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--scenes", type=int, default=50)
+    parser.add_argument("--starts", type=int, default=1000)
+    parser.add_argument("--first-seed", type=int, default=30000)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
+    parser.add_argument("--claims-only", action="store_true", help="measure only the paper's claims")
     args = parser.parse_args()
+    if not args.claims_only:
+        timing(args)
+    section = claims(args.scenes, args.starts, args.first_seed)
+    print(section)
+    write(args.out, section, CLAIMS_BEGIN, CLAIMS_END)
+
+
+def timing(args):
+    """Planning time by stage, and the share of seeded scenes planned."""
     cfg = PlannerConfig()
     scenes = {
         "box, seed 3 (default)": sample_scene(3, "box"),
@@ -81,6 +110,154 @@ def main():
     section = "\n".join(lines)
     print(section)
     write(args.out, section, BEGIN, END)
+
+
+def _grasp_phase(plan) -> tuple[float, int]:
+    """The grasp phase's fingertip travel (m, summed over the fingers) and its steps."""
+    part = plan.phase_slice("grasp")
+    tips = plan.followers[part, :, -1]
+    return float(np.linalg.norm(np.diff(tips, axis=0), axis=2).sum()), part.stop - part.start
+
+
+def _per_fingertip_time(pre, cfg) -> tuple[float, int]:
+    """Seconds for one FM2 plan per fingertip, from the start pose to its target, on the approach's grid
+    (solids grown by the fingertip's radius and a cell; the goal moved back along the approach axis to the
+    first free cell of that grid), and how many of them found no path."""
+    scene, spec, grid = pre.scene, pre.scene.hand, pre.grid
+    starts = spec.fingertips(np.asarray(scene.start_angles), np.asarray(scene.palm_start), pre.palm_rotation)
+    back = -pre.palm_rotation[:, 2] * grid.spacing[0] / 2
+    failed = 0
+    t0 = time.perf_counter()
+    for f, finger in enumerate(spec.fingers):
+        occupancy = pre.distance <= finger.radius + grid.spacing[0]
+        goal = pre.tip_targets[f].copy()
+        while grid.contains(goal) and occupancy[tuple(grid.nearest_index(goal))]:
+            goal += back
+        try:
+            fm2.plan(occupancy, starts[f], goal, grid.spacing, grid.origin, saturation=cfg.saturation)
+        except fm2.NoPathError:
+            failed += 1
+    return time.perf_counter() - t0, failed
+
+
+def claims(n_scenes: int, n_starts: int, first: int) -> str:
+    """The paper's claims, measured (see the module docstring); returns the BENCHMARKS.md section."""
+    cfg = PlannerConfig()
+    open_cfg = dataclasses.replace(cfg, k1=0.0, k2=0.0)
+    rows_fm, rows_closing, rows_time, rows_descent = [], [], [], []
+    rng = np.random.default_rng(first)
+    for kind in OBJECTS:
+        fm = {"fm2": [], "fm": []}
+        closing = {"with": [], "without": []}
+        times, failures, tip_failures = {"formation": [], "palm": [], "per_fingertip": []}, 0, 0
+        for seed in range(first, first + n_scenes):
+            try:  # FM2 against FM among three obstacles, where the two differ
+                cluttered = plan_pregrasp(sample_scene(seed, kind, clutter=3), cfg)
+            except (fm2.NoPathError, GraspPlanningError):
+                cluttered = None
+            if cluttered is not None:
+                grid = cluttered.grid
+                for method in fm:
+                    sat = cfg.saturation if method == "fm2" else None
+                    w = fm2.waves(cluttered.cspace, cluttered.pre_approach, grid.spacing, grid.origin, sat, method)
+                    path = w.path(cluttered.scene.palm_start)
+                    solid = grid.sample(cluttered.distance, path.points)  # the palm's distance to the solids
+                    fm[method].append((path.metrics()["turning_per_metre"], solid.min(), solid.mean(), path.length))
+            scene = sample_scene(seed, kind)
+            try:
+                pre = plan_pregrasp(scene, cfg)
+                with_plan, without_plan = plan_grasp(scene, cfg), plan_grasp(scene, open_cfg)
+            except (fm2.NoPathError, GraspPlanningError):
+                failures += 1
+                continue
+            closing["with"].append(_grasp_phase(with_plan))
+            closing["without"].append(_grasp_phase(without_plan))
+            t = pre.timings
+            times["palm"].append(t["approach_waves"] + t["approach_descent"])
+            times["formation"].append(times["palm"][-1] + t["approach_laws"])
+            seconds, failed = _per_fingertip_time(pre, cfg)
+            times["per_fingertip"].append(seconds)
+            tip_failures += failed
+            if seed == first:  # the descent from random free starts, on each object's first scene
+                free = np.argwhere(~np.ma.getmaskarray(pre.waves.arrival) & ~pre.cspace)
+                picks = free[rng.choice(len(free), n_starts, replace=len(free) < n_starts)]
+                used, steps, fallbacks = 0, 0, 0
+                for cell in picks:
+                    stats = {}
+                    fm2.descend(
+                        pre.waves.arrival,
+                        pre.grid.index_to_world(cell.astype(float)),
+                        pre.grid.spacing,
+                        pre.grid.origin,
+                        goal=pre.waves.goal,
+                        stats=stats,
+                    )
+                    used += stats["fallback_steps"] > 0
+                    steps, fallbacks = steps + stats["steps"], fallbacks + stats["fallback_steps"]
+                rows_descent.append(f"| {kind}, seed {seed} | {len(picks)} | {used} | {fallbacks}/{steps} |")
+        planned = n_scenes - failures
+        a, b = np.array(fm["fm2"]), np.array(fm["fm"])
+        rows_fm.append(
+            f"| {kind} + 3 obstacles | {len(a)} | {np.median(a[:, 1]) * 1000:.0f} / {np.median(b[:, 1]) * 1000:.0f} | "
+            f"{np.median(a[:, 2]) * 1000:.0f} / {np.median(b[:, 2]) * 1000:.0f} | "
+            f"{np.median(a[:, 0]):.2f} / {np.median(b[:, 0]):.2f} | "
+            f"{np.median(a[:, 3]) * 100:.1f} / {np.median(b[:, 3]) * 100:.1f} | "
+            f"{int((a[:, 1] > b[:, 1] + 1e-9).sum())}/{len(a)} |"
+        )
+        w, wo = np.array(closing["with"]), np.array(closing["without"])
+        rows_closing.append(
+            f"| {kind} | {planned} | {np.median(w[:, 0]) * 1000:.0f} / {np.median(wo[:, 0]) * 1000:.0f} | "
+            f"{np.median(w[:, 1]):.0f} / {np.median(wo[:, 1]):.0f} | {int((w[:, 0] < wo[:, 0]).sum())}/{planned} |"
+        )
+        f, palm, p = (np.array(times[k]) for k in ("formation", "palm", "per_fingertip"))
+        rows_time.append(
+            f"| {kind} | {planned} | {np.median(palm) * 1000:.1f} | {np.median(f) * 1000:.1f} | "
+            f"{np.median(p) * 1000:.1f} | {tip_failures}/{3 * planned} | {np.median(p / f):.2f} |"
+        )
+    last = first + n_scenes - 1
+    lines = [
+        CLAIMS_BEGIN,
+        "## The paper's claims, measured (`scripts/bench_planner.py`)",
+        "",
+        f"{n_scenes} scenes per object, seeds {first}-{last} (no test uses them), default `PlannerConfig`; "
+        f"{machine()}. Medians over the planned scenes; *a / b* reads FM2 / FM, with / without closing.",
+        "",
+        "FM2 against plain FM (Fast Marching at unit speed), the palm's path on the same configuration-space "
+        "grid, goal and start, in the same scenes with three obstacles; clearance is the palm's distance to "
+        "the scene's solids:",
+        "",
+        "| scenes | planned | min clearance (mm) | mean clearance (mm) | turning (rad/m) | length (cm) | FM2 clearer |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+        *rows_fm,
+        "",
+        f"No local minima: the descent of the palm's FM2 arrival time from {n_starts} random free starts on "
+        "each object's first scene; a discrete step is taken where a Runge-Kutta step would not lower the "
+        "arrival time:",
+        "",
+        "| scene | starts | starts needing a discrete step | discrete steps / all steps |",
+        "|---|---:|---:|---:|",
+        *rows_descent,
+        "",
+        "Pre-closing shortens the grasp phase: the fingertips' travel in the grasp phase (summed over the "
+        "fingers) and its steps, with the closing stage (K1 = K2 = 1) and without it (K1 = K2 = 0):",
+        "",
+        "| object | scenes | fingertip travel (mm) | grasp steps | shorter with closing |",
+        "|---|---:|---:|---:|---:|",
+        *rows_closing,
+        "",
+        "The formation plans fewer degrees of freedom: the approach's planning time (the palm's FM2 waves and "
+        "descent, then with the laws) against one FM2 plan per fingertip from the start pose on the same grid "
+        "(ms; the per-fingertip plans also need inverse kinematics at every step, not timed, and do not "
+        "coordinate the fingers):",
+        "",
+        "| object | scenes | palm FM2 | formation (palm FM2 + laws) | one FM2 plan per fingertip | "
+        "fingertip plans with no path | per fingertip / formation |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+        *rows_time,
+        "",
+        CLAIMS_END,
+    ]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -82,7 +82,7 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
     try:
         obs, _ = env.reset(seed=11)  # build 1: nothing to swap yet
         expert, actions, first = FM2Expert(env), [], [obs["observation"]]
-        for _ in range(40):  # the expert's actions close the fingers on the object
+        for _ in range(50):  # the expert's actions close the fingers on the object
             a, _ = expert.predict(obs)
             obs, *_ = env.step(a)
             actions.append(a)
@@ -189,7 +189,7 @@ def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_i
     for seed in range(6):
         obs, _ = env.reset(seed=seed)
         u = env.unwrapped
-        assert u.pregrasp.waves is None  # the palm starts at the pre-grasp pose: no approach waves at reset
+        assert u.pregrasp.approach is not None  # the start's pre-shape is the approach laws' last pose
         rows = obs["observation"][u.obs_layout["fm2_points"]].reshape(4, 8)  # W, grad W, descent, T per point
         np.testing.assert_array_equal(rows[0, 4:], 0.0)  # the palm: no descent, zero arrival time
         tips = u.world.fingertips()

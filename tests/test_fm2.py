@@ -122,6 +122,21 @@ def test_descent_survives_a_saddle():
     assert path.length < 2.5
 
 
+def test_descent_counts_its_discrete_steps():
+    # In free space the continuous descent always lowers T: no discrete step. On a hand-made arrival time
+    # with a checkerboard ripple no continuous step lowers T, so every step is discrete, and counted so.
+    grid = VoxelGrid.from_bounds((0, 0), (1, 1), 0.02)
+    w = fm2.waves(np.zeros(grid.shape, bool), (0.8, 0.8), grid.spacing, grid.origin)
+    stats = {}
+    fm2.descend(w.arrival, (0.1, 0.2), grid.spacing, grid.origin, goal=w.goal, stats=stats)
+    assert stats["steps"] > 10 and stats["fallback_steps"] == 0
+    ripple = 0.05 * (np.indices(grid.shape).sum(axis=0) % 2)
+    rippled = np.linalg.norm(grid.cell_centres() - 0.5, axis=-1) + ripple
+    path = fm2.descend(np.ma.asarray(rippled), (0.1, 0.1), grid.spacing, grid.origin, goal=(0.5, 0.5), stats=stats)
+    np.testing.assert_allclose(path[-1], (0.5, 0.5))
+    assert stats["fallback_steps"] == stats["steps"] > 10
+
+
 def test_path_fields_and_metrics():
     grid, occ, start, goal = demo_scene_2d()
     path = fm2.plan(occ, start, goal, grid.spacing, grid.origin)

@@ -27,7 +27,7 @@ def test_three_finger_hand_is_the_default_and_the_open_pose_is_the_papers():
     tips = spec.fingertips(open_)
     # Open: every finger straight along the palm normal, so the tips stand a full finger length above the bases.
     for f, tip in zip(spec.fingers, tips, strict=True):
-        assert tip[2] == pytest.approx(f.reach * np.cos(f.open[0]))
+        assert tip[2] == pytest.approx(f.base[2] + f.reach * np.cos(f.open[0]))
     assert HandSpec.five_finger().n_fingers == 5
 
 
@@ -185,7 +185,8 @@ def test_the_shipped_workspaces_equal_a_fresh_computation():
 
 def test_standoff_range_makes_every_contact_reachable():
     spec = HandSpec.three_finger()
-    contacts = np.array([[0.0, -0.02, 0.0], [0.015, 0.02, 0.0], [-0.015, 0.02, 0.0]])  # a 4 cm object
+    # Fingertip centres on a box 40 mm across: the thumb on its -y face, the fingers on its +-x faces.
+    contacts = np.array([[0.0, -0.027, 0.0], [0.021, 0.009, 0.0], [-0.021, 0.009, 0.0]])
     lo, hi = standoff_range(spec, contacts)
     assert 0 < lo < hi
     for h in np.arange(lo, hi + 1e-9, 0.001):

@@ -134,10 +134,13 @@ def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
                 np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-12)
             np.testing.assert_allclose(np.linalg.norm(c.normals, axis=1), 1.0)
         assert force_closure(cands[0].points, cands[0].normals)
-    # A ball is cradled first: every contact beyond its equator along the approach (palm z), on its surface.
-    ball = contact_candidates("sphere", (0.022,))[0]
-    np.testing.assert_allclose(ball.points[:, 2], SPHERE_CRADLE * 0.022)
-    np.testing.assert_allclose(np.linalg.norm(ball.points, axis=1), 0.022)
+    # A ball is cradled first, the deepest cradle first: every contact beyond its equator along the approach
+    # (palm z), on its surface.
+    balls = contact_candidates("sphere", (0.022,))
+    np.testing.assert_allclose(balls[0].points[:, 2], max(SPHERE_CRADLE) * 0.022)
+    for ball in balls[: 3 * len(SPHERE_CRADLE)]:
+        assert np.all(ball.points[:, 2] >= min(SPHERE_CRADLE) * 0.022 - 1e-12)
+        np.testing.assert_allclose(np.linalg.norm(ball.points, axis=1), 0.022)
     # Three contacts on one face cannot resist a pull away from it.
     assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
 
