@@ -203,16 +203,30 @@ class FM2Expert:
         tr.lifted = min(tr.lifted + self.lift_step, self.lift)
 
     def _squeezed(self, plan: Plan, depth: float) -> np.ndarray:
-        """Joint targets ``depth`` metres inside the contacts, along the contact normals: the position-controlled
-        joints act as springs, so the fingertips press on, the harder the deeper."""
+        """Joint targets that press each fingertip ``depth`` metres into its contact along the contact normal.
+
+        The position-controlled joints act as springs (torque ~ target - angle), so the offset is taken along
+        the Jacobian's transpose, ``dq ~ J^T n``: the spring torques then make a fingertip force along the
+        normal ``n`` whatever the finger's pose, scaled so that the free fingertip would move ``depth``.
+        (Targets from inverse kinematics, ``dq = J^-1 n depth``, press along ``J^-T J^-1 n`` instead: on a
+        nearly straight thumb, whose Jacobian is ill-conditioned, that pressed 2 N against the fingers'
+        16 N, and balls slipped out of the lifting hand.)"""
         spec = plan.scene.hand
-        inside = plan.tip_targets + depth * plan.normals
-        return np.stack(
-            [
-                spec.inverse(f, inside[f], plan.pregrasp, plan.palm_rotation, seed=plan.angles[-1, f]).angles
-                for f in range(spec.n_fingers)
-            ]
-        )
+        q0 = plan.angles[-1]
+        h = 1e-6
+        tips = spec.fingertips(q0, plan.pregrasp, plan.palm_rotation)
+        out = q0.copy()
+        for f in range(spec.n_fingers):
+            jac = np.empty((3, 3))
+            for j in range(3):
+                q = q0.copy()
+                q[f, j] += h
+                jac[:, j] = (spec.fingertips(q, plan.pregrasp, plan.palm_rotation)[f] - tips[f]) / h
+            push = jac.T @ plan.normals[f]
+            moved = np.linalg.norm(jac @ push)
+            if moved > 1e-12:
+                out[f] = q0[f] + depth * push / moved
+        return np.clip(out, spec.lower(), spec.upper())
 
     def _replan(self, tr: _Track, palm_now, q_now, step_count: int) -> _Track:
         spec = tr.plan.scene.hand

@@ -244,6 +244,10 @@ def hand_stick(out_dir, spec=None) -> FilePath:
         )
         _hand_axes(ax, spec, name)
         ax.text2D(0.0, 0.9, label, transform=ax.transAxes, fontsize=8, family="monospace")
+        # The joints of one finger named: gamma and beta at its knuckle, alpha and its coupled distal joint.
+        joints = spec.forward(angles).points[1]
+        for point, text in zip(joints[:3], ("γ, β", "α", "α (coupled)"), strict=True):
+            ax.text(*point, f"  {text}", color="black", fontsize=9, weight="bold")
     fig.suptitle(f"{spec.name}: leader (red square) at the palm centre, followers (dots) at the joints")
     out = FilePath(out_dir) / f"hand_{spec.name}.png"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -4,18 +4,22 @@ move as the leader (the palm centre) follows its FM2 path, driven by the velocit
 The laws' map
 -------------
 ``W`` is the grey level of one velocity map, :func:`laws_map`: the distance from a point to the nearest
-solid of the scene *or wall of the environment* (the box of the approach grid), over a saturation
-``s`` (``PlannerConfig.laws_saturation``, 0.15 m, longer than the hand's 0.1 m reach), capped at 1::
+solid of the scene *or wall of the environment* (the floor and four sides of the approach grid's box; the
+space above the hand is open), over a saturation ``s`` (``PlannerConfig.laws_saturation``, 0.15 m, longer
+than the hand's 0.1 m reach), capped at 1::
 
     W(x) = min(1, D(x) / s),     D(x) = min(distance to the solids, distance to the environment's walls)
 
 The paper makes its map from "all the obstacles and walls" as wave sources and normalises it to [0, 1];
 its hand starts at the environment's border, so ``W`` at the leader first rises (the opening, its Fig. 5's
 blue ellipse) and falls once the object is nearer than any wall (the closing, the green ellipse). Read
-with the walls, the same holds here: the palm starts 0.11 m below the approach grid's top face, where
-``W`` is 0.7 and rises as the palm leaves it. Without the walls (the solids only), ``W`` at the leader was
-1.0 during the whole opening stage in 36 of 36 plans, and the opening never depended on it. ``W`` is
-evaluated exactly at the leader (the scene's analytic distances), not interpolated on the grid.
+with the walls, the same holds here: the palm starts a hand's width and a margin (0.11 m) inside a side
+wall, where ``W`` is about 0.75, and ``W`` rises as the palm heads for the middle, above the object. Without
+the walls (the solids only), ``W`` at the leader was 1.0 during the whole opening stage in 36 of 36 plans,
+and the opening never depended on it. With a ceiling too, a palm path that first ran level (as the approach
+sleeve's, :func:`fm2gym.planner._sleeve`, does) crept toward it, ``W`` fell by 0.1 per metre from the first
+step and the hand switched to closing at once (3 of 24 plans). ``W`` is evaluated exactly at the leader
+(the scene's analytic distances), not interpolated on the grid.
 
 Opening (eqs. 4-5), while the gradient of ``W`` along the leader's motion is positive or null::
 

@@ -7,7 +7,8 @@ at its equator a ball is only squeezed sideways, and the fingertips roll over it
 seeds 0-19, the expert lifted 2 of 20 balls held at the equator and 20 of 20 held 0.3 radii below it); cradled,
 the contact normals carry its weight. With the fingers' flexion limited to the paper's beta <= 90 deg, a cradle
 0.3 radii deep is out of reach on 18 of 20 balls (seeds 0-19), which then fell back to the equator and 3 of 20
-slipped out of the lifting hand; 0.1 radii deep reaches all 20 and lifts all 20.
+slipped out of the lifting hand; so shallower cradles follow, down to 0.1 radii, which every ball of seeds
+0-99 reaches (the deepest reachable: 0.3 on 15 of them, 0.25 on 28, 0.2 on 18, 0.15 on 22, 0.1 on 17).
 
 Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
 pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:
@@ -26,7 +27,8 @@ from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure", "SPHERE_CRADLE"]
 
-SPHERE_CRADLE = (0.3, 0.2, 0.1)  # how far beyond a ball's equator (radii, along the approach) its cradles lie
+# How far beyond a ball's equator (in radii, along the approach) its cradles lie, the deepest tried first.
+SPHERE_CRADLE = (0.3, 0.25, 0.2, 0.15, 0.1)
 
 
 @dataclass(frozen=True)

@@ -165,6 +165,7 @@ class Plan:
     approach_cspace: np.ndarray | None = None  # ... and the open hand's configuration-space obstacles
     pre_approach: np.ndarray | None = None  # the FM2 goal of the palm, above the pre-grasp pose
     preshape: np.ndarray | None = None  # the angles the approach ends at (the laws' pre-shape)
+    config: PlannerConfig | None = None  # the planner's settings it was made with
 
     @property
     def n_steps(self) -> int:
@@ -662,6 +663,7 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     followers = spec.forward(angles, None, None).points @ rot.T + palm_all[:, None, None, :]
     plan = Plan(
         scene=scene,
+        config=cfg,
         times=np.arange(n_total) * cfg.dt,
         palm_positions=palm_all,
         palm_rotation=rot,

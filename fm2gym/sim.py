@@ -34,6 +34,9 @@ FINGER_GAIN = 0.3  # Bullet's position gain of the finger joints: the joints beh
 # with the expert lifting cylinders of seeds 0-19: 20 lifted with these values, 17 with 30000 and 100, 7 rigid.
 TIP_STIFFNESS = 3000.0
 TIP_DAMPING = 30.0
+# Bullet's solver iterations per step: at 50 the last finger's alpha joint oscillated by +-10 deg about its
+# target (alone in the air as well as on an object; the first two fingers, identical, held still), at 100 it
+# settles; fewer (20 or 10) also lose the grip (none of 20 cylinders lifted).
 SOLVER_ITERATIONS = 100
 
 

@@ -119,6 +119,61 @@ def _grasp_phase(plan) -> tuple[float, int]:
     return float(np.linalg.norm(np.diff(tips, axis=0), axis=2).sum()), part.stop - part.start
 
 
+def _laws(plan) -> tuple:
+    """What the approach's laws did in ``plan``: the paper's switch (1/0), approach steps beyond beta <= 90
+    deg or |gamma| <= 10 deg, closing steps where alpha fell or beta rose, W at the start, the path length
+    (m) from the switch to the pre-grasp pose, the final stretch's turn (deg) and the sleeve's use (1/0)."""
+    deg = np.pi / 180
+    approach = plan.phase != "grasp"
+    q = plan.angles[approach]
+    beyond = int(np.sum((q[..., 1] > 90 * deg + 1e-9).any(axis=1) | (np.abs(q[..., 0]) > 10 * deg + 1e-9).any(axis=1)))
+    close = q[plan.phase[approach] == "close"]
+    wrong = int(np.sum((np.diff(close[..., 2], axis=0) < -1e-12) | (np.diff(close[..., 1], axis=0) > 1e-12)))
+    m = plan.metrics
+    palm = plan.palm_positions[m["switch_step"] : int(np.sum(approach))]
+    after_switch = float(np.linalg.norm(np.diff(palm, axis=0), axis=1).sum())
+    return (
+        m["switch"] == "grey_gradient",
+        beyond,
+        wrong,
+        float(plan.leader_grey[0]),
+        after_switch,
+        m["final_segment_turn_deg"],
+        bool(m["sleeve"]),
+    )
+
+
+def _gain_sweep(cfg, first: int, n: int, gains=(0.0, 0.5, 1.0, 2.0, 4.0)) -> list[str]:
+    """Rows of the closing gains' sweep (see :func:`claims`)."""
+    rows = []
+    for k in gains:
+        swept = dataclasses.replace(cfg, k1=k, k2=k)
+        ok, travel, steps, closing, clearance = 0, [], [], [], []
+        for kind in OBJECTS:
+            for seed in range(first, first + n):
+                try:
+                    plan = plan_grasp(sample_scene(seed, kind), swept)
+                except (fm2.NoPathError, GraspPlanningError):
+                    continue
+                if not plan.metrics["success"]:
+                    continue
+                ok += 1
+                t, g = _grasp_phase(plan)
+                travel.append(t)
+                steps.append(g)
+                close = plan.angles[plan.phase == "close"]
+                closing.append(np.degrees(np.abs(close[-1] - close[0]).max()) if len(close) else 0.0)
+                stop = int(np.sum(plan.phase != "grasp")) - 1
+                tips = plan.followers[stop, :, -1]
+                radii = np.array([f.radius for f in plan.scene.hand.fingers])
+                clearance.append(float((plan.scene.signed_distance(tips) - radii).min()))
+        rows.append(
+            f"| {k:g} | {ok}/{3 * n} | {np.median(travel) * 1000:.0f} | {np.median(steps):.0f} | "
+            f"{np.median(closing):.1f} | {np.median(clearance) * 1000:.1f} |"
+        )
+    return rows
+
+
 def _per_fingertip_time(pre, cfg) -> tuple[float, int]:
     """Seconds for one FM2 plan per fingertip, from the start pose to its target, on the approach's grid
     (solids grown by the fingertip's radius and a cell; the goal moved back along the approach axis to the
@@ -144,11 +199,12 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
     """The paper's claims, measured (see the module docstring); returns the BENCHMARKS.md section."""
     cfg = PlannerConfig()
     open_cfg = dataclasses.replace(cfg, k1=0.0, k2=0.0)
-    rows_fm, rows_closing, rows_time, rows_descent = [], [], [], []
+    rows_fm, rows_closing, rows_time, rows_descent, rows_laws = [], [], [], [], []
     rng = np.random.default_rng(first)
     for kind in OBJECTS:
         fm = {"fm2": [], "fm": []}
         closing = {"with": [], "without": []}
+        laws = []
         times, failures, tip_failures = {"formation": [], "palm": [], "per_fingertip": []}, 0, 0
         for seed in range(first, first + n_scenes):
             try:  # FM2 against FM among three obstacles, where the two differ
@@ -170,6 +226,7 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             except (fm2.NoPathError, GraspPlanningError):
                 failures += 1
                 continue
+            laws.append(_laws(with_plan))
             closing["with"].append(_grasp_phase(with_plan))
             closing["without"].append(_grasp_phase(without_plan))
             t = pre.timings
@@ -204,6 +261,13 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             f"{np.median(a[:, 3]) * 100:.1f} / {np.median(b[:, 3]) * 100:.1f} | "
             f"{int((a[:, 1] > b[:, 1] + 1e-9).sum())}/{len(a)} |"
         )
+        lw = np.array(laws)
+        rows_laws.append(
+            f"| {kind} | {planned}/{n_scenes} | {int(lw[:, 0].sum())} | {int(lw[:, 1].sum())} | "
+            f"{int(lw[:, 2].sum())} | {lw[:, 3].min():.2f}-{lw[:, 3].max():.2f} | "
+            f"{np.median(lw[:, 4]) * 100:.1f} | {np.median(lw[:, 5]):.1f} / {lw[:, 5].max():.1f} | "
+            f"{int(lw[:, 6].sum())} |"
+        )
         w, wo = np.array(closing["with"]), np.array(closing["without"])
         rows_closing.append(
             f"| {kind} | {planned} | {np.median(w[:, 0]) * 1000:.0f} / {np.median(wo[:, 0]) * 1000:.0f} | "
@@ -214,6 +278,7 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             f"| {kind} | {planned} | {np.median(palm) * 1000:.1f} | {np.median(f) * 1000:.1f} | "
             f"{np.median(p) * 1000:.1f} | {tip_failures}/{3 * planned} | {np.median(p / f):.2f} |"
         )
+    rows_gains = _gain_sweep(cfg, first, min(n_scenes, 20))
     last = first + n_scenes - 1
     lines = [
         CLAIMS_BEGIN,
@@ -221,6 +286,27 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         "",
         f"{n_scenes} scenes per object, seeds {first}-{last} (no test uses them), default `PlannerConfig`; "
         f"{machine()}. Medians over the planned scenes; *a / b* reads FM2 / FM, with / without closing.",
+        "",
+        "The approach by the paper's laws (`PlannerConfig()`'s defaults): scenes planned, scenes whose switch "
+        "was the paper's rule (the first negative grey-level gradient at the leader), approach steps beyond "
+        "the paper's limits (beta <= 90 deg, |gamma| <= 10 deg), closing steps where alpha fell or beta rose "
+        "(against eqs. 6-7), the grey level W at the leader at the start, the palm's path from the switch to "
+        "the pre-grasp pose, the turn where the FM2 path meets the final straight stretch (median / max), and "
+        "the plans that used the approach sleeve:",
+        "",
+        "| object | planned | paper's switch | steps beyond the limits | closing steps against eqs. 6-7 | "
+        "W at the start | switch to pre-grasp (cm) | final turn (deg) | sleeve |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *rows_laws,
+        "",
+        f"The closing gains K1 = K2 = K of eqs. 6-7 swept on the first {min(n_scenes, 20)} scenes per object: "
+        "plans that succeed, the grasp phase's fingertip travel and steps, the largest closing of a joint "
+        "during the approach (median), and the fingertips' smallest surface clearance at the stop (median):",
+        "",
+        "| K (rad per unit W) | planned and successful | fingertip travel (mm) | grasp steps | closing (deg) | "
+        "fingertip clearance at the stop (mm) |",
+        "|---:|---:|---:|---:|---:|---:|",
+        *rows_gains,
         "",
         "FM2 against plain FM (Fast Marching at unit speed), the palm's path on the same configuration-space "
         "grid, goal and start, in the same scenes with three obstacles; clearance is the palm's distance to "

@@ -57,3 +57,16 @@ def test_a_map_with_no_negative_gradient_raises_the_planners_error(monkeypatch):
     monkeypatch.setattr(formation, "laws_map", lambda *a, **k: lambda p: np.ones(np.shape(p)[:-1]))
     with pytest.raises(NoSwitchError, match="never fell"):
         plan_pregrasp(sample_scene(20000, "box"))
+
+
+def test_the_sleeve_brings_the_fm2_path_onto_the_final_stretch():
+    """With the approach sleeve the palm's FM2 path meets the straight stretch to the pre-grasp pose within
+    10 deg; without it, at the angle from wherever the palm starts."""
+    from fm2gym.planner import plan_grasp
+
+    scene = sample_scene(20001, "box")
+    sleeved = plan_grasp(scene)
+    bare = plan_grasp(scene, PlannerConfig(sleeve_length=0.0))
+    assert sleeved.metrics["sleeve"] and not bare.metrics["sleeve"]
+    assert sleeved.metrics["final_segment_turn_deg"] <= 10.0 < bare.metrics["final_segment_turn_deg"]
+    assert sleeved.metrics["success"] == 1.0

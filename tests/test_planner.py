@@ -152,6 +152,8 @@ def test_bad_planner_config_and_scene_input():
         PlannerConfig(tip_step=0.0)
     with pytest.raises(ValueError, match="k1"):
         PlannerConfig(k1=-1.0)
+    with pytest.raises(ValueError, match="sleeve_length"):
+        PlannerConfig(sleeve_length=float("nan"))
     with pytest.raises(ValueError, match="object must be one of"):
         sample_scene(0, "teapot")
     with pytest.raises(ValueError, match="size"):
