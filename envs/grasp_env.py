@@ -98,7 +98,10 @@ class FM2GraspEnv(gym.Env):
         clutter).
 
     Versions
-        - v0: initial release.
+        - v0: initial release (not yet published; changed in place). Since the agents in the README were
+          evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
+          fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
+          100 solver iterations per physics step.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}

@@ -189,8 +189,9 @@ def descend(
     in a reached cell; where it does not (a saddle, a plateau, a corner of an obstacle) the descent takes
     a discrete step to the neighbouring cell of least ``T`` instead, which always exists on a Fast Marching
     solution, so the descent ends at the goal. Returns an (N, D) array, start first and the goal last.
-    A ``stats`` dict, when given, receives ``steps`` (the descent's steps) and ``fallback_steps`` (how many
-    of them were discrete), which measure the paper's claim that FM2's arrival time has no local minima.
+    A ``stats`` dict, when given, receives ``steps`` (the descent's steps), ``fallback_steps`` (how many
+    of them were discrete) and ``fallback_points`` (where they started, (K, D) world points), which measure
+    the paper's claim that FM2's arrival time has no local minima.
     """
     arrival = np.ma.asarray(arrival)
     ndim = arrival.ndim
@@ -229,7 +230,7 @@ def descend(
     path = [start]
     p = start
     t = field.value(p)
-    fallbacks = 0
+    fallbacks = []
     for _ in range(max_steps):
         if np.linalg.norm(p - goal) <= stop:
             break
@@ -255,13 +256,15 @@ def descend(
             if not tq < t:
                 # Already at a cell centre whose neighbours are all higher: that cell holds the goal.
                 break
-            fallbacks += 1
+            fallbacks.append(p)
         path.append(q)
         p, t = q, tq
     else:
         raise RuntimeError(f"descent did not reach the goal within {max_steps} steps")
     if stats is not None:
-        stats.update(steps=len(path) - 1, fallback_steps=fallbacks)
+        stats.update(
+            steps=len(path) - 1, fallback_steps=len(fallbacks), fallback_points=np.reshape(fallbacks, (-1, ndim))
+        )
     if np.linalg.norm(path[-1] - goal) > 0:
         path.append(goal)
     return np.asarray(path)

@@ -345,6 +345,10 @@ def _approach_grid(scene, spec, rot, pre, cfg):
     upper = np.maximum(upper, np.asarray(scene.object.position) + room)
     if scene.table_height is not None:
         lower[2] = scene.table_height - 2 * cfg.approach_spacing
+    # The pre-grasp pose on a cell centre, so that an approach axis along a grid axis runs through a column of
+    # cell centres: the sleeve's free tube is then centred on it, and the palm's FM2 path arrives along it (off
+    # the centres, the path ran down a column beside the axis and met the final stretch at up to 14 deg).
+    lower = pre - np.ceil((pre - lower) / cfg.approach_spacing) * cfg.approach_spacing
     grid = VoxelGrid.from_bounds(lower, upper, cfg.approach_spacing)
     centres = grid.cell_centres().reshape(-1, 3)
     sdf = scene.signed_distance(centres).reshape(grid.shape)
@@ -509,17 +513,19 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
 
 def _sleeve(grid: VoxelGrid, goal: np.ndarray, axis: np.ndarray, cfg: PlannerConfig) -> np.ndarray:
     """The approach sleeve's walls (boolean, on ``grid``): cells two cells thick around a free tube one cell
-    in radius about the approach ``axis``, from three cells short of the FM2 ``goal`` to ``sleeve_length``
-    back from it. The palm's FM2 path can reach the goal only through the tube's open end, so it arrives
-    along the axis, which the final straight stretch to the pre-grasp pose follows. Without the sleeve the
-    two met at 34 deg (median; at most 42) in 24 plans (seeds 20000-20007 per object), as FM2 heads for its
-    goal in a straight line from wherever the palm starts; with a 6 cm sleeve at 3 deg (at most 7.4). A 9 cm
-    sleeve made the palm climb to its open end and two of the 24 plans fail."""
+    wide (the column of cell centres on the approach ``axis``, which :func:`_approach_grid` puts through the
+    pre-grasp pose), from three cells short of the FM2 ``goal`` to ``sleeve_length`` back from it. The palm's
+    FM2 path can reach the goal only through the tube's open end, so it arrives along the axis, which the
+    final straight stretch to the pre-grasp pose follows. Without the sleeve the two met at 34 deg (median;
+    at most 42) in 24 plans (seeds 20000-20007 per object), as FM2 heads for its goal in a straight line from
+    wherever the palm starts; with it, at 0 deg in 150 of 150 plans (seeds 30000-30049). A tube five cells
+    across (the axis's column and its four neighbours) let the path run down beside the axis and jump onto
+    it at the goal, a turn of up to 15 deg (18 of the 150 over 10 deg)."""
     h = float(grid.spacing[0])
     rel = grid.cell_centres() - goal
     along = -(rel @ axis)  # how far back from the goal, along the approach
     radial = np.linalg.norm(rel + along[..., None] * axis, axis=-1)
-    return (along >= -3 * h) & (along <= cfg.sleeve_length) & (radial > h) & (radial <= 3 * h)
+    return (along >= -3 * h) & (along <= cfg.sleeve_length) & (radial > 0.5 * h) & (radial <= 3 * h)
 
 
 def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:

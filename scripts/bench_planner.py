@@ -140,6 +140,7 @@ def _laws(plan) -> tuple:
         after_switch,
         m["final_segment_turn_deg"],
         bool(m["sleeve"]),
+        m["final_segment_length"],
     )
 
 
@@ -218,7 +219,9 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
                     w = fm2.waves(cluttered.cspace, cluttered.pre_approach, grid.spacing, grid.origin, sat, method)
                     path = w.path(cluttered.scene.palm_start)
                     solid = grid.sample(cluttered.distance, path.points)  # the palm's distance to the solids
-                    fm[method].append((path.metrics()["turning_per_metre"], solid.min(), solid.mean(), path.length))
+                    free = path.clearance  # its distance to the configuration-space obstacles (FM2's map)
+                    turning = path.metrics()["turning_per_metre"]
+                    fm[method].append((turning, free.min(), free.mean(), path.length, solid.mean()))
             scene = sample_scene(seed, kind)
             try:
                 pre = plan_pregrasp(scene, cfg)
@@ -238,35 +241,36 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             if seed == first:  # the descent from random free starts, on each object's first scene
                 free = np.argwhere(~np.ma.getmaskarray(pre.waves.arrival) & ~pre.cspace)
                 picks = free[rng.choice(len(free), n_starts, replace=len(free) < n_starts)]
-                used, steps, fallbacks = 0, 0, 0
+                used, steps, fallbacks, near_goal = 0, 0, 0, 0
                 for cell in picks:
                     stats = {}
+                    start = pre.grid.index_to_world(cell.astype(float))
                     fm2.descend(
-                        pre.waves.arrival,
-                        pre.grid.index_to_world(cell.astype(float)),
-                        pre.grid.spacing,
-                        pre.grid.origin,
-                        goal=pre.waves.goal,
-                        stats=stats,
+                        pre.waves.arrival, start, pre.grid.spacing, pre.grid.origin, goal=pre.waves.goal, stats=stats
                     )
                     used += stats["fallback_steps"] > 0
                     steps, fallbacks = steps + stats["steps"], fallbacks + stats["fallback_steps"]
-                rows_descent.append(f"| {kind}, seed {seed} | {len(picks)} | {used} | {fallbacks}/{steps} |")
+                    dist = np.linalg.norm(stats["fallback_points"] - pre.waves.goal, axis=1)
+                    near_goal += int(np.sum(dist <= 2 * pre.grid.spacing[0]))
+                rows_descent.append(
+                    f"| {kind}, seed {seed} | {len(picks)} | {used} | {fallbacks}/{steps} | {near_goal} |"
+                )
         planned = n_scenes - failures
         a, b = np.array(fm["fm2"]), np.array(fm["fm"])
         rows_fm.append(
             f"| {kind} + 3 obstacles | {len(a)} | {np.median(a[:, 1]) * 1000:.0f} / {np.median(b[:, 1]) * 1000:.0f} | "
             f"{np.median(a[:, 2]) * 1000:.0f} / {np.median(b[:, 2]) * 1000:.0f} | "
             f"{np.median(a[:, 0]):.2f} / {np.median(b[:, 0]):.2f} | "
+            f"{np.median(a[:, 4]) * 1000:.0f} / {np.median(b[:, 4]) * 1000:.0f} | "
             f"{np.median(a[:, 3]) * 100:.1f} / {np.median(b[:, 3]) * 100:.1f} | "
-            f"{int((a[:, 1] > b[:, 1] + 1e-9).sum())}/{len(a)} |"
+            f"{int((a[:, 2] > b[:, 2] + 1e-9).sum())}/{len(a)} |"
         )
         lw = np.array(laws)
         rows_laws.append(
             f"| {kind} | {planned}/{n_scenes} | {int(lw[:, 0].sum())} | {int(lw[:, 1].sum())} | "
             f"{int(lw[:, 2].sum())} | {lw[:, 3].min():.2f}-{lw[:, 3].max():.2f} | "
             f"{np.median(lw[:, 4]) * 100:.1f} | {np.median(lw[:, 5]):.1f} / {lw[:, 5].max():.1f} | "
-            f"{int(lw[:, 6].sum())} |"
+            f"{lw[:, 7].min() * 100:.1f}-{lw[:, 7].max() * 100:.1f} | {int(lw[:, 6].sum())} |"
         )
         w, wo = np.array(closing["with"]), np.array(closing["without"])
         rows_closing.append(
@@ -291,12 +295,12 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         "was the paper's rule (the first negative grey-level gradient at the leader), approach steps beyond "
         "the paper's limits (beta <= 90 deg, |gamma| <= 10 deg), closing steps where alpha fell or beta rose "
         "(against eqs. 6-7), the grey level W at the leader at the start, the palm's path from the switch to "
-        "the pre-grasp pose, the turn where the FM2 path meets the final straight stretch (median / max), and "
-        "the plans that used the approach sleeve:",
+        "the pre-grasp pose, the turn where the FM2 path meets the final straight stretch (median / max), "
+        "that stretch's length, and the plans that used the approach sleeve:",
         "",
         "| object | planned | paper's switch | steps beyond the limits | closing steps against eqs. 6-7 | "
-        "W at the start | switch to pre-grasp (cm) | final turn (deg) | sleeve |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "W at the start | switch to pre-grasp (cm) | final turn (deg) | final stretch (cm) | sleeve |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows_laws,
         "",
         f"The closing gains K1 = K2 = K of eqs. 6-7 swept on the first {min(n_scenes, 20)} scenes per object: "
@@ -309,19 +313,23 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         *rows_gains,
         "",
         "FM2 against plain FM (Fast Marching at unit speed), the palm's path on the same configuration-space "
-        "grid, goal and start, in the same scenes with three obstacles; clearance is the palm's distance to "
-        "the scene's solids:",
+        "grid, goal and start, in the same scenes with three obstacles: its clearance in the configuration "
+        "space (the distance FM2's velocity map is made of; the minimum is at the goal, the same for both), its "
+        "mean distance to the scene's solids, its turning per metre and length, and the scenes where FM2's "
+        "mean clearance is the larger:",
         "",
-        "| scenes | planned | min clearance (mm) | mean clearance (mm) | turning (rad/m) | length (cm) | FM2 clearer |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| scenes | planned | min clearance (mm) | mean clearance (mm) | mean distance to the solids (mm) | "
+        "turning (rad/m) | length (cm) | FM2 clearer |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
         *rows_fm,
         "",
         f"No local minima: the descent of the palm's FM2 arrival time from {n_starts} random free starts on "
         "each object's first scene; a discrete step is taken where a Runge-Kutta step would not lower the "
         "arrival time:",
         "",
-        "| scene | starts | starts needing a discrete step | discrete steps / all steps |",
-        "|---|---:|---:|---:|",
+        "| scene | starts | starts needing a discrete step | discrete steps / all steps | of them within two "
+        "cells of the goal |",
+        "|---|---:|---:|---:|---:|",
         *rows_descent,
         "",
         "Pre-closing shortens the grasp phase: the fingertips' travel in the grasp phase (summed over the "

@@ -102,15 +102,23 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
         env.close()
 
 
-def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert():
-    """Rare: with heavy clutter a fingertip's path can be walled off, as in seed 170 with clutter=5."""
+def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert(monkeypatch):
+    """Rare: with heavy clutter a fingertip's path can be walled off (seed 170 with clutter=5 did, before the
+    hand's placements changed); here the fingertip planner is made to find no path."""
+    import fm2gym.planner
     from fm2gym.expert import FM2Expert
 
-    env = gym.make("fm2gym/ApproachGrasp-v0", features="none", clutter=5)
+    env = gym.make("fm2gym/ApproachGrasp-v0", features="none")
     try:
         obs, _ = env.reset(seed=170)
         u = env.unwrapped
-        assert u.plan is None and isinstance(u.plan_error, fm2gym.fm2.NoPathError)
+
+        def walled_off(*args, **kwargs):
+            raise fm2gym.fm2.NoPathError("goal is unreachable from start: no free corridor joins them")
+
+        with monkeypatch.context() as m:
+            m.setattr(fm2gym.planner, "_finger_path", walled_off)
+            assert u.plan is None and isinstance(u.plan_error, fm2gym.fm2.NoPathError)
         with pytest.warns(UserWarning, match="no plan for this episode"):
             action, _ = FM2Expert(env).predict(obs)
         np.testing.assert_array_equal(action, np.zeros(env.action_space.shape))

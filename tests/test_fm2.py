@@ -135,6 +135,7 @@ def test_descent_counts_its_discrete_steps():
     path = fm2.descend(np.ma.asarray(rippled), (0.1, 0.1), grid.spacing, grid.origin, goal=(0.5, 0.5), stats=stats)
     np.testing.assert_allclose(path[-1], (0.5, 0.5))
     assert stats["fallback_steps"] == stats["steps"] > 10
+    assert stats["fallback_points"].shape == (stats["fallback_steps"], 2)
 
 
 def test_path_fields_and_metrics():
