@@ -28,9 +28,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from fm2gym import fm2
-from fm2gym.planner import GraspPlanningError, PlannerConfig, plan_grasp, plan_pregrasp
+from fm2gym.planner import GraspPlanningError, NoSwitchError, PlannerConfig, plan_grasp, plan_pregrasp
 from fm2gym.scene import sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -144,6 +145,34 @@ def _laws(plan) -> tuple:
     )
 
 
+def _descents(pre, cfg, kind: str, seed: int, n_starts: int, rng) -> list[str]:
+    """Rows of the descent study: FM2's arrival time on the palm's configuration space alone (the paper's
+    claim) and with the approach sleeve's walls (the planner's), from the same random free starts."""
+    grid = pre.grid
+    bare = fm2.waves(pre.cspace, pre.pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+    free = np.argwhere(~np.ma.getmaskarray(pre.waves.arrival) & ~np.ma.getmaskarray(bare.arrival))
+    picks = free[rng.choice(len(free), n_starts, replace=len(free) < n_starts)]
+    beside = ndimage.binary_dilation(pre.sleeve, iterations=2) if pre.sleeve is not None else np.zeros(grid.shape, bool)
+    rows = []
+    for label, waves in (("configuration space", bare), ("with the sleeve", pre.waves)):
+        used, steps, fallbacks, near_goal, in_sleeve = 0, 0, 0, 0, 0
+        for cell in picks:
+            stats = {}
+            start = grid.index_to_world(cell.astype(float))
+            fm2.descend(waves.arrival, start, grid.spacing, grid.origin, goal=waves.goal, stats=stats)
+            used += stats["fallback_steps"] > 0
+            steps, fallbacks = steps + stats["steps"], fallbacks + stats["fallback_steps"]
+            points = stats["fallback_points"]
+            near = np.linalg.norm(points - waves.goal, axis=1) <= 2 * grid.spacing[0]
+            near_goal += int(near.sum())
+            in_sleeve += int(beside[tuple(grid.nearest_index(points[~near]).T)].sum()) if (~near).any() else 0
+        rows.append(
+            f"| {kind}, seed {seed}, {label} | {len(picks)} | {used} | {fallbacks}/{steps} | {near_goal} | "
+            f"{in_sleeve} |"
+        )
+    return rows
+
+
 def _gain_sweep(cfg, first: int, n: int, gains=(0.0, 0.5, 1.0, 2.0, 4.0)) -> list[str]:
     """Rows of the closing gains' sweep (see :func:`claims`)."""
     rows = []
@@ -206,7 +235,7 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         fm = {"fm2": [], "fm": []}
         closing = {"with": [], "without": []}
         laws = []
-        times, failures, tip_failures = {"formation": [], "palm": [], "per_fingertip": []}, 0, 0
+        times, failures, tip_failures, no_switch = {"formation": [], "palm": [], "per_fingertip": []}, 0, 0, 0
         for seed in range(first, first + n_scenes):
             try:  # FM2 against FM among three obstacles, where the two differ
                 cluttered = plan_pregrasp(sample_scene(seed, kind, clutter=3), cfg)
@@ -226,8 +255,9 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             try:
                 pre = plan_pregrasp(scene, cfg)
                 with_plan, without_plan = plan_grasp(scene, cfg), plan_grasp(scene, open_cfg)
-            except (fm2.NoPathError, GraspPlanningError):
+            except (fm2.NoPathError, GraspPlanningError) as err:
                 failures += 1
+                no_switch += isinstance(err, NoSwitchError)
                 continue
             laws.append(_laws(with_plan))
             closing["with"].append(_grasp_phase(with_plan))
@@ -239,35 +269,20 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             times["per_fingertip"].append(seconds)
             tip_failures += failed
             if seed == first:  # the descent from random free starts, on each object's first scene
-                free = np.argwhere(~np.ma.getmaskarray(pre.waves.arrival) & ~pre.cspace)
-                picks = free[rng.choice(len(free), n_starts, replace=len(free) < n_starts)]
-                used, steps, fallbacks, near_goal = 0, 0, 0, 0
-                for cell in picks:
-                    stats = {}
-                    start = pre.grid.index_to_world(cell.astype(float))
-                    fm2.descend(
-                        pre.waves.arrival, start, pre.grid.spacing, pre.grid.origin, goal=pre.waves.goal, stats=stats
-                    )
-                    used += stats["fallback_steps"] > 0
-                    steps, fallbacks = steps + stats["steps"], fallbacks + stats["fallback_steps"]
-                    dist = np.linalg.norm(stats["fallback_points"] - pre.waves.goal, axis=1)
-                    near_goal += int(np.sum(dist <= 2 * pre.grid.spacing[0]))
-                rows_descent.append(
-                    f"| {kind}, seed {seed} | {len(picks)} | {used} | {fallbacks}/{steps} | {near_goal} |"
-                )
+                rows_descent += _descents(pre, cfg, kind, seed, n_starts, rng)
         planned = n_scenes - failures
         a, b = np.array(fm["fm2"]), np.array(fm["fm"])
         rows_fm.append(
             f"| {kind} + 3 obstacles | {len(a)} | {np.median(a[:, 1]) * 1000:.0f} / {np.median(b[:, 1]) * 1000:.0f} | "
             f"{np.median(a[:, 2]) * 1000:.0f} / {np.median(b[:, 2]) * 1000:.0f} | "
-            f"{np.median(a[:, 0]):.2f} / {np.median(b[:, 0]):.2f} | "
             f"{np.median(a[:, 4]) * 1000:.0f} / {np.median(b[:, 4]) * 1000:.0f} | "
+            f"{np.median(a[:, 0]):.2f} / {np.median(b[:, 0]):.2f} | "
             f"{np.median(a[:, 3]) * 100:.1f} / {np.median(b[:, 3]) * 100:.1f} | "
             f"{int((a[:, 2] > b[:, 2] + 1e-9).sum())}/{len(a)} |"
         )
         lw = np.array(laws)
         rows_laws.append(
-            f"| {kind} | {planned}/{n_scenes} | {int(lw[:, 0].sum())} | {int(lw[:, 1].sum())} | "
+            f"| {kind} | {planned}/{n_scenes} | {no_switch} | {int(lw[:, 0].sum())} | {int(lw[:, 1].sum())} | "
             f"{int(lw[:, 2].sum())} | {lw[:, 3].min():.2f}-{lw[:, 3].max():.2f} | "
             f"{np.median(lw[:, 4]) * 100:.1f} | {np.median(lw[:, 5]):.1f} / {lw[:, 5].max():.1f} | "
             f"{lw[:, 7].min() * 100:.1f}-{lw[:, 7].max() * 100:.1f} | {int(lw[:, 6].sum())} |"
@@ -291,16 +306,18 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         f"{n_scenes} scenes per object, seeds {first}-{last} (no test uses them), default `PlannerConfig`; "
         f"{machine()}. Medians over the planned scenes; *a / b* reads FM2 / FM, with / without closing.",
         "",
-        "The approach by the paper's laws (`PlannerConfig()`'s defaults): scenes planned, scenes whose switch "
+        "The approach by the paper's laws (`PlannerConfig()`'s defaults): scenes planned, scenes where the "
+        "switch never fired, scenes whose switch "
         "was the paper's rule (the first negative grey-level gradient at the leader), approach steps beyond "
         "the paper's limits (beta <= 90 deg, |gamma| <= 10 deg), closing steps where alpha fell or beta rose "
         "(against eqs. 6-7), the grey level W at the leader at the start, the palm's path from the switch to "
         "the pre-grasp pose, the turn where the FM2 path meets the final straight stretch (median / max), "
         "that stretch's length, and the plans that used the approach sleeve:",
         "",
-        "| object | planned | paper's switch | steps beyond the limits | closing steps against eqs. 6-7 | "
-        "W at the start | switch to pre-grasp (cm) | final turn (deg) | final stretch (cm) | sleeve |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| object | planned | no switch (`NoSwitchError`) | paper's switch | steps beyond the limits | "
+        "closing steps against eqs. 6-7 | W at the start | switch to pre-grasp (cm) | final turn (deg) | "
+        "final stretch (cm) | sleeve |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows_laws,
         "",
         f"The closing gains K1 = K2 = K of eqs. 6-7 swept on the first {min(n_scenes, 20)} scenes per object: "
@@ -327,9 +344,9 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         "each object's first scene; a discrete step is taken where a Runge-Kutta step would not lower the "
         "arrival time:",
         "",
-        "| scene | starts | starts needing a discrete step | discrete steps / all steps | of them within two "
-        "cells of the goal |",
-        "|---|---:|---:|---:|---:|",
+        "| scene and arrival time | starts | starts needing a discrete step | discrete steps / all steps | "
+        "of them within two cells of the goal | others within two cells of the sleeve's walls |",
+        "|---|---:|---:|---:|---:|---:|",
         *rows_descent,
         "",
         "Pre-closing shortens the grasp phase: the fingertips' travel in the grasp phase (summed over the "
