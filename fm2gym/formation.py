@@ -75,7 +75,8 @@ def laws_map(scene, lower, upper, saturation: float):
 def tip_map(scene, palm, rot, radii, saturation: float):
     """``W`` at fingertips (..., F, 3; world) on the fingertips' map: the distance (m) from each fingertip's
     surface (``radii`` (F,), m) to the scene's solids and to the palm plane of a palm at ``palm`` with
-    rotation ``rot``, over ``saturation`` (m), in [0, 1]."""
+    rotation ``rot``, over ``saturation`` (m), in [0, 1]. ``palm`` may be a stack that broadcasts against the
+    fingertips (e.g. (S, 1, 3) for fingertips (S, F, 3): one palm pose per row)."""
     radii = np.asarray(radii, dtype=float)
 
     def w(tips):

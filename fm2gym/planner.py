@@ -549,10 +549,10 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     # Along the final straight stretch too (every 5 mm), where the fingertips pass the object's widest part.
     seg = pregrasp - palm_path.points[-1]
     stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
-    final_grey = [formation.tip_map(scene, palm, rot, radii, cfg.tip_saturation) for palm in stretch]
+    final_grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
 
-    def tip_grey(q, p):
-        return np.min([g(spec.fingertips(q, palm, rot)) for g, palm in zip(final_grey, stretch, strict=True)], axis=0)
+    def tip_grey(q, p):  # the least grey level of each fingertip over the stretch's palm poses, in one call
+        return final_grey(stretch[:, None, :] + spec.fingertips(q, np.zeros(3), rot)[None]).min(axis=0)
 
     q = np.asarray(scene.start_angles, dtype=float)
     p, s_along, stage = route[0], 0.0, "open"

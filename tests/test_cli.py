@@ -36,6 +36,7 @@ def test_plan_writes_the_papers_figures_and_metrics(tmp_path, capsys):
     names = [p.rsplit("/", 1)[-1] for p in captured.out.split()]
     assert names == [
         "fig5_velocity_slice.png",
+        "fig_grey_levels.png",
         "fig6_7_approach.png",
         "fig8_workspace_walls.png",
         "fig9_10_grasp.png",
@@ -44,6 +45,7 @@ def test_plan_writes_the_papers_figures_and_metrics(tmp_path, capsys):
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["scene"] == {"object": "cylinder", "seed": 3, "size": data["scene"]["size"]}
     assert data["metrics"]["success"] == 1.0 and data["metrics"]["contact_error_max"] <= 0.002
+    assert data["metrics"]["switch"] == "grey_gradient" and data["metrics"]["final_segment_turn_deg"] <= 10.0
     assert "planned cylinder seed 3: success True" in captured.err
 
 

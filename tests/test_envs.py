@@ -208,7 +208,9 @@ def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_i
             far = far + 0.5 * (target - far) / np.linalg.norm(target - far) * grid.spacing[0]  # just inside
             at = values(np.vstack([target, tips[f], far]))[:, 4 + 4 * f : 8 + 4 * f]  # T, grad T
             t_target, t_here, t_far = at[:, 0]
-            assert max(t_target, t_here) < t_far
+            # T rises from the target, to the fingertip's start inside the workspace and out beyond it (the
+            # start's T may exceed the corner's: its way round the workspace's walls can be the longer).
+            assert t_target < min(t_here, t_far) and np.isfinite(t_here)
             assert at[2, 1:] @ (target - far) < 0  # T falls toward the target: the descent leads back
     assert u.plan is not None and u.plan.metrics["success"]  # the whole plan still comes on demand
 

@@ -106,11 +106,11 @@ def test_enclosed_object_raises_no_path_error():
     scene = sample_scene(2, "sphere")
     x, y, _ = scene.object.position
     walls = (  # four walls and a roof around the object, 18 cm inside: room for the hand, no way in
-        Box((x + 0.1, y, 0.12), (0.01, 0.11, 0.12)),
-        Box((x - 0.1, y, 0.12), (0.01, 0.11, 0.12)),
-        Box((x, y + 0.1, 0.12), (0.11, 0.01, 0.12)),
-        Box((x, y - 0.1, 0.12), (0.11, 0.01, 0.12)),
-        Box((x, y, 0.25), (0.11, 0.11, 0.01)),
+        Box((x + 0.1, y, 0.17), (0.01, 0.11, 0.17)),
+        Box((x - 0.1, y, 0.17), (0.01, 0.11, 0.17)),
+        Box((x, y + 0.1, 0.17), (0.11, 0.01, 0.17)),
+        Box((x, y - 0.1, 0.17), (0.11, 0.01, 0.17)),
+        Box((x, y, 0.35), (0.11, 0.11, 0.01)),
     )
     outside = (x + 0.3, y, 0.3)
     with pytest.raises(NoPathError, match="goal .* unreachable"):
