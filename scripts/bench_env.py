@@ -72,9 +72,10 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
 
     for seed in range(resets):
         env.reset(seed=seed)
-        pre = timed("first stage of the plan (`plan_pregrasp`)", plan_pregrasp, u.scene, u.planner_config, u.moves_palm)
+        pre = timed("first stage of the plan (`plan_pregrasp`)", plan_pregrasp, u.scene, u.planner_config)
         parts.setdefault("... of which contacts and stand-off", []).append(pre.timings["contacts"])
         parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings.get("approach_waves", 0))
+        parts.setdefault("... of which the approach's laws", []).append(pre.timings.get("approach_laws", 0))
         timed("FM2 feature maps (fingertip waves, gradients)", u._feature_fields, pre)
         start = (pre.pregrasp, pre.preshape) if u.task == "grasp" else (u.scene.palm_start, u.scene.start_angles)
         timed("physics: swap the bodies, place the hand", u.world.build, u.scene, pre.palm_rotation, *start)
