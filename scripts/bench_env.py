@@ -20,6 +20,8 @@ from pathlib import Path
 import gymnasium as gym
 from fm2gym.envs import ENV_IDS
 
+from fm2gym.sim import SOLVER_ITERATIONS
+
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
@@ -84,6 +86,25 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
     return {name: statistics.median(v) * 1000 for name, v in parts.items()}
 
 
+def solver_cost(steps: int, rounds: int = 2, iterations=(50, 100)) -> list[tuple[int, list[float]]]:
+    """Grasp-v0's steps per second (random actions) at each number of Bullet solver iterations per physics
+    step, the settings alternated ``rounds`` times so that they see the same load."""
+    import fm2gym.sim
+
+    default = fm2gym.sim.SOLVER_ITERATIONS
+    rates = {n: [] for n in iterations}
+    try:
+        for _ in range(rounds):
+            for n in iterations:
+                fm2gym.sim.SOLVER_ITERATIONS = n  # read when the simulation is made, in gym.make
+                env = Stepper("fm2gym/Grasp-v0")
+                rates[n].append(steps / env.block(steps))
+                env.env.close()
+    finally:
+        fm2gym.sim.SOLVER_ITERATIONS = default
+    return list(rates.items())
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
@@ -131,6 +152,8 @@ def main():
     split = ("fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
+    solver = solver_cost(per_block * args.blocks)
+    print(solver, flush=True)
     lines = [
         BEGIN,
         "## Environment speed (`scripts/bench_env.py`)",
@@ -153,6 +176,14 @@ def main():
             f"| {name} | " + " | ".join(f"{parts[env_id][name]:.1f}" for env_id in split) + " |"
             for name in parts[split[0]]
         ),
+        "",
+        f"The physics' cost: Grasp-v0 (FM2 features, random actions, {per_block * args.blocks} steps a round) at "
+        "each number of Bullet solver iterations per physics step, alternated over two rounds "
+        f"(fm2gym uses {SOLVER_ITERATIONS}; at 50 the last finger's flexion joint oscillates, `fm2gym/sim.py`):",
+        "",
+        "| solver iterations | steps / s (each round) |",
+        "|---:|---|",
+        *(f"| {n} | {', '.join(f'{r:,.0f}' for r in rates)} |" for n, rates in solver),
         "",
         END,
     ]
