@@ -233,7 +233,7 @@ class FM2Expert:
         q = np.clip(q_now, spec.lower(), spec.upper())
         scene = dataclasses.replace(tr.plan.scene, palm_start=tuple(palm_now), start_angles=tuple(map(tuple, q)))
         try:
-            plan = plan_grasp(scene)
+            plan = plan_grasp(scene, tr.plan.config)  # the environment's planner settings
         except (fm2.NoPathError, GraspPlanningError):
             return tr  # keep following the old plan
         self.replans += 1

@@ -14,7 +14,8 @@ The paper makes its map from "all the obstacles and walls" as wave sources and n
 its hand starts at the environment's border, so ``W`` at the leader first rises (the opening, its Fig. 5's
 blue ellipse) and falls once the object is nearer than any wall (the closing, the green ellipse). Read
 with the walls, the same holds here: the palm starts a hand's width and a margin (0.11 m) inside a side
-wall, where ``W`` is about 0.75, and ``W`` rises as the palm heads for the middle, above the object. Without
+wall, where ``W`` is about 0.7 (0.68-1.00 over 150 plans, seeds 30000-30049), and ``W`` rises as the
+palm heads for the middle, above the object. Without
 the walls (the solids only), ``W`` at the leader was 1.0 during the whole opening stage in 36 of 36 plans,
 and the opening never depended on it. With a ceiling too, a palm path that first ran level (as the approach
 sleeve's, :func:`fm2gym.planner._sleeve`, does) crept toward it, ``W`` fell by 0.1 per metre from the first
@@ -48,14 +49,20 @@ Angles stay within the joint limits (a clamp, as a hand's limits are).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from fm2gym.hand import HandSpec
 
+if TYPE_CHECKING:
+    from fm2gym.scene import Scene
+
 __all__ = ["laws_map", "tip_map", "opening_step", "closing_step", "tip_past_maximum"]
 
 
-def laws_map(scene, lower, upper, saturation: float):
+def laws_map(scene: Scene, lower, upper, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
     """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids and to the walls of
     the box ``lower``-``upper`` (m; its floor and four sides, not its top), over ``saturation`` (m), in
     [0, 1]."""
@@ -72,7 +79,7 @@ def laws_map(scene, lower, upper, saturation: float):
     return w
 
 
-def tip_map(scene, palm, rot, radii, saturation: float):
+def tip_map(scene: Scene, palm, rot, radii, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
     """``W`` at fingertips (..., F, 3; world) on the fingertips' map: the distance (m) from each fingertip's
     surface (``radii`` (F,), m) to the scene's solids and to the palm plane of a palm at ``palm`` with
     rotation ``rot``, over ``saturation`` (m), in [0, 1]. ``palm`` may be a stack that broadcasts against the
@@ -103,7 +110,7 @@ def opening_step(spec: HandSpec, angles: np.ndarray, w_leader: float) -> np.ndar
     return np.clip(q, lo, hi)
 
 
-def closing_step(spec: HandSpec, angles: np.ndarray, dw: float, k1: float, k2: float, active) -> np.ndarray:
+def closing_step(spec: HandSpec, angles: np.ndarray, dw: float, k1: float, k2: float, active: np.ndarray) -> np.ndarray:
     """One step of eqs. (6)-(7): the fingers in ``active`` (F,) move by ``-K1 dw`` in alpha and ``K2 dw`` in
     beta, ``dw`` the change of ``W`` at the leader over the step (see the module's sign conventions)."""
     q = np.array(angles, dtype=float)
@@ -113,7 +120,7 @@ def closing_step(spec: HandSpec, angles: np.ndarray, dw: float, k1: float, k2: f
     return np.clip(q, spec.lower(), spec.upper())
 
 
-def tip_past_maximum(change) -> np.ndarray:
+def tip_past_maximum(change: np.ndarray) -> np.ndarray:
     """Whether each fingertip's grey level has reached its local maximum (F,): its change over the step is
     negative, after changes that were positive or null (a finger that was closing stops at the first fall;
     one whose grey level already falls at the switch does not close)."""

@@ -66,7 +66,7 @@ def _cradle_candidates(radius: float, n_fingers: int):
         ring = math.sqrt(radius**2 - z**2)
         rad = np.radians([-90.0 + offset + 360.0 * i / n_fingers for i in range(n_fingers)])
         pts = np.stack([ring * np.cos(rad), ring * np.sin(rad), np.full(n_fingers, z)], axis=1)
-        yield Contacts(pts, -pts / radius, f"ball cradle depth={depth:.1f} offset={offset:.0f}deg")
+        yield Contacts(pts, -pts / radius, f"ball cradle depth={depth:.2f} offset={offset:.0f}deg")
 
 
 def _round_candidates(radius: float, height_span: float, n_fingers: int):

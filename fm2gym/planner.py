@@ -136,10 +136,11 @@ class Plan:
     every joint and fingertip in the world. What the laws read: ``leader_grey`` (N,) the grey level at the
     leader on the laws' map, ``leader_grey_gradient`` (N,; 1/m) its gradient along the leader's motion
     (0 where the palm stands still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map (the
-    approach) and on its contact's map (the grasp). ``contacts`` and ``normals`` (F, 3, world; normals inward),
-    ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's pre-grasp position and
-    ``standoff`` its distance behind the object's centre. ``metrics`` holds the path and grasp measures and
-    the planning time per stage (s).
+    approach: at the step's angles, the least over the final straight stretch's palm poses, where the
+    fingertips will be) and on its contact's map (the grasp). ``contacts`` and ``normals`` (F, 3, world;
+    normals inward), ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's
+    pre-grasp position and ``standoff`` its distance behind the object's centre. ``metrics`` holds the path
+    and grasp measures and the planning time per stage (s).
     """
 
     scene: Scene
@@ -159,7 +160,7 @@ class Plan:
     leader_grey: np.ndarray | None = None
     leader_grey_gradient: np.ndarray | None = None
     tip_grey: np.ndarray | None = None
-    metrics: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float | str | bool] = field(default_factory=dict)
     approach_grid: VoxelGrid | None = None  # the scene grid of the approach ...
     approach_distance: np.ndarray | None = None  # ... the distance (m) to the scene's solids on it ...
     approach_cspace: np.ndarray | None = None  # ... and the open hand's configuration-space obstacles
@@ -218,13 +219,11 @@ def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarr
     pts, radii, tips = _closed_hand(spec, palms, rot, angles)
     # The distal phalanx as the URDF's collision shape has it (fm2gym.urdf): thinner than the fingertip
     # (DISTAL_COLLISION_RADIUS of its radius) and stopping a fingertip radius short of the tip, whose
-    # sphere is the contact. Counted, it keeps the grasps whose distal phalanx would touch the object
-    # beside the fingertip out (in physics, 11 of 20 boxes on seeds 0-19 when it was left out).
+    # sphere is the contact, so that the planner checks the hand that the physics simulates. (In physics,
+    # Grasp-v0 boxes of seeds 0-19: 19 of 20 with this check and without it.)
     radii = np.broadcast_to(radii, pts.shape[:2]).copy()
-    distal = np.zeros(pts.shape[1], bool)
     n = _points_per_link(spec)
     for f in range(spec.n_fingers):
-        distal[(3 * f + 2) * n : (3 * f + 3) * n] = True
         radii[:, (3 * f + 2) * n : (3 * f + 3) * n] *= DISTAL_COLLISION_RADIUS
     near_tip = np.zeros(pts.shape[:2], bool)
     for f, finger in enumerate(spec.fingers):
@@ -371,7 +370,8 @@ class Approach:
     """The approach phase as the formation laws made it, one row per plan step: ``palm_positions`` (N, 3),
     ``angles`` (N, F, 3; rad), ``phase`` (N,) "open" or "close", ``leader_grey`` (N,) and
     ``leader_grey_gradient`` (N,; 1/m) the laws' map at the leader and its gradient along the motion,
-    ``tip_grey`` (N, F) the fingertips' map at each fingertip. ``switch_step`` is the first "close" row (the
+    ``tip_grey`` (N, F) the fingertips' map at each fingertip, at the row's angles and the least over the
+    final straight stretch's palm poses (where the fingertips will be). ``switch_step`` is the first "close" row (the
     paper's rule: the first negative gradient) and ``stop_step`` the last row (the grey level at the leader
     reached ``stop_grey``, the stop the workspace analysis gives). ``palm_path`` is the leader's FM2 path."""
 
@@ -512,9 +512,11 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
 
 
 def _sleeve(grid: VoxelGrid, goal: np.ndarray, axis: np.ndarray, cfg: PlannerConfig) -> np.ndarray:
-    """The approach sleeve's walls (boolean, on ``grid``): cells two cells thick around a free tube one cell
-    wide (the column of cell centres on the approach ``axis``, which :func:`_approach_grid` puts through the
-    pre-grasp pose), from three cells short of the FM2 ``goal`` to ``sleeve_length`` back from it. The palm's
+    """The approach sleeve's walls (boolean, on ``grid``): the cells whose centres lie more than half a cell
+    and at most three cells from the approach ``axis``, from three cells short of the FM2 ``goal`` to
+    ``sleeve_length`` back from it (cells exactly on those bounds fall either side by rounding, so the walls
+    are two to three cells thick): around a free tube one cell wide, the column of cell centres on the axis,
+    which :func:`_approach_grid` puts through the pre-grasp pose. The palm's
     FM2 path can reach the goal only through the tube's open end, so it arrives along the axis, which the
     final straight stretch to the pre-grasp pose follows. Without the sleeve the two met at 34 deg (median;
     at most 42) in 24 plans (seeds 20000-20007 per object), as FM2 heads for its goal in a straight line from
@@ -546,17 +548,18 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     # The fingertips' grey level is read where the fingertips will be at the stop, with the palm at the
     # pre-grasp pose: closing climbs toward each fingertip's local maximum there, so the pre-shape the palm
     # carries down is safe where the approach ends (see fm2gym.formation).
-    # Along the final straight stretch too (every 5 mm), where the fingertips pass the object's widest part.
+    # Along the final straight stretch too (palm poses 5 mm apart or a little more), where the fingertips pass
+    # the object's widest part.
     seg = pregrasp - palm_path.points[-1]
     stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
     final_grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
 
-    def tip_grey(q, p):  # the least grey level of each fingertip over the stretch's palm poses, in one call
+    def tip_grey(q):  # the least grey level of each fingertip over the stretch's palm poses, in one call
         return final_grey(stretch[:, None, :] + spec.fingertips(q, np.zeros(3), rot)[None]).min(axis=0)
 
     q = np.asarray(scene.start_angles, dtype=float)
     p, s_along, stage = route[0], 0.0, "open"
-    w, grad, tips = float(w_leader(p)), 0.0, tip_grey(q, route[0])
+    w, grad, tips = float(w_leader(p)), 0.0, tip_grey(q)
     active = np.ones(spec.n_fingers, bool)
     rows = [(p, q, stage, w, grad, tips)]
     switch_step = None
@@ -571,16 +574,16 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
             stage, switch_step = "close", len(rows)
         if stage == "open":
             q = formation.opening_step(spec, q, w_new)
-            tips_new = tip_grey(q, p_new)
+            tips_new = tip_grey(q)
         else:
             q_new = formation.closing_step(spec, q, dw, cfg.k1, cfg.k2, active)
-            tips_new = tip_grey(q_new, p_new)
+            tips_new = tip_grey(q_new)
             # A finger whose fingertip's grey level falls has passed its local maximum: it holds.
             passed = active & formation.tip_past_maximum(tips_new - tips)
             if passed.any():
                 active &= ~passed
                 q_new[passed] = q[passed]
-                tips_new = tip_grey(q_new, p_new)
+                tips_new = tip_grey(q_new)
             q = q_new
         p, w, tips = p_new, w_new, tips_new
         rows.append((p, q.copy(), stage, w, grad, tips))

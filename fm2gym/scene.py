@@ -170,7 +170,7 @@ def sample_scene(
     ``rng`` is a ``numpy.random.Generator`` or an integer seed (recorded in ``Scene.seed``). ``object`` is
     ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"random"``; ``clutter`` the number of extra box obstacles on
     the table (the paper's "more complex environments"), kept clear of the object. Sizes are such that the
-    hand's 80 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
+    hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
     to 50 mm.
     """
     seed = None

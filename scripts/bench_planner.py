@@ -309,13 +309,14 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
         "The approach by the paper's laws (`PlannerConfig()`'s defaults): scenes planned, scenes where the "
         "switch never fired, scenes whose switch "
         "was the paper's rule (the first negative grey-level gradient at the leader), approach steps beyond "
-        "the paper's limits (beta <= 90 deg, |gamma| <= 10 deg), closing steps where alpha fell or beta rose "
-        "(against eqs. 6-7), the grey level W at the leader at the start, the palm's path from the switch to "
+        "the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; it and the switch's column check invariants "
+        "of the code), closing finger-steps where alpha fell or beta rose (against eqs. 6-7), the grey level "
+        "W at the leader at the start, the palm's path from the switch to "
         "the pre-grasp pose, the turn where the FM2 path meets the final straight stretch (median / max), "
         "that stretch's length, and the plans that used the approach sleeve:",
         "",
         "| object | planned | no switch (`NoSwitchError`) | paper's switch | steps beyond the limits | "
-        "closing steps against eqs. 6-7 | W at the start | switch to pre-grasp (cm) | final turn (deg) | "
+        "closing finger-steps against eqs. 6-7 | W at the start | switch to pre-grasp (cm) | final turn (deg) | "
         "final stretch (cm) | sleeve |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows_laws,
