@@ -6,6 +6,9 @@ One class, :class:`FM2GraspEnv`, serves the three tasks; ``envs/__init__.py`` re
 
 from __future__ import annotations
 
+import os
+import sys
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -16,10 +19,12 @@ from fm2gym.grasp import grasp_quality
 from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
-from fm2gym.scene import OBJECT_KINDS, sample_scene
+from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS, sample_scene
 from fm2gym.sim import World
 
 TASKS = ("approach", "grasp", "approach_grasp")
+MAX_PATCH_SIZE = 15  # cells per side of the observation's velocity-map patch (patch_size**3 values)
+MAX_RENDER_SIZE = 4096  # pixels per side of a rendered frame
 REWARD_TYPES = ("sparse", "dense", "fm2")
 FEATURES = ("fm2", "none")
 
@@ -140,10 +145,28 @@ class FM2GraspEnv(gym.Env):
             raise ValueError(f"reward_type must be one of {REWARD_TYPES}, got {reward_type!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        if int(clutter) != clutter or clutter < 0:
-            raise ValueError(f"clutter must be a non-negative number of obstacles, got {clutter!r}")
-        if int(patch_size) != patch_size or patch_size < 1:
-            raise ValueError(f"patch_size must be a positive integer, got {patch_size!r}")
+        if not _whole(clutter) or not 0 <= clutter <= MAX_CLUTTER:
+            raise ValueError(f"clutter must be a whole number of obstacles in [0, {MAX_CLUTTER}], got {clutter!r}")
+        if not _whole(patch_size) or not 1 <= patch_size <= MAX_PATCH_SIZE:
+            raise ValueError(f"patch_size must be a whole number of cells in [1, {MAX_PATCH_SIZE}], got {patch_size!r}")
+        for name, v in (("render_width", render_width), ("render_height", render_height)):
+            if not _whole(v) or not 1 <= v <= MAX_RENDER_SIZE:
+                raise ValueError(f"{name} must be a whole number of pixels in [1, {MAX_RENDER_SIZE}], got {v!r}")
+        if not (_real(camera_distance) and camera_distance > 0):
+            raise ValueError(f"camera_distance must be a positive distance (m), got {camera_distance!r}")
+        for name, v in (("camera_yaw", camera_yaw), ("camera_pitch", camera_pitch)):
+            if not _real(v):
+                raise ValueError(f"{name} must be a finite angle (deg), got {v!r}")
+        if camera_target is not None and not (np.shape(camera_target) == (3,) and all(map(_real, camera_target))):
+            raise ValueError(f"camera_target must be None or three finite coordinates (m), got {camera_target!r}")
+        if not (_real(gamma) and 0 <= gamma <= 1):
+            raise ValueError(f"gamma must be a discount factor in [0, 1], got {gamma!r}")
+        if (
+            render_mode == "human"
+            and sys.platform.startswith("linux")
+            and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        ):
+            raise ValueError("render_mode='human' needs a display, and DISPLAY is not set: use 'rgb_array'")
         for name, v in (
             ("patch_spacing", patch_spacing),
             ("palm_speed", palm_speed),
@@ -494,6 +517,16 @@ class FM2GraspEnv(gym.Env):
 
     def __setstate__(self, state):
         self.__init__(**state["kwargs"])
+
+
+def _whole(v) -> bool:
+    """Whether ``v`` is an integer (a bool is not)."""
+    return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+
+def _real(v) -> bool:
+    """Whether ``v`` is a finite real number (a bool is not)."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and bool(np.isfinite(v))
 
 
 def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) -> np.ndarray:

@@ -153,12 +153,22 @@ def main(argv=None) -> int:
     if args.command == "collect":
         paths = _collect(args, parser)
     elif args.command == "expert":
+        import gymnasium as gym
+
+        import fm2gym
+
         if args.episodes < 1:
             parser.error(f"--episodes must be at least 1, got {args.episodes}")
+        if args.env not in gym.registry:
+            parser.error(
+                f"--env must be a registered environment id, one of {', '.join(fm2gym.ENV_IDS)}; got {args.env!r}"
+            )
         paths = _expert(args.env, args.object, args.episodes, args.out)
     elif args.command == "plan":
-        if args.clutter < 0:
-            parser.error(f"--clutter must be a non-negative number of obstacles, got {args.clutter}")
+        from fm2gym.scene import MAX_CLUTTER
+
+        if not 0 <= args.clutter <= MAX_CLUTTER:
+            parser.error(f"--clutter must be a number of obstacles in [0, {MAX_CLUTTER}], got {args.clutter}")
         paths = _plan(args.object, args.seed, args.clutter, args.out)
     elif args.command == "demo":
         paths = (

@@ -37,7 +37,12 @@ __all__ = [
     "waves",
     "Waves",
     "DISTANCE_METHODS",
+    "MAX_CELLS",
+    "MIN_STEP",
 ]
+
+MAX_CELLS = 2**26  # cells a grid may hold: the waves keep several float arrays of its size (64 Mi cells: GiBs)
+MIN_STEP = 0.01  # the descent's smallest step (cells); its step count grows as 1 / step
 
 DISTANCE_METHODS = ("edt", "scipy", "fmm")
 
@@ -46,19 +51,30 @@ class NoPathError(ValueError):
     """No path exists: the start or goal is outside the grid or in an obstacle, or the goal is unreachable."""
 
 
+def _check_step(step) -> None:
+    if not MIN_STEP <= step <= 1:
+        raise ValueError(f"step must be in [{MIN_STEP}, 1] cells, got {step!r}")
+
+
 def _check_occupancy(occupancy) -> np.ndarray:
     if not isinstance(occupancy, np.ndarray) or occupancy.dtype != bool:
         dtype = getattr(occupancy, "dtype", type(occupancy).__name__)
         raise ValueError(f"occupancy must be a numpy array of dtype bool (True = obstacle), got {dtype}")
     if occupancy.ndim < 1 or min(occupancy.shape) < 2:
         raise ValueError(f"occupancy must have at least 2 cells along every axis, got shape {occupancy.shape}")
+    if occupancy.size > MAX_CELLS:
+        raise ValueError(
+            f"occupancy has {occupancy.size:,} cells (shape {occupancy.shape}); at most {MAX_CELLS:,} (MAX_CELLS): "
+            "use coarser cells or a smaller region"
+        )
     return occupancy
 
 
 def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.ndarray:
     """Distance (m) from every cell centre to the nearest obstacle; 0 on obstacles, ``inf`` with none.
 
-    ``method``: ``"edt"`` (the ``edt`` package's exact Euclidean distance transform, the fastest),
+    ``method``: ``"edt"`` (the ``edt`` package's exact Euclidean distance transform, the fastest; on grids
+    of other than two or three dimensions, scipy's),
     ``"scipy"`` (scipy's exact transform, same values) or ``"fmm"`` (scikit-fmm's first-order distance from
     the obstacle boundary, as the paper computes its first wave; half a cell smaller than the exact ones).
     """
@@ -69,6 +85,8 @@ def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.
     if not occupancy.any():
         return np.full(occupancy.shape, np.inf)
     free = ~occupancy
+    if method == "edt" and occupancy.ndim not in (2, 3):
+        method = "scipy"  # the edt package transforms 2-D and 3-D grids only; scipy's gives the same values
     if method == "edt":
         import edt
 
@@ -196,8 +214,7 @@ def descend(
     arrival = np.ma.asarray(arrival)
     ndim = arrival.ndim
     spacing = as_spacing(spacing, ndim)
-    if not 0 < step <= 1:
-        raise ValueError(f"step must be in (0, 1] cells, got {step!r}")
+    _check_step(step)
     grid = VoxelGrid(np.zeros(ndim) if origin is None else origin, spacing, arrival.shape)
     blocked = np.ma.getmaskarray(arrival)
     finite = np.asarray(arrival.filled(np.inf), dtype=float)
@@ -409,5 +426,6 @@ def plan(
     grid = VoxelGrid(
         np.zeros(occupancy.ndim) if origin is None else origin, as_spacing(spacing, occupancy.ndim), occupancy.shape
     )
-    _check_point(grid, start, "start", occupancy)  # the start's errors before the waves' cost
+    _check_point(grid, start, "start", occupancy)  # the start's and the step's errors before the waves' cost
+    _check_step(step)
     return waves(occupancy, goal, spacing, origin, saturation, method, distance).path(start, step)

@@ -18,7 +18,17 @@ import numpy as np
 from fm2gym.grid import Box, Cylinder, HalfSpace, Sphere
 from fm2gym.hand import DEG, HandSpec
 
-__all__ = ["GraspObject", "Scene", "sample_scene", "OBJECT_KINDS", "yaw_quaternion", "palm_rotation_for"]
+__all__ = [
+    "GraspObject",
+    "Scene",
+    "sample_scene",
+    "OBJECT_KINDS",
+    "MAX_CLUTTER",
+    "yaw_quaternion",
+    "palm_rotation_for",
+]
+
+MAX_CLUTTER = 20  # obstacles a sampled scene may hold
 
 OBJECT_KINDS = ("box", "cylinder", "sphere")
 
@@ -169,7 +179,8 @@ def sample_scene(
 
     ``rng`` is a ``numpy.random.Generator`` or an integer seed (recorded in ``Scene.seed``). ``object`` is
     ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"random"``; ``clutter`` the number of extra box obstacles on
-    the table (the paper's "more complex environments"), kept clear of the object. Sizes are such that the
+    the table (the paper's "more complex environments"), kept clear of the object, at most ``MAX_CLUTTER``
+    (the time to place them and to plan among them grows with their number). Sizes are such that the
     hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
     to 50 mm.
     """
@@ -180,8 +191,8 @@ def sample_scene(
         raise ValueError(f"rng must be a numpy.random.Generator or an integer seed, got {type(rng).__name__}")
     if object != "random" and object not in OBJECT_KINDS:
         raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
-    if int(clutter) != clutter or clutter < 0:
-        raise ValueError(f"clutter must be a non-negative number of obstacles, got {clutter!r}")
+    if not isinstance(clutter, (int, np.integer)) or isinstance(clutter, bool) or not 0 <= clutter <= MAX_CLUTTER:
+        raise ValueError(f"clutter must be a whole number of obstacles in [0, {MAX_CLUTTER}], got {clutter!r}")
     hand = hand or HandSpec.three_finger()
     kind = str(rng.choice(OBJECT_KINDS)) if object == "random" else object
     table_height = 0.0 if table else None

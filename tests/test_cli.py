@@ -52,6 +52,16 @@ def test_plan_writes_the_papers_figures_and_metrics(tmp_path, capsys):
 def test_plan_rejects_a_negative_clutter(capsys):
     import pytest
 
+    for clutter in ("-1", "100000000"):  # the second would take forever to place
+        with pytest.raises(SystemExit) as exc:
+            main(["plan", "--clutter", clutter])
+        assert exc.value.code == 2 and "--clutter must be a number of obstacles in [0, 20]" in capsys.readouterr().err
+
+
+def test_expert_rejects_an_unknown_env_in_one_line(capsys):
+    import pytest
+
     with pytest.raises(SystemExit) as exc:
-        main(["plan", "--clutter", "-1"])
-    assert exc.value.code == 2 and "--clutter must be a non-negative" in capsys.readouterr().err
+        main(["expert", "--env", "fm2gym/Grasp-v1", "--episodes", "1"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "--env must be a registered environment id" in err and "Traceback" not in err

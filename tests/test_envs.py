@@ -247,11 +247,33 @@ def test_bad_actions_raise_value_error(envs):
         (dict(clutter=-1), "clutter"),
         (dict(patch_size=0), "patch_size"),
         (dict(render_mode="ascii"), "render_mode"),
+        # Options whose cost grows with them are bounded, and the rendering options are checked before
+        # PyBullet sees them (a negative or huge size aborted the interpreter in render()).
+        (dict(clutter=10**8), "clutter"),
+        (dict(clutter=2.5), "clutter"),
+        (dict(patch_size=10000), "patch_size"),
+        (dict(render_width=-1), "render_width"),
+        (dict(render_height=0), "render_height"),
+        (dict(render_width=10**6), "render_width"),
+        (dict(camera_distance=float("nan")), "camera_distance"),
+        (dict(camera_yaw=float("inf")), "camera_yaw"),
+        (dict(camera_target=(float("nan"), 0.0, 0.0)), "camera_target"),
+        (dict(gamma=float("nan")), "gamma"),
+        (dict(gamma=-0.5), "gamma"),
     ],
 )
 def test_bad_options_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make("fm2gym/Grasp-v0", **kwargs)
+
+
+def test_human_rendering_without_a_display_raises(monkeypatch):
+    """PyBullet's GUI would end the process ("cannot connect to X server"); the env says so first."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(ValueError, match="render_mode='human' needs a display"):
+        gym.make("fm2gym/Grasp-v0", render_mode="human")
 
 
 def test_render_rgb_array_shape():

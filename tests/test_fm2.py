@@ -122,6 +122,33 @@ def test_descent_survives_a_saddle():
     assert path.length < 2.5
 
 
+@pytest.mark.parametrize("ndim", [1, 2, 3, 4])
+def test_plan_with_obstacles_in_n_dimensions(ndim):
+    # The default distance is the edt package's, which transforms 2-D and 3-D grids only: scipy's elsewhere.
+    grid = VoxelGrid.from_bounds((0.0,) * ndim, (1.0,) * ndim, 0.1 if ndim < 4 else 0.125)
+    occ = np.zeros(grid.shape, bool)
+    if ndim == 1:
+        occ[-1] = True  # an obstacle at the end of the line
+    else:
+        occ[(grid.shape[0] // 2,) + (slice(0, -2),) * (ndim - 1)] = True  # a wall with a gap
+    start, goal = np.full(ndim, 0.1), np.r_[0.9, np.full(ndim - 1, 0.1)] if ndim > 1 else np.array([0.7])
+    path = fm2.plan(occ, start, goal, grid.spacing, grid.origin)
+    np.testing.assert_allclose(path.goal, goal)
+    assert not occ[tuple(grid.nearest_index(path.points).T)].any()
+    np.testing.assert_allclose(
+        fm2.distance_map(occ, grid.spacing), fm2.distance_map(occ, grid.spacing, method="scipy"), atol=1e-9
+    )
+
+
+def test_resource_bounds_are_refused_up_front():
+    grid = VoxelGrid.from_bounds((0, 0), (1, 1), 0.1)
+    occ = np.zeros(grid.shape, bool)
+    with pytest.raises(ValueError, match=r"step must be in \[0.01, 1\] cells"):
+        fm2.plan(occ, (0.1, 0.1), (0.9, 0.9), grid.spacing, grid.origin, step=1e-9)  # would run for hours
+    with pytest.raises(ValueError, match="at most 67,108,864 .MAX_CELLS."):
+        fm2.waves(np.zeros((420, 420, 420), bool), (0.5, 0.5, 0.5), 0.01)  # would fill the memory
+
+
 def test_descent_counts_its_discrete_steps():
     # In free space the continuous descent always lowers T: no discrete step. On a hand-made arrival time
     # with a checkerboard ripple no continuous step lowers T, so every step is discrete, and counted so.
