@@ -215,7 +215,12 @@ def summarize(rows: list[dict]) -> dict:
     n, k = len(rows), sum(r["success"] for r in rows)
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     touching = [r for r in rows if np.isfinite(r["contact_error"])]
-    mean = lambda key, rs=rows: float(np.nanmean([r[key] for r in rs])) if rs else float("nan")  # noqa: E731
+
+    def mean(key, rs=rows) -> float:  # NaNs left out, as np.nanmean, but no warning where all are NaN
+        values = np.array([r[key] for r in rs], dtype=float)
+        values = values[~np.isnan(values)]
+        return float(values.mean()) if len(values) else float("nan")
+
     return {
         "episodes": n,
         "successes": k,

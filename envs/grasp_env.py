@@ -239,6 +239,8 @@ class FM2GraspEnv(gym.Env):
 
     # --- episode set-up ------------------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
+        if options:  # none is supported: a silently ignored option would be a wrong episode
+            raise ValueError(f"reset options are not supported by this environment, got {sorted(options)!r}")
         super().reset(seed=seed)
         for _ in range(20):  # a sampled scene the planner cannot grasp is replaced by the next one
             scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)

@@ -59,8 +59,12 @@ class GraspObject:
             raise ValueError(f"object kind must be one of {OBJECT_KINDS}, got {self.kind!r}")
         if len(self.size) != sizes[self.kind] or not all(np.isfinite(s) and s > 0 for s in self.size):
             raise ValueError(f"a {self.kind}'s size must be {sizes[self.kind]} positive values (m), got {self.size!r}")
-        if not (self.mass > 0 and self.friction > 0):
+        if not (np.isfinite(self.mass) and self.mass > 0 and np.isfinite(self.friction) and self.friction > 0):
             raise ValueError(f"mass and friction must be positive, got {self.mass!r}, {self.friction!r}")
+        if np.shape(self.position) != (3,) or not np.all(np.isfinite(self.position)):
+            raise ValueError(f"an object's position must be three finite coordinates (m), got {self.position!r}")
+        if not np.isfinite(self.yaw):
+            raise ValueError(f"an object's yaw must be a finite angle (rad), got {self.yaw!r}")
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:

@@ -267,6 +267,22 @@ def test_bad_options_raise_value_error(kwargs, match):
         gym.make("fm2gym/Grasp-v0", **kwargs)
 
 
+def test_reset_options_are_refused_and_bad_objects_named():
+    from fm2gym.scene import GraspObject
+
+    env = gym.make("fm2gym/Grasp-v0")
+    try:
+        with pytest.raises(ValueError, match=r"reset options are not supported.*\['object'\]"):
+            env.reset(seed=0, options={"object": "sphere"})
+        env.reset(seed=0, options={})  # an empty dict asks for nothing
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="yaw must be a finite angle"):
+        GraspObject("box", (0.01, 0.01, 0.01), (0.0, 0.0, 0.01), yaw=float("nan"))
+    with pytest.raises(ValueError, match="position must be three finite"):
+        GraspObject("sphere", (0.02,), (0.0, float("inf"), 0.02))
+
+
 def test_human_rendering_without_a_display_raises(monkeypatch):
     """PyBullet's GUI would end the process ("cannot connect to X server"); the env says so first."""
     monkeypatch.delenv("DISPLAY", raising=False)
