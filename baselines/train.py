@@ -13,6 +13,10 @@ Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-baselines3-zo
   written at the start; its ``status`` becomes ``done``, or ``interrupted`` when Ctrl-C stopped the run,
   which still saves the agent).
 
+Every file of the final save is written beside its place and moved there (:func:`atomic_write`), so an
+interrupted save keeps the last good one. A run folder that already holds a run (``model.zip`` or
+``run.json``) is refused unless ``--resume`` goes on from it or ``--overwrite`` trains afresh over it.
+
 ``--demos DIR`` seeds an off-policy agent's replay buffer with a Minari dataset of expert episodes
 (``fm2gym collect``) before learning.
 """
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,6 +56,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from (with --name: same run)"
     )
+    p.add_argument("--overwrite", action="store_true", help="train afresh into a run folder that already holds a run")
     p.add_argument("--demos", type=Path, default=None, help="a Minari dataset directory (fm2gym collect --out)")
     p.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
     p.add_argument("--no-progress-bar", action="store_true")
@@ -84,6 +90,12 @@ def main(argv=None) -> Path:
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
     name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"
     run_dir = args.log_dir / name
+    held = [f for f in ("model.zip", "run.json") if (run_dir / f).exists()]
+    if held and args.resume is None and not args.overwrite:
+        raise ValueError(
+            f"{run_dir} already holds a run ({', '.join(held)}): pass --resume to go on from it, --overwrite to "
+            "train afresh over it, or another --name"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(args.torch_threads)
 
@@ -173,7 +185,7 @@ def main(argv=None) -> Path:
         "resumed_from": str(args.resume) if args.resume else None,
         "status": "running",
     }
-    (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))
+    atomic_write(run_dir / "run.json", lambda p: p.write_text(json.dumps(run, indent=2, default=str)))
     start = time.perf_counter()
     try:
         model.learn(
@@ -187,17 +199,30 @@ def main(argv=None) -> Path:
     except KeyboardInterrupt:  # as in the zoo: Ctrl-C stops training and keeps what was learnt
         run["status"] = "interrupted"
     wall = time.perf_counter() - start
-    model.save(run_dir / "model.zip")
+    # Each file is written beside its place and then moved there: a second Ctrl-C during a save leaves the
+    # last good file, never a truncated one.
+    atomic_write(run_dir / "model.zip", model.save)
     if hasattr(model, "save_replay_buffer"):  # so that --resume model.zip goes on with what it had collected
-        model.save_replay_buffer(run_dir / "model_replay_buffer.pkl")
+        atomic_write(run_dir / "model_replay_buffer.pkl", model.save_replay_buffer)
     if norm is not None:
-        env.save(str(run_dir / "vecnormalize.pkl"))
+        atomic_write(run_dir / "vecnormalize.pkl", lambda p: env.save(str(p)))
     run.update(num_timesteps=int(model.num_timesteps), wall_time_s=wall)
-    (run_dir / "run.json").write_text(json.dumps(run, indent=2, default=str))
+    atomic_write(run_dir / "run.json", lambda p: p.write_text(json.dumps(run, indent=2, default=str)))
     env.close()
     eval_env.close()
     print(f"saved {run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
     return run_dir
+
+
+def atomic_write(path: Path, save) -> None:
+    """Write ``path`` by ``save(tmp)`` into a temporary file beside it (same suffix), then ``os.replace`` it
+    there: an interrupted or failed save leaves the previous file as it was, and no temporary file."""
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    try:
+        save(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _beside(checkpoint: Path, kind: str) -> Path | None:

@@ -59,6 +59,8 @@ def test_each_algorithm_trains_saves_loads_and_is_evaluated(tmp_path, algo, env_
 
 def test_training_resumes_from_a_checkpoint_with_its_replay_buffer(tmp_path):
     run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0")
+    with pytest.raises(ValueError, match="already holds a run .model.zip, run.json.: pass --resume"):
+        _train(tmp_path, "tqc", "fm2gym/Grasp-v0")  # a fresh run would replace the finished one
     checkpoint = run / "checkpoints" / "model_500_steps.zip"
     assert (run / "checkpoints" / "model_replay_buffer_500_steps.pkl").is_file()
     before = np.load(run / "evaluations.npz")["timesteps"].tolist()
@@ -251,3 +253,18 @@ def test_the_zoos_normalize_dict_reaches_vecnormalize(tmp_path):
     with open(run / "vecnormalize.pkl", "rb") as f:
         saved = pickle.load(f)
     assert saved.norm_obs and not saved.norm_reward
+
+
+def test_an_interrupted_save_keeps_the_last_good_file(tmp_path):
+    good = tmp_path / "model.zip"
+    good.write_bytes(b"the last good model")
+
+    def interrupted(path):
+        path.write_bytes(b"half a mod")
+        raise KeyboardInterrupt  # a second Ctrl-C during the save
+
+    with pytest.raises(KeyboardInterrupt):
+        train.atomic_write(good, interrupted)
+    assert good.read_bytes() == b"the last good model" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
+    train.atomic_write(good, lambda path: path.write_bytes(b"a new model"))
+    assert good.read_bytes() == b"a new model" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
