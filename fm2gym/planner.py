@@ -261,6 +261,10 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         size = tuple(np.abs(rot.T @ obj.rotation) @ np.asarray(obj.size))
     for cand in contact_candidates(obj.kind, size, spec.n_fingers):
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
+        gaps = np.linalg.norm(targets_axes[:, None] - targets_axes[None], axis=-1) - (radii[:, None] + radii[None])
+        if np.any(gaps[np.triu_indices(spec.n_fingers, 1)] < 0.001):
+            reasons.append(f"{cand.label}: the fingertips would touch each other")
+            continue
         rng_h = standoff_range(spec, targets_axes, step=cfg.standoff_step)
         if rng_h is None:
             reasons.append(f"{cand.label}: no stand-off reaches every contact")

@@ -117,6 +117,13 @@ def test_enclosed_object_raises_no_path_error():
         plan_grasp(dataclasses.replace(scene, obstacles=walls, palm_start=outside))
 
 
+def test_fingertips_that_would_touch_each_other_are_no_grasp():
+    scene = sample_scene(0, "cylinder")
+    thin = dataclasses.replace(scene.object, size=(0.001, scene.object.size[1]))  # 2 mm across
+    with pytest.raises(GraspPlanningError, match="the fingertips would touch each other"):
+        plan_grasp(dataclasses.replace(scene, object=thin))
+
+
 def test_too_big_an_object_raises_grasp_planning_error():
     scene = sample_scene(4, "box")
     big = GraspObject("box", (0.06, 0.06, 0.03), (0.0, 0.0, 0.03))
