@@ -65,3 +65,13 @@ def test_expert_rejects_an_unknown_env_in_one_line(capsys):
         main(["expert", "--env", "fm2gym/Grasp-v1", "--episodes", "1"])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "--env must be a registered environment id" in err and "Traceback" not in err
+
+
+def test_every_subcommand_shows_its_options_defaults(capsys):
+    import pytest
+
+    for command, shown in (("plan", "(default: 3)"), ("expert", "(default: 20)"), ("collect", "(default: 100)")):
+        with pytest.raises(SystemExit) as exc:
+            main([command, "--help"])
+        out = " ".join(capsys.readouterr().out.split())  # argparse wraps the help
+        assert exc.value.code == 0 and shown in out, (command, out)
