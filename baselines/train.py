@@ -50,7 +50,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--log-dir", type=Path, default=Path("runs/train"))
     p.add_argument("--name", default=None, help="run name (default: <algo>_<env>_<features>_s<seed>)")
-    p.add_argument("--eval-freq", type=int, default=5000, help="evaluate every this many steps (0: never)")
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=5000,
+        help="evaluate every this many steps, and at the end of a shorter run (0: never)",
+    )
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--checkpoint-freq", type=int, default=10000, help="0: no checkpoints")
     p.add_argument(
@@ -151,7 +156,8 @@ def main(argv=None) -> Path:
             EvalCallback(  # it syncs a VecNormalize evaluation env with the training statistics itself
                 eval_env,
                 n_eval_episodes=args.eval_episodes,
-                eval_freq=max(1, args.eval_freq // n_envs),
+                # A run shorter than --eval-freq is still evaluated once, at its end (its learning curve).
+                eval_freq=max(1, min(args.eval_freq, n_timesteps) // n_envs),
                 log_path=str(run_dir),
                 best_model_save_path=None,
                 deterministic=True,

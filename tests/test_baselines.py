@@ -268,3 +268,9 @@ def test_an_interrupted_save_keeps_the_last_good_file(tmp_path):
     assert good.read_bytes() == b"the last good model" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
     train.atomic_write(good, lambda path: path.write_bytes(b"a new model"))
     assert good.read_bytes() == b"a new model" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
+
+
+def test_a_run_shorter_than_its_eval_freq_is_evaluated_at_its_end(tmp_path):
+    run = _train(tmp_path, "sac", "fm2gym/GraspDense-v0", "--eval-freq", "5000")  # 1000 steps in all
+    timesteps = np.load(run / "evaluations.npz")["timesteps"].tolist()
+    assert timesteps == [1000]
