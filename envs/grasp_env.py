@@ -309,7 +309,7 @@ class FM2GraspEnv(gym.Env):
         obj_d = pre.scene.object.primitive().signed_distance(pts)
         others = pre.scene.signed_distance(pts, include_object=False)
         dist = np.minimum(obj_d - max(0.0, radius - tip_grid.spacing[0]), others - radius).reshape(tip_grid.shape)
-        tip_w = np.clip(dist / cfg.tip_saturation, 0.0, 1.0)
+        tip_w = fm2.grey_level(dist, cfg.tip_saturation)
         occ = tip_w <= 0
         tip_t = []
         # While approaching, the fingertips have no goal of their own: their arrival times are not needed.

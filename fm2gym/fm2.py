@@ -31,6 +31,7 @@ __all__ = [
     "Path",
     "distance_map",
     "velocity_map",
+    "grey_level",
     "arrival_time",
     "descend",
     "plan",
@@ -116,13 +117,19 @@ def velocity_map(occupancy: np.ndarray, spacing=1.0, saturation: float | None = 
     return _normalise(distance_map(occupancy, spacing, method), saturation)
 
 
+def grey_level(distance, saturation: float) -> np.ndarray:
+    """The velocity map's grey level at distances (m) from the obstacles: ``min(1, d / saturation)``, and 0
+    at or inside them (a negative distance). The one place the formula is written."""
+    return np.clip(np.asarray(distance, dtype=float) / saturation, 0.0, 1.0)
+
+
 def _normalise(dist: np.ndarray, saturation: float | None) -> np.ndarray:
     if np.isinf(dist).all():
         return np.ones(dist.shape)
     scale = saturation if saturation is not None else dist.max()
     if scale <= 0:
         return np.zeros(dist.shape)
-    return np.minimum(dist / scale, 1.0)
+    return grey_level(dist, scale)
 
 
 def fmt_point(values) -> str:

@@ -54,6 +54,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fm2gym import fm2
 from fm2gym.hand import HandSpec
 
 if TYPE_CHECKING:
@@ -74,7 +75,7 @@ def laws_map(scene: Scene, lower, upper, saturation: float) -> Callable[[np.ndar
         # The floor and the four sides; the environment has no ceiling (the space above the hand is open).
         walls = np.minimum((flat - lower).min(axis=1), (upper - flat)[:, :2].min(axis=1))
         d = np.minimum(scene.signed_distance(flat), walls)
-        return np.clip(d / saturation, 0.0, 1.0).reshape(p.shape[:-1])
+        return fm2.grey_level(d, saturation).reshape(p.shape[:-1])
 
     return w
 
@@ -90,7 +91,7 @@ def tip_map(scene: Scene, palm, rot, radii, saturation: float) -> Callable[[np.n
         t = np.asarray(tips, dtype=float)
         d = scene.signed_distance(t.reshape(-1, 3)).reshape(t.shape[:-1])
         plane = (t - np.asarray(palm, dtype=float)) @ np.asarray(rot)[:, 2]
-        return np.clip((np.minimum(d, plane) - radii) / saturation, 0.0, 1.0)
+        return fm2.grey_level(np.minimum(d, plane) - radii, saturation)
 
     return w
 

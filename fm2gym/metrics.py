@@ -8,7 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["turning_angles", "path_metrics"]
+__all__ = ["arc_lengths", "turning_angles", "path_metrics"]
+
+
+def arc_lengths(points) -> np.ndarray:
+    """The length (m) of a polyline (N, D) from its first point to each of its points, (N,), 0 first."""
+    pts = np.asarray(points, dtype=float)
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
 
 
 def turning_angles(points) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ from scipy import ndimage
 from fm2gym import formation
 from fm2gym.figures import FINGER_COLOURS, _draw_box, _draw_sphere, _plt
 from fm2gym.grid import Box, Sphere, VoxelGrid
+from fm2gym.metrics import arc_lengths
 from fm2gym.planner import Plan, PlannerConfig
 
 __all__ = ["write_plan_figures"]
@@ -71,12 +72,6 @@ def _save(fig, out: FilePath, name: str) -> FilePath:
     fig.savefig(path, dpi=100)
     _plt().close(fig)
     return path
-
-
-def _arc(plan: Plan) -> np.ndarray:
-    """The palm's path length (m) at every approach step."""
-    palm = plan.palm_positions[plan.phase != "grasp"]
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(palm, axis=0), axis=1))])
 
 
 def _holds(plan: Plan) -> tuple[int, np.ndarray]:
@@ -142,7 +137,7 @@ def fig_grey_levels(plan: Plan, out: FilePath) -> FilePath:
     palm's path length, the switch and the stop marked; each fingertip's grey level during closing."""
     plt = _plt()
     approach = plan.phase != "grasp"
-    arc = _arc(plan)
+    arc = arc_lengths(plan.palm_positions[approach])  # the palm's path length (m) at every approach step
     switch, holds = _holds(plan)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True)
     top.plot(arc, plan.leader_grey[approach], color="black", label="W at the leader")

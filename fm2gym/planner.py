@@ -35,7 +35,7 @@ from fm2gym import fm2, formation
 from fm2gym.grasp import Contacts, contact_candidates, grasp_quality
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
-from fm2gym.metrics import path_metrics
+from fm2gym.metrics import arc_lengths, path_metrics
 from fm2gym.scene import Scene
 from fm2gym.urdf import DISTAL_COLLISION_RADIUS
 from fm2gym.workspace import standoff_range
@@ -471,20 +471,18 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
         raise fm2.NoPathError(f"goal: no collision-free pre-approach pose above the object at {fm2.fmt_point(centre)}")
     timings["approach_grid"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    # The goal lies in the sleeve's free tube by construction; a palm that starts in its walls, or that the
+    # walls cut off, goes without the sleeve.
     sleeve = _sleeve(grid, pre_approach, axis, cfg) if cfg.sleeve_length > 0 else None
-    if sleeve is not None and (
-        sleeve[tuple(grid.nearest_index(start))] or sleeve[tuple(grid.nearest_index(pre_approach))]
-    ):
-        sleeve = None  # the palm starts in the sleeve's walls: the route goes without
-    palm_waves = None
+    if sleeve is not None and sleeve[tuple(grid.nearest_index(start))]:
+        sleeve = None
     if sleeve is not None:
         try:
             palm_waves = fm2.waves(cspace | sleeve, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
             palm_waves.check_start(start)
         except fm2.NoPathError:
-            palm_waves = None  # the sleeve walls the start off: the route goes without
-    if palm_waves is None:
-        sleeve = None
+            sleeve = None
+    if sleeve is None:
         palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
         palm_waves.check_start(start)
     timings["approach_waves"] = time.perf_counter() - t0
@@ -541,7 +539,7 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     stop where the grey level at the leader reaches its value at the pre-grasp pose (the workspace
     analysis's stand-off)."""
     route = np.vstack([palm_path.points, pregrasp[None]])
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+    arc = arc_lengths(route)
     w_leader = formation.laws_map(scene, grid.lower, grid.upper, cfg.laws_saturation)
     radii = np.array([f.radius for f in spec.fingers])
     stop_grey = float(w_leader(pregrasp))
@@ -646,10 +644,10 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     t0 = time.perf_counter()
 
     def contact_grey(tips):  # each fingertip's grey level on its contact's map: distance to it, normalised
-        return np.clip(np.linalg.norm(tips - tip_targets, axis=1) / cfg.tip_saturation, 0.0, 1.0)
+        return fm2.grey_level(np.linalg.norm(tips - tip_targets, axis=1), cfg.tip_saturation)
 
     reached_grey = cfg.contact_tol / cfg.tip_saturation
-    longest = max(_length(path) for path in finger_paths)
+    longest = max(arc_lengths(path)[-1] for path in finger_paths)
     n = max(2, int(np.ceil(longest / cfg.tip_step)) + 1)
     sampled = [_resample_n(path, n) for path in finger_paths]
     reached = np.zeros(spec.n_fingers, bool)
@@ -708,10 +706,6 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     return plan
 
 
-def _length(points: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-
-
 def _law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
     """What the laws did: the switch and the stop, and the final straight segment of the palm's route: its
     length (m) and its turn (deg) from the FM2 path's chord over its last two cells of the approach grid
@@ -721,7 +715,7 @@ def _law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
     seg_len = float(np.linalg.norm(seg))
     turn = 0.0
     if seg_len > 1e-9:
-        back_arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fm2_pts[::-1], axis=0), axis=1))])
+        back_arc = arc_lengths(fm2_pts[::-1])
         k = min(int(np.searchsorted(back_arc, 2 * spacing)), len(fm2_pts) - 1)
         chord = fm2_pts[-1] - fm2_pts[len(fm2_pts) - 1 - k]
         if np.linalg.norm(chord) > 1e-12:
@@ -739,8 +733,7 @@ def _law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
 
 def _resample_n(points: np.ndarray, n: int) -> np.ndarray:
     """``n`` points at equal arc-length fractions of a polyline (so paths of any length arrive together)."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = arc_lengths(points)
     if s[-1] == 0:
         return np.repeat(points[:1], n, axis=0)
     t = np.linspace(0.0, s[-1], n)

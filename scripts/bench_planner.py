@@ -254,7 +254,7 @@ def claims(n_scenes: int, n_starts: int, first: int) -> str:
             scene = sample_scene(seed, kind)
             try:
                 pre = plan_pregrasp(scene, cfg)
-                with_plan, without_plan = plan_grasp(scene, cfg), plan_grasp(scene, open_cfg)
+                with_plan, without_plan = plan_grasp(scene, pregrasp=pre), plan_grasp(scene, open_cfg)
             except (fm2.NoPathError, GraspPlanningError) as err:
                 failures += 1
                 no_switch += isinstance(err, NoSwitchError)
