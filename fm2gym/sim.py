@@ -20,7 +20,7 @@ from pybullet_utils.bullet_client import BulletClient
 from fm2gym.grid import Box, Cylinder, Sphere
 from fm2gym.hand import HandSpec
 from fm2gym.scene import Scene
-from fm2gym.urdf import asset_path, joint_names
+from fm2gym.urdf import asset_path, cylinder_hull_path, joint_names
 
 __all__ = ["World", "Contact", "quaternion_from_matrix"]
 
@@ -134,14 +134,13 @@ class World:
         elif isinstance(prim, Cylinder):
             # A 48-sided convex hull rather than Bullet's cylinder primitive: its contacts with the fingertips
             # persist from step to step, and the grip holds (measured: lifts of 4.2-5.1 cm of 6 cm, against
-            # 0-4.9 cm with the primitive).
+            # 0-4.9 cm with the primitive). Loaded from a file: a hull given as vertices leaks (urdf.py).
             h = 2 * prim.half_height
-            theta = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
-            ring = np.stack([prim.radius * np.cos(theta), prim.radius * np.sin(theta)], axis=1)
-            hull = np.concatenate(
-                [np.c_[ring, np.full(48, -prim.half_height)], np.c_[ring, np.full(48, prim.half_height)]]
+            col = c.createCollisionShape(
+                pybullet.GEOM_MESH,
+                fileName=str(cylinder_hull_path()),
+                meshScale=[prim.radius, prim.radius, prim.half_height],
             )
-            col = c.createCollisionShape(pybullet.GEOM_MESH, vertices=hull.tolist())
             vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=prim.radius, length=h, rgbaColor=colour)
         elif isinstance(prim, Sphere):
             col = c.createCollisionShape(pybullet.GEOM_SPHERE, radius=prim.radius)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fm2gym.hand import HandSpec
@@ -161,3 +162,30 @@ def asset_path(spec: HandSpec):
     from importlib.resources import files
 
     return files("fm2gym") / "assets" / f"{spec.name}.urdf"
+
+
+CYLINDER_SIDES = 48
+
+
+def cylinder_hull_obj(sides: int = CYLINDER_SIDES) -> str:
+    """The OBJ text of a ``sides``-gon prism of unit radius and unit half-height: the collision hull that
+    :class:`fm2gym.sim.World` scales to each cylinder. Loaded from a file because PyBullet 3.2.7 never frees
+    a hull passed as ``vertices=`` (measured: 27 KiB per cylinder, through ``resetSimulation`` and even a new
+    client), while one loaded from a file is freed with the simulation."""
+    theta = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    lines = [
+        f"# fm2gym's cylinder collision hull: a {sides}-sided prism, unit radius and half-height",
+        "# (scaled per object by fm2gym.sim.World). Written by scripts/make_urdf.py.",
+    ]
+    lines += [f"v {float(np.cos(t))!r} {float(np.sin(t))!r} {z!r}" for z in (-1.0, 1.0) for t in theta]
+    lines.append("f " + " ".join(str(i) for i in range(sides, 0, -1)))
+    lines.append("f " + " ".join(str(sides + i) for i in range(1, sides + 1)))
+    lines += [f"f {i + 1} {(i + 1) % sides + 1} {sides + (i + 1) % sides + 1} {sides + i + 1}" for i in range(sides)]
+    return "\n".join(lines) + "\n"
+
+
+def cylinder_hull_path():
+    """Where the committed cylinder hull (:func:`cylinder_hull_obj`) lives in the package."""
+    from importlib.resources import files
+
+    return files("fm2gym") / "assets" / "cylinder_hull.obj"

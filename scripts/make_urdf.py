@@ -1,4 +1,4 @@
-"""Regenerate the hand URDFs under fm2gym/assets/ from their HandSpecs.
+"""Regenerate the hand URDFs and the cylinder hull under fm2gym/assets/ from their definitions.
 
 python scripts/make_urdf.py
 """
@@ -6,7 +6,7 @@ python scripts/make_urdf.py
 from pathlib import Path
 
 from fm2gym.hand import HandSpec
-from fm2gym.urdf import hand_urdf
+from fm2gym.urdf import cylinder_hull_obj, hand_urdf
 
 ASSETS = Path(__file__).resolve().parents[1] / "fm2gym" / "assets"
 
@@ -16,3 +16,6 @@ if __name__ == "__main__":
         path = ASSETS / f"{spec.name}.urdf"
         path.write_text(hand_urdf(spec))
         print(path)
+    hull = ASSETS / "cylinder_hull.obj"
+    hull.write_text(cylinder_hull_obj())
+    print(hull)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fm2gym.hand import DEG, HandSpec
-from fm2gym.urdf import asset_path, hand_urdf, joint_names
+from fm2gym.urdf import asset_path, cylinder_hull_obj, cylinder_hull_path, hand_urdf, joint_names
 from fm2gym.workspace import finger_workspace, standoff_range
 
 SPECS = {"three": HandSpec.three_finger(), "five": HandSpec.five_finger()}
@@ -198,6 +198,16 @@ def test_standoff_range_makes_every_contact_reachable():
 def test_committed_urdfs_match_the_generated_ones(spec):
     committed = asset_path(spec).read_text()
     assert committed == hand_urdf(spec), "run `python scripts/make_urdf.py` and commit fm2gym/assets/"
+
+
+def test_committed_cylinder_hull_is_the_generated_prism():
+    assert cylinder_hull_path().read_text() == cylinder_hull_obj(), "run `python scripts/make_urdf.py`"
+    vertices = np.array(
+        [line.split()[1:] for line in cylinder_hull_obj().splitlines() if line.startswith("v ")], dtype=float
+    )
+    assert vertices.shape == (96, 3)
+    np.testing.assert_allclose(np.hypot(vertices[:, 0], vertices[:, 1]), 1.0)
+    assert sorted(set(vertices[:, 2])) == [-1.0, 1.0]
 
 
 def test_urdf_loads_in_pybullet_and_agrees_with_forward_kinematics(spec):
