@@ -22,7 +22,10 @@ import contextlib
 import json
 import os
 import shutil
+import signal
 import tempfile
+import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -36,12 +39,16 @@ __all__ = [
     "episode_seeds",
     "load",
     "load_all",
+    "remove_stale_folders",
     "replay",
 ]
 
 ALGORITHM = "FM2Expert"
 MAX_ATTEMPTS_PER_EPISODE = 5  # successful_only gives up after this many attempts per wanted episode
 _METADATA_KEY = "fm2gym"  # the dataset metadata entry that collect writes
+_TMP_PREFIX = ".collect-"  # the hidden folders that collections write in (Minari does not list them)
+_LOCK = ".lock"  # held (flock) by the collecting process for as long as its folder lives
+_UNLOCKED_GRACE_S = 60.0  # a folder without a lock file is a dead collection's once it is this old
 
 
 def default_dataset_id(env_id: str) -> str:
@@ -130,7 +137,9 @@ def collect(
     ``MAX_ATTEMPTS_PER_EPISODE * episodes`` attempts. ``env_kwargs`` go to ``gym.make`` (e.g. ``{"object": "box"}``)
     and must be JSON values, since they travel in the dataset's env spec. ``dataset_id`` defaults to
     :func:`default_dataset_id`. The dataset is written in a hidden temporary folder inside ``out_dir`` and moved to
-    ``out_dir/dataset_id`` only when complete, so an interrupted collection leaves nothing behind.
+    ``out_dir/dataset_id`` only when complete. Ctrl-C and SIGTERM remove that folder on their way out; a
+    collection killed outright (SIGKILL, a power cut) leaves it, and the next collection into ``out_dir``
+    removes it (each folder is locked by its living collector; :func:`remove_stale_folders`).
     """
     import gymnasium as gym
     import minari
@@ -157,7 +166,10 @@ def collect(
 
     out_dir = Path(out_dir).resolve()  # Minari joins a relative storage root onto itself
     out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".collect-", dir=out_dir))  # hidden: Minari does not list it
+    remove_stale_folders(out_dir)
+    tmp = Path(tempfile.mkdtemp(prefix=_TMP_PREFIX, dir=out_dir))
+    lock = _hold_lock(tmp, create=True)
+    previous_handler = _exit_on_sigterm()
     env = None
     try:
         with _datasets_path(tmp):
@@ -225,7 +237,63 @@ def collect(
         if env is not None:
             env.close()
         shutil.rmtree(tmp, ignore_errors=True)
+        lock.close()
+        if previous_handler is not None:
+            signal.signal(signal.SIGTERM, previous_handler)
     return final
+
+
+def remove_stale_folders(out_dir) -> list[Path]:
+    """Remove the temporary folders that dead collections left in ``out_dir`` (killed by SIGKILL, say);
+    returns them. A folder is a dead collection's when no process holds its lock, or, without a lock file,
+    when it is older than a minute (the instant between creating a folder and locking it)."""
+    removed = []
+    for folder in Path(out_dir).glob(f"{_TMP_PREFIX}*"):
+        if not folder.is_dir():
+            continue
+        lock_file = folder / _LOCK
+        if lock_file.exists():
+            try:
+                probe = _hold_lock(folder)
+            except BlockingIOError:
+                continue  # a living collection
+            probe.close()
+        elif time.time() - folder.stat().st_mtime < _UNLOCKED_GRACE_S:
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
+
+
+def _hold_lock(folder: Path, create: bool = False):
+    """An exclusive, non-blocking lock on ``folder``'s lock file, held until the returned file is closed (or
+    its process dies). Raises BlockingIOError when another process holds it. With ``create`` the lock file is
+    locked under another name and then renamed, so that no other process ever sees it unlocked."""
+    import fcntl
+
+    path = folder / (f"{_LOCK}.new" if create else _LOCK)
+    f = open(path, "a")  # noqa: SIM115 - held open for the collection's lifetime
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise
+    if create:
+        os.replace(path, folder / _LOCK)
+    return f
+
+
+def _exit_on_sigterm():
+    """Make SIGTERM raise SystemExit in the main thread, so that a collection cleans up on its way out as on
+    Ctrl-C; returns the handler to restore (None off the main thread, where no handler can be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def _exit(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, _exit)
+    return signal.SIG_DFL if previous is None else previous
 
 
 def _progress(total: int, desc: str, enabled: bool):

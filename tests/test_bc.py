@@ -1,15 +1,15 @@
 """Behaviour cloning of the FM2 expert on a small Grasp-v0 (box) dataset: it learns, saves, loads and acts."""
 
 import gymnasium as gym
+import minari  # noqa: F401 - declared in the "demos" extra that `make test` installs: missing, it fails loudly
 import numpy as np
 import pytest
+import torch
+from fm2gym.baselines import bc
+from stable_baselines3.common import vec_env
 
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym import demos
-
-torch = pytest.importorskip("torch")
-pytest.importorskip("minari")  # the optional extra "demos"
-from fm2gym.baselines import bc  # noqa: E402 - needs torch
 
 ENV_ID, KWARGS, DATASET_ID = "fm2gym/Grasp-v0", {"object": "box"}, "fm2gym/grasp/expert-v0"
 EPISODES, EPOCHS, BATCH = 5, 100, 32  # 245 steps: 800 Adam steps, a few seconds on one core
@@ -76,7 +76,6 @@ def test_save_and_load_give_the_same_predictions_and_environment(trained, datase
 
 
 def test_predict_takes_a_vecenvs_batched_observation(trained):
-    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
     venv = vec_env.DummyVecEnv([lambda: gym.make(ENV_ID, **KWARGS)] * 2)
     try:
         venv.seed(0)

@@ -1,7 +1,12 @@
 """Expert demonstrations as Minari datasets: collected, loaded back, replayed, filtered, and never left half-written."""
 
 import os
+import signal
+import subprocess
+import sys
+import time
 
+import minari  # noqa: F401 - declared in the "demos" extra that `make test` installs: missing, it fails loudly
 import numpy as np
 import pytest
 
@@ -9,8 +14,6 @@ import fm2gym  # noqa: F401 - registers the ids
 from fm2gym import demos
 from fm2gym.cli import main
 from fm2gym.expert import FM2Expert
-
-pytest.importorskip("minari")  # the optional extra "demos"
 
 ENV_ID, KWARGS = "fm2gym/Grasp-v0", {"object": "box"}
 DATASET_ID = "fm2gym/grasp/expert-v0"
@@ -146,3 +149,54 @@ def test_cli_collect_rejects_bad_values_before_collecting(tmp_path, capsys, args
         main(["collect", "--out", str(tmp_path / "out"), *args])
     assert exc.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def _start_collection(out) -> subprocess.Popen:
+    """A collection of many episodes in a child process, once it is writing episodes into its folder."""
+    code = (
+        "from fm2gym import demos; "
+        f"demos.collect({ENV_ID!r}, 500, {str(out)!r}, env_kwargs={KWARGS!r}, progress=False)"
+    )
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".collect-*/fm2gym/grasp/expert-v0/data/main_data.hdf5")):
+        assert child.poll() is None, child.stderr.read().decode()
+        assert time.monotonic() < deadline, "the collection never started writing"
+        time.sleep(0.2)
+    time.sleep(1.0)  # well into its episodes
+    return child
+
+
+def test_sigterm_during_a_collection_leaves_nothing_behind(tmp_path):
+    out = tmp_path / "out"
+    child = _start_collection(out)
+    child.send_signal(signal.SIGTERM)
+    assert child.wait(timeout=60) == 128 + signal.SIGTERM
+    assert list(out.iterdir()) == []
+
+
+def test_the_next_collection_removes_what_a_killed_one_left(tmp_path):
+    out = tmp_path / "out"
+    child = _start_collection(out)
+    child.kill()
+    child.wait(timeout=60)
+    (stale,) = out.glob(".collect-*")  # SIGKILL runs no clean-up
+    demos.collect(ENV_ID, 1, out, dataset_id="fm2gym/grasp/one-v0", env_kwargs=KWARGS, progress=False)
+    assert not stale.exists() and sorted(p.name for p in out.iterdir()) == ["fm2gym"]
+
+
+def test_stale_folders_spare_a_living_collection(tmp_path):
+    living = tmp_path / ".collect-living"
+    living.mkdir()
+    lock = demos._hold_lock(living, create=True)  # held by this process, as a collection holds its own
+    dead = tmp_path / ".collect-dead"
+    dead.mkdir()
+    (dead / ".lock").touch()  # a lock file nobody holds
+    young = tmp_path / ".collect-young"
+    young.mkdir()  # no lock file yet, made a moment ago
+    try:
+        assert demos.remove_stale_folders(tmp_path) == [dead]
+        assert living.exists() and young.exists()
+    finally:
+        lock.close()
+    assert demos.remove_stale_folders(tmp_path) == [living]

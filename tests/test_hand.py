@@ -211,7 +211,7 @@ def test_committed_cylinder_hull_is_the_generated_prism():
 
 
 def test_urdf_loads_in_pybullet_and_agrees_with_forward_kinematics(spec):
-    pybullet = pytest.importorskip("pybullet")
+    import pybullet
     from pybullet_utils.bullet_client import BulletClient
 
     client = BulletClient(pybullet.DIRECT)
