@@ -11,18 +11,49 @@ Units: metres, seconds, radians, newtons. Control runs at ``dt = substeps * time
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
 from fm2gym.grid import Box, Cylinder, Sphere
 from fm2gym.hand import HandSpec
 from fm2gym.scene import Scene
 from fm2gym.urdf import asset_path, cylinder_hull_path, joint_names
 
+
+def _import_pybullet_quietly():
+    """PyBullet, imported with its "pybullet build time" banner (written to the stderr file descriptor, unbuffered)
+    kept out of fm2gym's output."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
+pybullet = _import_pybullet_quietly()
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402 - after the quiet import
+
 __all__ = ["World", "Contact", "quaternion_from_matrix"]
+
+
+class _Client(BulletClient):
+    """``BulletClient`` connected without an ``options`` string: with one (even empty) PyBullet prints
+    "argv[0]=" on stdout at every connection."""
+
+    def __init__(self, connection_mode: int):
+        self._shapes, self._pid = {}, os.getpid()  # BulletClient's own fields, which its __del__ reads
+        self._client = pybullet.connect(connection_mode)
+
 
 # Contact and control parameters of the physics (the env's behaviour depends on them; see the comments).
 ROLLING_RESISTANCE = 1e-3  # Bullet's rolling-friction coefficient of the table and the clutter (m)
@@ -80,7 +111,7 @@ class World:
         self.hand = hand or HandSpec.three_finger()
         self.time_step, self.substeps = float(time_step), int(substeps)
         self.palm_force, self.finger_force = float(palm_force), float(finger_force)
-        self.client = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
+        self.client = _Client(pybullet.GUI if gui else pybullet.DIRECT)
         self._connected = True
         self._builds = 0
         self._load_hand()

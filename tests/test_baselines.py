@@ -1,11 +1,16 @@
 """The SB3 baselines: each algorithm trains, saves, resumes, loads and is evaluated; bad input stops early."""
 
 import json
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 import yaml
 from fm2gym.baselines import config, evaluate, train
+from stable_baselines3 import PPO
 
 # Small networks and batches: the point is the pipeline end to end, not learning.
 SMALL = {
@@ -274,3 +279,45 @@ def test_a_run_shorter_than_its_eval_freq_is_evaluated_at_its_end(tmp_path):
     run = _train(tmp_path, "sac", "fm2gym/GraspDense-v0", "--eval-freq", "5000")  # 1000 steps in all
     timesteps = np.load(run / "evaluations.npz")["timesteps"].tolist()
     assert timesteps == [1000]
+
+
+_SLOW_SAVE = """
+import sys, time
+import stable_baselines3
+from fm2gym.baselines import train
+
+learn, save = stable_baselines3.PPO.learn, stable_baselines3.PPO.save
+
+def announced_learn(self, *args, **kwargs):
+    print("learning", flush=True)
+    return learn(self, *args, **kwargs)
+
+def slow_save(self, path, *args, **kwargs):
+    save(self, path, *args, **kwargs)
+    print("saving", flush=True)
+    time.sleep(120)  # still inside model.save when the second Ctrl-C comes
+
+stable_baselines3.PPO.learn, stable_baselines3.PPO.save = announced_learn, slow_save
+train.main(sys.argv[1:])
+"""
+
+
+def test_ctrl_c_twice_during_the_final_save_keeps_the_last_good_model(tmp_path):
+    run = _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--eval-freq", "0", "--checkpoint-freq", "0")
+    good = (run / "model.zip").read_bytes()
+    args = ["--algo", "ppo", "--env", "fm2gym/ApproachDense-v0", "--object", "box", "--no-progress-bar"]
+    args += ["--conf-file", str(_conf(tmp_path, "ppo", "fm2gym/ApproachDense-v0", n_timesteps=10**7))]
+    args += ["--log-dir", str(tmp_path / "runs"), "--eval-freq", "0", "--checkpoint-freq", "0"]
+    args += ["--resume", str(run / "model.zip")]
+    child = subprocess.Popen(
+        [sys.executable, "-c", _SLOW_SAVE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert child.stdout.readline().strip() == "learning", child.stderr.read()
+    time.sleep(2.0)
+    child.send_signal(signal.SIGINT)  # the first Ctrl-C: training stops and the final save begins
+    assert child.stdout.readline().strip() == "saving", child.stderr.read()
+    child.send_signal(signal.SIGINT)  # the second, during model.save
+    assert child.wait(timeout=60) != 0
+    assert (run / "model.zip").read_bytes() == good
+    assert not [p.name for p in run.iterdir() if p.name.startswith(".")]  # no temporary file left
+    PPO.load(run / "model.zip")
