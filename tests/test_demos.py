@@ -154,8 +154,7 @@ def test_cli_collect_rejects_bad_values_before_collecting(tmp_path, capsys, args
 def _start_collection(out) -> subprocess.Popen:
     """A collection of many episodes in a child process, once it is writing episodes into its folder."""
     code = (
-        "from fm2gym import demos; "
-        f"demos.collect({ENV_ID!r}, 500, {str(out)!r}, env_kwargs={KWARGS!r}, progress=False)"
+        f"from fm2gym import demos; demos.collect({ENV_ID!r}, 500, {str(out)!r}, env_kwargs={KWARGS!r}, progress=False)"
     )
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
