@@ -32,18 +32,28 @@ import gymnasium as gym
 import numpy as np
 from fm2gym.baselines import config
 
+from fm2gym.cli import HelpFormatter
 from fm2gym.metrics import path_metrics
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m fm2gym.baselines.evaluate",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=HelpFormatter,
+    )
     p.add_argument("--env", required=True, help="the fm2gym id to evaluate on")
-    p.add_argument("--agent", action="append", default=[], help="expert, random, model.zip or .pt; LABEL=PATH")
-    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument(
+        "--agent",
+        action="append",
+        default=[],
+        help="expert, random, model.zip or .pt; LABEL=PATH (repeatable; default: expert)",
+    )
+    p.add_argument("--episodes", type=int, default=20, help="episodes per agent")
     p.add_argument("--seed", type=int, default=1000, help="episode i starts from seed + i")
     p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
     p.add_argument("--curves", nargs="*", type=Path, default=[], help="training run directories to plot")
-    p.add_argument("--out", type=Path, default=Path("runs/eval"))
+    p.add_argument("--out", type=Path, default=Path("runs/eval"), help="folder for results.json, results.md, PNGs")
     return p.parse_args(argv)
 
 

@@ -24,10 +24,12 @@ interrupted save keeps the last good one. A run folder that already holds a run 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +39,15 @@ from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
+from fm2gym.cli import HelpFormatter
+
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m fm2gym.baselines.train",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=HelpFormatter,
+    )
     p.add_argument("--algo", required=True, help="ppo, sac or tqc")
     p.add_argument("--env", required=True, help="an fm2gym id, e.g. fm2gym/Grasp-v0")
     p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
@@ -47,8 +55,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
     p.add_argument("--n-timesteps", type=int, default=None, help="override the file's n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="override the file's n_envs")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--log-dir", type=Path, default=Path("runs/train"))
+    p.add_argument("--seed", type=int, default=0, help="training seed (the evaluation env: seed + 10000)")
+    p.add_argument("--log-dir", type=Path, default=Path("runs/train"), help="where the run folder is made")
     p.add_argument("--name", default=None, help="run name (default: <algo>_<env>_<features>_s<seed>)")
     p.add_argument(
         "--eval-freq",
@@ -56,17 +64,17 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=5000,
         help="evaluate every this many steps, and at the end of a shorter run (0: never)",
     )
-    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--eval-episodes", type=int, default=10, help="episodes per periodic evaluation")
     p.add_argument("--checkpoint-freq", type=int, default=10000, help="0: no checkpoints")
     p.add_argument(
         "--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from (with --name: same run)"
     )
     p.add_argument("--overwrite", action="store_true", help="train afresh into a run folder that already holds a run")
     p.add_argument("--demos", type=Path, default=None, help="a Minari dataset directory (fm2gym collect --out)")
-    p.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy")
-    p.add_argument("--no-progress-bar", action="store_true")
+    p.add_argument("--vec-env", choices=["dummy", "subproc"], default="dummy", help="SB3's vector env class")
+    p.add_argument("--no-progress-bar", action="store_true", help="no tqdm bar (for logs)")
     p.add_argument("--torch-threads", type=int, default=1, help="PyTorch threads (1: runs side by side scale)")
-    p.add_argument("--verbose", type=int, default=0)
+    p.add_argument("--verbose", type=int, default=0, help="SB3's verbosity (0, 1 or 2)")
     return p.parse_args(argv)
 
 
@@ -80,6 +88,7 @@ def main(argv=None) -> Path:
     kwargs = config.model_kwargs(params)
     n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
+    n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
     # The file's env_kwargs (an fm2gym addition to the zoo's keys), then the command line's choices.
     env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
     env_kwargs.update({k: v for k, v in (("features", args.features), ("object", args.object)) if v is not None})
@@ -139,7 +148,11 @@ def main(argv=None) -> Path:
         buffer = _beside(args.resume, "replay_buffer")
         if hasattr(model, "load_replay_buffer"):
             if buffer is not None:
-                model.load_replay_buffer(buffer)
+                # A resumed run starts new episodes, so the buffer's last, unfinished one is rightly cut short
+                # (truncate_last_traj, the default); SB3's warning about it says nothing to act on here.
+                with warnings.catch_warnings():
+                    warnings.filterwarnings("ignore", message="The last trajectory in the replay buffer")
+                    model.load_replay_buffer(buffer)
             else:  # an empty buffer: collect afresh before learning again
                 model.learning_starts = model.num_timesteps + int(params.get("learning_starts", 100))
                 print(f"no replay buffer beside {args.resume}: collecting again before learning", file=sys.stderr)
@@ -218,6 +231,22 @@ def main(argv=None) -> Path:
     eval_env.close()
     print(f"saved {run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
     return run_dir
+
+
+def _whole_rollouts(cls, kwargs: dict, n_timesteps: int, n_envs: int) -> int:
+    """An on-policy algorithm learns in whole rollouts of ``n_steps * n_envs`` steps, past ``n_timesteps``
+    if need be: the budget is rounded up to them (and said so), so that the run's record and its progress
+    bar count the steps it takes."""
+    n_steps = kwargs.get("n_steps", inspect.signature(cls).parameters.get("n_steps", inspect.Parameter).default)
+    if not isinstance(n_steps, int) or n_timesteps % (n_steps * n_envs) == 0:
+        return n_timesteps
+    rounded = -(-n_timesteps // (n_steps * n_envs)) * n_steps * n_envs
+    print(
+        f"{cls.__name__} learns in rollouts of {n_steps} x {n_envs} steps: "
+        f"--n-timesteps {n_timesteps} rounded up to {rounded}",
+        file=sys.stderr,
+    )
+    return rounded
 
 
 def atomic_write(path: Path, save) -> None:

@@ -49,6 +49,7 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     import gymnasium as gym
     import imageio.v2 as imageio
     import numpy as np
+    from tqdm.auto import tqdm
 
     import fm2gym  # noqa: F401 - registers the ids
     from fm2gym.expert import FM2Expert, run_episode
@@ -64,10 +65,13 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
     )
     expert = FM2Expert(env)
     frames, results = [], []
-    for seed in range(episodes):
-        info, steps, ret, shots = run_episode(env, expert, seed, render_every=3 if seed == 0 else 0)
-        frames += shots
-        results.append((bool(info["is_success"]), steps, ret, env.unwrapped.scene.object.kind))
+    # A bar on a terminal (none in logs): the episodes take about a second each.
+    with tqdm(range(episodes), desc=f"FM2 expert on {env_id}", unit="episode", disable=None) as bar:
+        for seed in bar:
+            info, steps, ret, shots = run_episode(env, expert, seed, render_every=3 if seed == 0 else 0)
+            frames += shots
+            results.append((bool(info["is_success"]), steps, ret, env.unwrapped.scene.object.kind))
+            bar.set_postfix(success=f"{sum(r[0] for r in results)}/{len(results)}")
     env.close()
     wins = sum(r[0] for r in results)
     print(
@@ -119,8 +123,17 @@ def _collect(args, parser) -> list[Path]:
     return [path]
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help shows its default, unless it has none (None, an empty list) or is a flag (False)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or action.default == []:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def main(argv=None) -> int:
-    fmt = argparse.ArgumentDefaultsHelpFormatter  # every option's help shows its default
+    fmt = HelpFormatter
     parser = argparse.ArgumentParser(
         prog="fm2gym", description="FM2 precision-grasp benchmark tools", formatter_class=fmt
     )

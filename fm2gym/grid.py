@@ -140,6 +140,12 @@ class VoxelGrid:
         """The cells from index ``lower`` to ``upper`` (both included) as a grid of their own, with the slices
         that cut a field of this grid down to it."""
         lo, hi = np.asarray(lower, dtype=int), np.asarray(upper, dtype=int)
+        if lo.shape != (self.ndim,) or hi.shape != (self.ndim,):
+            raise ValueError(f"window bounds must be {self.ndim} indices each, got {lower!r} and {upper!r}")
+        if np.any(lo < 0) or np.any(hi >= self.shape) or np.any(hi < lo):
+            raise ValueError(
+                f"window from {lo.tolist()} to {hi.tolist()} must satisfy 0 <= lower <= upper < {list(self.shape)}"
+            )
         sub = VoxelGrid(tuple(self.index_to_world(lo.astype(float))), self.spacing, tuple(hi - lo + 1))
         return sub, tuple(slice(a, b + 1) for a, b in zip(lo, hi, strict=True))
 

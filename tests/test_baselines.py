@@ -57,8 +57,13 @@ def test_each_algorithm_trains_saves_loads_and_is_evaluated(tmp_path, algo, env_
         ["--env", env_id, "--object", "box", "--episodes", "2", "--agent", "random", "--agent", str(run / "model.zip")]
         + ["--curves", str(run), "--out", str(out)]
     )
-    summary = report["agents"][run.name]["summary"]
-    assert summary["episodes"] == 2 and 0 <= summary["success_rate"] <= 1
+    for label in ("random", run.name):
+        rows, summary = report["agents"][label]["episodes"], report["agents"][label]["summary"]
+        assert summary["episodes"] == len(rows) == 2
+        assert summary["successes"] == sum(r["success"] for r in rows)  # the count is of these episodes
+    assert [r["seed"] for r in report["agents"]["random"]["episodes"]] == [
+        r["seed"] for r in report["agents"][run.name]["episodes"]
+    ]  # both agents on the same seeds
     assert (out / "results.md").read_text().count("|") > 20 and (out / "curves.png").stat().st_size > 0
 
 

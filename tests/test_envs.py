@@ -32,6 +32,9 @@ def test_every_id_is_registered():
     assert all(env_id in gym.registry for env_id in ENV_IDS)
 
 
+# The observation Box is unbounded, as panda-gym's and Gymnasium-Robotics' are (arrival times have no upper
+# bound); the checker's advice about it is expected.
+@pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -246,7 +249,11 @@ def test_bad_actions_raise_value_error(envs):
         (dict(features="all"), "features"),
         (dict(clutter=-1), "clutter"),
         (dict(patch_size=0), "patch_size"),
-        (dict(render_mode="ascii"), "render_mode"),
+        pytest.param(
+            dict(render_mode="ascii"),
+            "render_mode",
+            marks=pytest.mark.filterwarnings("ignore:.*render_mode='ascii'"),  # gym.make's own warning first
+        ),
         # Options whose cost grows with them are bounded, and the rendering options are checked before
         # PyBullet sees them (a negative or huge size aborted the interpreter in render()).
         (dict(clutter=10**8), "clutter"),
@@ -342,3 +349,72 @@ def test_compute_reward_is_batched_and_matches_step(envs, reward_type):
     assert batch.shape == (4,) and np.allclose(batch, reward)
     if reward_type == "sparse":
         assert u.compute_reward(obs["desired_goal"], obs["desired_goal"], info) == 0.0
+
+
+def _object_at_reset(env, seed=None) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    return obs["observation"][env.unwrapped.obs_layout["object_position"]].copy()
+
+
+def test_unseeded_resets_continue_the_seeded_stream():
+    a, b = gym.make("fm2gym/Grasp-v0", object="random"), gym.make("fm2gym/Grasp-v0", object="random")
+    try:
+        first = _object_at_reset(a, 0)
+        following = [_object_at_reset(a) for _ in range(3)]
+        assert all(not np.array_equal(first, o) for o in following)  # new scenes, not the seed's again
+        assert not np.array_equal(following[0], following[1])
+        np.testing.assert_array_equal(_object_at_reset(b, 0), first)
+        for o in following:  # and the same ones from the same seed
+            np.testing.assert_array_equal(_object_at_reset(b), o)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_vec_env_workers_have_distinct_scenes_episode_after_episode():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("fm2gym/Grasp-v0", n_envs=2, seed=0, env_kwargs={"object": "box"})
+    try:
+        layout = vec.envs[0].unwrapped.obs_layout["object_position"]
+        starts = [[o] for o in vec.reset()["observation"][:, layout]]
+        still = np.zeros((2, *vec.action_space.shape), np.float32)
+        while min(len(s) for s in starts) < 3:
+            obs, _, dones, infos = vec.step(still)
+            for i in np.flatnonzero(dones):  # the worker has reset itself, unseeded
+                starts[i].append(obs["observation"][i, layout])
+        scenes = [tuple(np.round(o, 6)) for s in starts for o in s[:3]]
+        assert len(set(scenes)) == 6, scenes
+    finally:
+        vec.close()
+
+
+_EPISODE = """
+import hashlib, gymnasium as gym, numpy as np, fm2gym
+env = gym.make("fm2gym/ApproachGrasp-v0", object="random", clutter=2)
+obs, _ = env.reset(seed=11)
+env.action_space.seed(11)
+h = hashlib.sha256(obs["observation"].tobytes())
+for _ in range(30):
+    obs, reward, *_ = env.step(env.action_space.sample())
+    h.update(obs["observation"].tobytes()); h.update(np.float64(reward).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_the_same_episode_in_processes_with_different_hash_seeds():
+    import os
+    import subprocess
+    import sys
+
+    digests = {
+        subprocess.run(
+            [sys.executable, "-c", _EPISODE],
+            env={**os.environ, "PYTHONHASHSEED": hash_seed},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for hash_seed in ("0", "1", "12345")
+    }
+    assert len(digests) == 1

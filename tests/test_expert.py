@@ -41,9 +41,19 @@ def test_expert_with_sb3_evaluate_policy_and_a_vec_env():
     vec = make_vec_env("fm2gym/Grasp-v0", n_envs=2, seed=0, env_kwargs={"object": "box"})
     try:
         expert = FM2Expert(vec)
-        episode_rewards, lengths = evaluate_policy(expert, vec, n_eval_episodes=4, return_episode_rewards=True)
+        successes = []
+
+        def on_step(local, _globals):  # as SB3's EvalCallback counts successes
+            if local["done"]:
+                successes.append(local["info"]["is_success"])
+
+        episode_rewards, lengths = evaluate_policy(
+            expert, vec, n_eval_episodes=4, return_episode_rewards=True, callback=on_step
+        )
         assert len(episode_rewards) == 4 and all(n < 100 for n in lengths)  # ended by success, not the limit
-        assert np.mean(episode_rewards) > -100
+        assert successes[:4] == [True] * 4
+        # Sparse rewards: -1 for each step whose fingertips are off their goals, which the last one is not.
+        assert all(-(n - 1) <= r < 0 for r, n in zip(episode_rewards, lengths, strict=True))
     finally:
         vec.close()
 

@@ -18,6 +18,10 @@ def test_opening_follows_eqs_4_and_5():
         assert np.all(q[:, 2] <= (1 - w) * SPEC.upper()[:, 2] + 1e-12)  # (4)
         assert np.all(q[:, 2] <= q0[:, 2])
         np.testing.assert_allclose(q[:, 1], np.maximum(q0[:, 1], w * 90 * DEG))  # (5)
+        g_open, lo, hi = SPEC.open_angles()[:, 0], SPEC.lower()[:, 0], SPEC.upper()[:, 0]
+        room = (1 - w) * np.maximum(hi - g_open, g_open - lo)  # gamma's like law: nearer its open value as W grows
+        assert np.all(np.abs(q[:, 0] - g_open) <= room + 1e-12)
+        np.testing.assert_allclose(q[:, 0], g_open + np.clip(q0[:, 0] - g_open, -room, room))
     np.testing.assert_allclose(formation.opening_step(SPEC, q0, 1.0), SPEC.open_angles(), atol=1e-12)
 
 

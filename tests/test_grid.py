@@ -126,3 +126,25 @@ def test_field_sampler_gives_sample_exactly():
     np.testing.assert_array_equal(FieldSampler(grid, values)(pts), grid.sample(values, pts))
     with pytest.raises(ValueError, match="grid's shape"):
         FieldSampler(grid, values[:-1])
+
+
+def test_window_is_the_cells_between_its_bounds_as_a_grid_of_their_own(grid3):
+    lo, hi = (1, 2, 0), (4, 3, 3)
+    sub, cut = grid3.window(lo, hi)
+    assert sub.shape == (4, 2, 4) and sub.spacing == grid3.spacing
+    np.testing.assert_allclose(sub.origin, grid3.index_to_world(np.array(lo, dtype=float)))
+    np.testing.assert_allclose(sub.cell_centres(), grid3.cell_centres()[cut])  # the same cells, in order
+    field = np.random.default_rng(0).random(grid3.shape)
+    inside = sub.index_to_world(np.array([1.5, 0.5, 2.25]))
+    assert sub.sample(field[cut], inside) == pytest.approx(grid3.sample(field, inside))
+    whole, every = grid3.window((0, 0, 0), np.array(grid3.shape) - 1)
+    assert whole.shape == grid3.shape and field[every].shape == field.shape
+
+
+@pytest.mark.parametrize(
+    "lower, upper",
+    [((0, 0, 0), (0, 0, 99)), ((-1, 0, 0), (2, 2, 2)), ((3, 3, 3), (2, 3, 3)), ((0, 0), (1, 1))],
+)
+def test_a_window_outside_the_grid_is_refused(grid3, lower, upper):
+    with pytest.raises(ValueError, match="window"):
+        grid3.window(lower, upper)

@@ -1,6 +1,7 @@
 """The two-phase FM2 grasp planner on seeded scenes: planned, collision-free, precise, deterministic."""
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -81,18 +82,16 @@ def test_same_seed_same_plan():
 
 
 def test_planning_time_is_reported_by_stage():
-    m = plan_grasp(sample_scene(3, "box")).metrics
-    stages = (
-        "contacts",
-        "approach_grid",
-        "approach_waves",
-        "approach_descent",
-        "approach_laws",
-        "grasp_fm2",
-        "grasp_ik",
-    )
+    scene = sample_scene(3, "box")
+    start = time.perf_counter()
+    m = plan_grasp(scene).metrics
+    wall = time.perf_counter() - start
+    stages = ["contacts", "approach_grid", "approach_waves", "approach_descent", "approach_laws"]
+    stages += ["grasp_fm2", "grasp_ik", "metrics"]
+    assert sorted(k[5:] for k in m if k.startswith("time_") and k != "time_total") == sorted(stages)
     assert all(m[f"time_{s}"] > 0 for s in stages)
-    assert m["time_total"] >= sum(m[f"time_{s}"] for s in stages)
+    # Each stage timed once, none twice: the stages' sum is no more than the call's own wall time.
+    assert m["time_total"] == pytest.approx(sum(m[f"time_{s}"] for s in stages)) and m["time_total"] <= wall
 
 
 def test_start_inside_an_obstacle_raises_no_path_error():
