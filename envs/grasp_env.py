@@ -15,7 +15,7 @@ from gymnasium import spaces
 from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
-from fm2gym.grasp import grasp_quality
+from fm2gym.contacts import grasp_quality
 from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp

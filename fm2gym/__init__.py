@@ -12,9 +12,40 @@ and the environments through Gymnasium::
     env = gym.make("fm2gym/Grasp-v0", object="box", render_mode="rgb_array")
 """
 
-from fm2gym.envs import ENV_IDS  # registers the environments (PyBullet loads only on gym.make)
-from fm2gym.fm2 import NoPathError, Path, arrival_time, descend, plan, velocity_map
+import importlib.abc
+import importlib.util
+import sys
+
+from fm2gym.envs import ENV_IDS, register_envs
+from fm2gym.fm2 import NoPathError, PlannedPath, arrival_time, descend, plan, velocity_map
 
 __version__ = "0.1.0"
 
-__all__ = ["ENV_IDS", "NoPathError", "Path", "arrival_time", "descend", "plan", "velocity_map", "__version__"]
+
+class _RegisterOnImport(importlib.abc.MetaPathFinder):
+    """Registers the environments right after Gymnasium is first imported: ``import fm2gym`` then costs the
+    planning modules alone, and ``gym.make("fm2gym/...")`` still works whichever of the two came first."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_then_register(module):
+            exec_module(module)
+            register_envs()
+
+        spec.loader.exec_module = exec_then_register
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    register_envs()
+elif not any(isinstance(f, _RegisterOnImport) for f in sys.meta_path):
+    sys.meta_path.insert(0, _RegisterOnImport())
+
+__all__ = ["ENV_IDS", "NoPathError", "PlannedPath", "arrival_time", "descend", "plan", "velocity_map", "__version__"]

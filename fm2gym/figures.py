@@ -6,14 +6,14 @@ PNG into ``out_dir`` and returns its path.
 
 from __future__ import annotations
 
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 
 from fm2gym import fm2
 from fm2gym.grid import Box, Sphere, VoxelGrid
 
-__all__ = ["demo_scene_2d", "demo_scene_3d", "fm2_2d", "fm2_3d"]
+__all__ = ["FINGER_COLOURS", "demo_scene_2d", "demo_scene_3d", "draw_box", "draw_sphere", "fm2_2d", "fm2_3d", "pyplot"]
 
 
 def demo_scene_2d():
@@ -48,7 +48,8 @@ def demo_scene_3d():
     return grid, occupancy, np.array([0.2, 0.2, 0.25]), np.array([1.4, 1.4, 1.2]), prims
 
 
-def _plt():
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (files only, no display): the drawing helpers' one entry."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -63,9 +64,9 @@ def _extent(grid: VoxelGrid):
     return (x0 - hx, x1 + hx, y0 - hy, y1 + hy)
 
 
-def fm2_2d(out_dir) -> FilePath:
+def fm2_2d(out_dir) -> Path:
     """FM and FM2 paths over the map, their arrival times and the velocity map (paper Figs. 1-2)."""
-    plt = _plt()
+    plt = pyplot()
     grid, occ, start, goal = demo_scene_2d()
     paths = {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m) for m in ("fm", "fm2")}
     velocity = fm2.velocity_map(occ, grid.spacing)
@@ -119,14 +120,15 @@ def fm2_2d(out_dir) -> FilePath:
     for ax in axes.flat:
         ax.plot(*start, "go", ms=8)
         ax.plot(*goal, "b*", ms=12)
-    out = FilePath(out_dir) / "fm2_2d.png"
+    out = Path(out_dir) / "fm2_2d.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
 
 
-def _draw_box(ax, box: Box, **kw):
+def draw_box(ax, box: Box, **kw):
+    """``box`` (a possibly rotated :class:`~fm2gym.grid.Box`, m) as six faces on 3-D axes (``kw``: their style)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
@@ -135,15 +137,16 @@ def _draw_box(ax, box: Box, **kw):
     ax.add_collection3d(Poly3DCollection([corners[f] for f in faces], **kw))
 
 
-def _draw_sphere(ax, sphere: Sphere, **kw):
+def draw_sphere(ax, sphere: Sphere, **kw):
+    """``sphere`` (m) as a surface on 3-D axes; ``kw`` to ``plot_surface``."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(0, np.pi, 15))
     c, r = np.asarray(sphere.centre), sphere.radius
     ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v), **kw)
 
 
-def fm2_3d(out_dir) -> FilePath:
+def fm2_3d(out_dir) -> Path:
     """A 3-D FM2 path around obstacles, with the FM path for comparison (paper Fig. 3)."""
-    plt = _plt()
+    plt = pyplot()
     grid, occ, start, goal, prims = demo_scene_3d()
     paths = {m: fm2.plan(occ, start, goal, grid.spacing, grid.origin, method=m) for m in ("fm", "fm2")}
     fig = plt.figure(figsize=(12, 6), constrained_layout=True)
@@ -151,7 +154,7 @@ def fm2_3d(out_dir) -> FilePath:
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
         for prim in prims:
             style = dict(color="0.6", alpha=0.35, edgecolor="0.3", linewidth=0.3)
-            (_draw_box if isinstance(prim, Box) else _draw_sphere)(ax, prim, **style)
+            (draw_box if isinstance(prim, Box) else draw_sphere)(ax, prim, **style)
         for method, colour in (("fm", "tab:orange"), ("fm2", "tab:red")):
             m = paths[method].metrics()
             ax.plot(
@@ -176,7 +179,7 @@ def fm2_3d(out_dir) -> FilePath:
         if i == 0:
             ax.legend(loc="upper left", fontsize=8)
     fig.suptitle("FM2 in 3-D: the path keeps clear of the obstacles and turns smoothly")
-    out = FilePath(out_dir) / "fm2_3d.png"
+    out = Path(out_dir) / "fm2_3d.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -226,11 +229,11 @@ def _hand_axes(ax, spec, title):
     ax.view_init(elev=18, azim=-35)
 
 
-def hand_stick(out_dir, spec=None) -> FilePath:
+def hand_stick(out_dir, spec=None) -> Path:
     """The hand as a stick-figure formation in open, half-closed and closed poses (paper Fig. 4)."""
     from fm2gym.hand import HandSpec
 
-    plt = _plt()
+    plt = pyplot()
     spec = spec or HandSpec.three_finger()
     poses = hand_poses(spec)
     fig = plt.figure(figsize=(14, 5), constrained_layout=True)
@@ -249,21 +252,21 @@ def hand_stick(out_dir, spec=None) -> FilePath:
         for point, text in zip(joints[:3], ("γ, β", "α", "α (coupled)"), strict=True):
             ax.text(*point, f"  {text}", color="black", fontsize=9, weight="bold")
     fig.suptitle(f"{spec.name}: leader (red square) at the palm centre, followers (dots) at the joints")
-    out = FilePath(out_dir) / f"hand_{spec.name}.png"
+    out = Path(out_dir) / f"hand_{spec.name}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
 
 
-def hand_workspaces(out_dir, spec=None, spacing: float = 0.005) -> FilePath:
+def hand_workspaces(out_dir, spec=None, spacing: float = 0.005) -> Path:
     """Each finger's workspace mask around the open hand: its surface voxels in 3-D, and its extent seen
     along the palm's x axis (the y-z plane in which the thumb opposes the fingers)."""
     from scipy import ndimage
 
     from fm2gym.hand import HandSpec
 
-    plt = _plt()
+    plt = pyplot()
     spec = spec or HandSpec.three_finger()
     fig = plt.figure(figsize=(13, 6), constrained_layout=True)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
@@ -296,7 +299,7 @@ def hand_workspaces(out_dir, spec=None, spacing: float = 0.005) -> FilePath:
     )
     side.legend(fontsize=8)
     fig.suptitle("Finger workspaces in the palm frame: the walls of the grasp phase")
-    out = FilePath(out_dir) / f"workspaces_{spec.name}.png"
+    out = Path(out_dir) / f"workspaces_{spec.name}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)

@@ -9,7 +9,7 @@ The method of the paper's section II, in three steps on a boolean occupancy grid
    top speed of 1 m/s).
 3. :func:`descend` -- the path: gradient descent on the interpolated ``T`` from the start to the goal.
 
-:func:`plan` runs all three between world points and returns a :class:`Path`. ``T`` has a single minimum (the
+:func:`plan` runs all three between world points and returns a :class:`PlannedPath`. ``T`` has a single minimum (the
 goal), so the descent has no local minima, and when no path exists :class:`NoPathError` says why (the
 paper's completeness). ``method="fm"`` is plain Fast Marching (binary speed) for comparison.
 """
@@ -28,7 +28,7 @@ from fm2gym.metrics import path_metrics
 
 __all__ = [
     "NoPathError",
-    "Path",
+    "PlannedPath",
     "distance_map",
     "velocity_map",
     "grey_level",
@@ -295,7 +295,7 @@ def descend(
 
 
 @dataclass
-class Path:
+class PlannedPath:
     """A planned path: ``points`` (N, D) in metres, start first and goal last, with what lies along it.
 
     ``clearance`` is the distance (m) from each point to the nearest obstacle, ``velocity`` the velocity map
@@ -355,7 +355,7 @@ class Waves:
             )
         return start
 
-    def path(self, start, step: float = 0.5) -> Path:
+    def path(self, start, step: float = 0.5) -> PlannedPath:
         """The path from ``start`` down the arrival time to the goal (see :func:`descend`)."""
         start = self.check_start(start)
         grid = self.grid
@@ -364,7 +364,7 @@ class Waves:
         timings = dict(self.timings, descent=time.perf_counter() - t0)
         dist = self.distance
         finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
-        return Path(
+        return PlannedPath(
             points=points,
             clearance=grid.sample(finite_dist, points) if np.isfinite(dist).any() else np.full(len(points), np.inf),
             velocity=grid.sample(self.velocity, points),
@@ -418,7 +418,7 @@ def plan(
     method: str = "fm2",
     distance: str = "edt",
     step: float = 0.5,
-) -> Path:
+) -> PlannedPath:
     """Plan a path from ``start`` to ``goal`` (world points, m) on a boolean occupancy grid.
 
     ``origin`` is the world position of cell 0's centre (zeros by default) and ``spacing`` the cell size

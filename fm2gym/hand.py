@@ -28,15 +28,15 @@ import functools
 import hashlib
 import json
 import math
-import os
 from dataclasses import asdict, dataclass
-from pathlib import Path as FilePath
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fm2gym.grid import VoxelGrid
+if TYPE_CHECKING:
+    from fm2gym.workspace import Workspace
 
-__all__ = ["FingerSpec", "HandSpec", "IKResult", "Workspace", "rotation_matrix"]
+__all__ = ["FingerSpec", "HandSpec", "IKResult", "rotation_matrix"]
 
 DEG = math.pi / 180
 
@@ -584,28 +584,3 @@ class _FingerIK:
 
 
 _finger_ik = functools.lru_cache(maxsize=64)(_FingerIK)
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """A finger's workspace: ``mask`` over ``grid`` (palm frame, m) marks the voxels whose centre lies within
-    one voxel spacing of a reachable fingertip position, so every reachable point's voxel is in the mask and
-    no voxel of the mask is farther than one voxel from the reachable region."""
-
-    grid: VoxelGrid
-    mask: np.ndarray
-    finger: str
-
-    def contains(self, points_palm) -> np.ndarray:
-        """Whether palm-frame points fall in voxels of the mask (False outside the grid)."""
-        pts = np.atleast_2d(np.asarray(points_palm, dtype=float))
-        idx = self.grid.world_to_index(pts)
-        inside = np.all((idx > -0.5) & (idx < np.array(self.grid.shape) - 0.5), axis=1)
-        out = np.zeros(len(pts), dtype=bool)
-        out[inside] = self.mask[tuple(self.grid.nearest_index(pts[inside]).T)]
-        return out
-
-
-def cache_dir() -> FilePath:
-    """Where workspaces are cached on disk: ``$FM2GYM_CACHE`` or ``~/.cache/fm2gym``."""
-    return FilePath(os.environ.get("FM2GYM_CACHE", FilePath.home() / ".cache" / "fm2gym"))

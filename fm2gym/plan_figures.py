@@ -7,13 +7,13 @@ read, and the plan's metrics as JSON.
 from __future__ import annotations
 
 import json
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
 from fm2gym import formation
-from fm2gym.figures import FINGER_COLOURS, _draw_box, _draw_sphere, _plt
+from fm2gym.figures import FINGER_COLOURS, draw_box, draw_sphere, pyplot
 from fm2gym.grid import Box, Sphere, VoxelGrid
 from fm2gym.metrics import arc_lengths
 from fm2gym.planner import Plan, PlannerConfig
@@ -28,9 +28,9 @@ def _draw_object(ax, plan: Plan, **style):
     prim = obj.primitive()
     style = {"color": "0.45", "alpha": 0.45, "edgecolor": "0.25", "linewidth": 0.3} | style
     if isinstance(prim, Box):
-        _draw_box(ax, prim, **style)
+        draw_box(ax, prim, **style)
     elif isinstance(prim, Sphere):
-        _draw_sphere(ax, prim, **style)
+        draw_sphere(ax, prim, **style)
     else:
         r, hh = obj.size
         u, z = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(-hh, hh, 2))
@@ -38,7 +38,7 @@ def _draw_object(ax, plan: Plan, **style):
         ax.plot_surface(c[0] + r * np.cos(u), c[1] + r * np.sin(u), c[2] + z, **style)
     for extra in plan.scene.obstacles:
         if isinstance(extra, Box):
-            _draw_box(ax, extra, color="0.7", alpha=0.3, edgecolor="0.4", linewidth=0.3)
+            draw_box(ax, extra, color="0.7", alpha=0.3, edgecolor="0.4", linewidth=0.3)
 
 
 def _draw_hand(ax, plan: Plan, k: int, colour="tab:green", alpha=1.0, tips=True):
@@ -67,10 +67,10 @@ def _limits(ax, pts, pad=0.02):
     ax.set_box_aspect((1, 1, 1))
 
 
-def _save(fig, out: FilePath, name: str) -> FilePath:
+def _save(fig, out: Path, name: str) -> Path:
     path = out / name
     fig.savefig(path, dpi=100)
-    _plt().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -87,11 +87,11 @@ def _holds(plan: Plan) -> tuple[int, np.ndarray]:
     return switch, holds
 
 
-def fig5_velocity_slice(plan: Plan, out: FilePath) -> FilePath:
+def fig5_velocity_slice(plan: Plan, out: Path) -> Path:
     """The laws' map (the grey level that drives eqs. 4-7) sliced through the object parallel to the YZ
     plane, the palm path coloured by stage, the switch and the stop, and the fingertips where each finger's
     closing held at its grey level's local maximum (Fig. 5)."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.patches import Ellipse
 
     scene, cfg = plan.scene, plan.config or PlannerConfig()
@@ -132,10 +132,10 @@ def fig5_velocity_slice(plan: Plan, out: FilePath) -> FilePath:
     return _save(fig, out, "fig5_velocity_slice.png")
 
 
-def fig_grey_levels(plan: Plan, out: FilePath) -> FilePath:
+def fig_grey_levels(plan: Plan, out: Path) -> Path:
     """What the laws read along the approach: the grey level at the leader and its gradient against the
     palm's path length, the switch and the stop marked; each fingertip's grey level during closing."""
-    plt = _plt()
+    plt = pyplot()
     approach = plan.phase != "grasp"
     arc = arc_lengths(plan.palm_positions[approach])  # the palm's path length (m) at every approach step
     switch, holds = _holds(plan)
@@ -166,10 +166,10 @@ def fig_grey_levels(plan: Plan, out: FilePath) -> FilePath:
     return _save(fig, out, "fig_grey_levels.png")
 
 
-def fig6_7_approach(plan: Plan, out: FilePath) -> FilePath:
+def fig6_7_approach(plan: Plan, out: Path) -> Path:
     """The hand opening along the approach, then closing near the object (Figs. 6-7), and each finger's
     angles against the plan step."""
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=(14, 10), constrained_layout=True)
     gs = fig.add_gridspec(2, 6, height_ratios=(1.6, 1))
     approach = plan.phase != "grasp"
@@ -206,9 +206,9 @@ def fig6_7_approach(plan: Plan, out: FilePath) -> FilePath:
     return _save(fig, out, "fig6_7_approach.png")
 
 
-def fig8_workspace_walls(plan: Plan, out: FilePath) -> FilePath:
+def fig8_workspace_walls(plan: Plan, out: Path) -> Path:
     """Each finger's workspace around the object at the pre-grasp pose, and the contact triangle (Fig. 8)."""
-    plt = _plt()
+    plt = pyplot()
     spec, rot, palm = plan.scene.hand, plan.palm_rotation, plan.pregrasp
     fig = plt.figure(figsize=(8, 7), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
@@ -230,9 +230,9 @@ def fig8_workspace_walls(plan: Plan, out: FilePath) -> FilePath:
     return _save(fig, out, "fig8_workspace_walls.png")
 
 
-def fig9_10_grasp(plan: Plan, out: FilePath) -> FilePath:
+def fig9_10_grasp(plan: Plan, out: Path) -> Path:
     """The fingertips' FM2 paths to the contacts and the final grasp, from two views (Figs. 9-10)."""
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=(13, 6.5), constrained_layout=True)
     grasp = np.nonzero(plan.phase == "grasp")[0]
     for i, (elev, azim) in enumerate(((15, -60), (60, 30))):
@@ -252,10 +252,10 @@ def fig9_10_grasp(plan: Plan, out: FilePath) -> FilePath:
     return _save(fig, out, "fig9_10_grasp.png")
 
 
-def write_plan_figures(plan: Plan, out_dir) -> list[FilePath]:
+def write_plan_figures(plan: Plan, out_dir) -> list[Path]:
     """Write Figs. 5-10, the grey levels' figure and ``metrics.json`` for ``plan`` into ``out_dir``; returns
     the paths."""
-    out = FilePath(out_dir)
+    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = (fig5_velocity_slice, fig_grey_levels, fig6_7_approach, fig8_workspace_walls, fig9_10_grasp)
     paths = [f(plan, out) for f in figures]

@@ -1,7 +1,7 @@
 """The paper's two-phase FM2 grasp planner, kinematic: scene -> :class:`Plan`.
 
 1. Contacts and pre-grasp: a contact triangle with its barycentre at the object's centre
-   (:mod:`fm2gym.grasp`), and a palm stand-off from the fingers' workspace analysis
+   (:mod:`fm2gym.contacts`), and a palm stand-off from the fingers' workspace analysis
    (:func:`fm2gym.workspace.standoff_range`) at which every contact is reachable and the hand, closed on
    the contacts, touches nothing else.
 2. Approach (section III-B): an FM2 path for the leader (the palm centre) on the scene grid, in the
@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fm2gym import fm2, formation
-from fm2gym.grasp import Contacts, contact_candidates, grasp_quality
+from fm2gym.contacts import Contacts, contact_candidates, grasp_quality
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.metrics import arc_lengths, path_metrics
@@ -155,7 +155,7 @@ class Plan:
     tip_targets: np.ndarray
     pregrasp: np.ndarray
     standoff: float
-    palm_path: fm2.Path
+    palm_path: fm2.PlannedPath
     finger_paths: list[np.ndarray]
     leader_grey: np.ndarray | None = None
     leader_grey_gradient: np.ndarray | None = None
@@ -388,7 +388,7 @@ class Approach:
     switch_step: int
     stop_step: int
     stop_grey: float
-    palm_path: fm2.Path
+    palm_path: fm2.PlannedPath
 
 
 @dataclass(eq=False)

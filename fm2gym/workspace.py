@@ -14,15 +14,46 @@ stand from given contact points, so that every contact is reachable by its finge
 from __future__ import annotations
 
 import functools
+import os
 import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 
 from fm2gym.grid import VoxelGrid
-from fm2gym.hand import HandSpec, Workspace, cache_dir
 
-__all__ = ["finger_workspace", "standoff_range", "file_name", "shipped_dir", "save"]
+if TYPE_CHECKING:  # the hand's module imports this one; at run time a spec is only called
+    from fm2gym.hand import HandSpec
+
+__all__ = ["Workspace", "cache_dir", "finger_workspace", "standoff_range", "file_name", "shipped_dir", "save"]
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """A finger's workspace: ``mask`` over ``grid`` (palm frame, m) marks the voxels whose centre lies within
+    one voxel spacing of a reachable fingertip position, so every reachable point's voxel is in the mask and
+    no voxel of the mask is farther than one voxel from the reachable region."""
+
+    grid: VoxelGrid
+    mask: np.ndarray
+    finger: str
+
+    def contains(self, points_palm) -> np.ndarray:
+        """Whether palm-frame points fall in voxels of the mask (False outside the grid)."""
+        pts = np.atleast_2d(np.asarray(points_palm, dtype=float))
+        idx = self.grid.world_to_index(pts)
+        inside = np.all((idx > -0.5) & (idx < np.array(self.grid.shape) - 0.5), axis=1)
+        out = np.zeros(len(pts), dtype=bool)
+        out[inside] = self.mask[tuple(self.grid.nearest_index(pts[inside]).T)]
+        return out
+
+
+def cache_dir() -> Path:
+    """Where workspaces are cached on disk: ``$FM2GYM_CACHE`` or ``~/.cache/fm2gym``."""
+    return Path(os.environ.get("FM2GYM_CACHE", Path.home() / ".cache" / "fm2gym"))
 
 
 def _planar_distance(finger, res: float):

@@ -1,6 +1,6 @@
 """Soak: the process's memory over many random steps and resets, every task and every object kind.
 
-python scripts/bench_soak.py [--steps 100000] [--warmup 10000] [--every 1000] [--out BENCHMARKS.md]
+python scripts/bench_soak.py [--steps 100000] [--warmup 30000] [--every 1000] [--out BENCHMARKS.md]
 
 Per task, ``--steps`` random steps (uniform actions from a seeded space) in three envs, one per object kind,
 taking turns episode by episode, resets included (each episode runs to its time limit or its end). The
@@ -69,7 +69,7 @@ def growth(samples: list[tuple[int, float]], warmup: int) -> tuple[float, float]
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="random steps per task")
-    parser.add_argument("--warmup", type=int, default=10_000, help="steps per task before growth is counted")
+    parser.add_argument("--warmup", type=int, default=30_000, help="steps per task before growth is counted")
     parser.add_argument("--every", type=int, default=1000, help="steps between RSS samples")
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     parser.add_argument("--samples", type=Path, default=Path("runs/bench/soak.json"))

@@ -6,8 +6,8 @@ import time
 import numpy as np
 import pytest
 
+from fm2gym.contacts import SPHERE_CRADLE, contact_candidates, force_closure, grasp_quality
 from fm2gym.fm2 import NoPathError
-from fm2gym.grasp import SPHERE_CRADLE, contact_candidates, force_closure, grasp_quality
 from fm2gym.grid import Box
 from fm2gym.planner import GraspPlanningError, PlannerConfig, hand_points, plan_grasp
 from fm2gym.scene import GraspObject, sample_scene

@@ -1,0 +1,89 @@
+"""The package's import structure: no circle between its modules (ARCHITECTURE.md's one-way data flow)."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCES = {"fm2gym": ROOT / "fm2gym", "fm2gym.envs": ROOT / "envs", "fm2gym.baselines": ROOT / "baselines"}
+
+
+def _modules() -> dict[str, Path]:
+    found = {}
+    for package, folder in SOURCES.items():
+        for f in folder.glob("*.py"):
+            found[package if f.stem == "__init__" else f"{package}.{f.stem}"] = f
+    return found
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    return isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
+
+
+def _imports(path: Path, package: str, modules: set[str]) -> set[str]:
+    """The package's modules that ``path`` imports at run time (at its top or inside its functions); imports
+    under ``if TYPE_CHECKING:`` are for annotations only and left out."""
+    found: set[str] = set()
+
+    def visit(node):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child):
+                continue
+            if isinstance(child, ast.Import):
+                found.update(a.name for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                base = child.module or ""
+                if child.level:  # relative: from the importing module's package
+                    base = ".".join(package.split(".")[: len(package.split(".")) - child.level + 1] + [base])
+                found.add(base)
+                found.update(f"{base}.{a.name}" for a in child.names)
+            visit(child)
+
+    visit(ast.parse(path.read_text()))
+    return {m for m in found if m in modules}
+
+
+def test_no_import_circle_between_the_packages_modules():
+    modules = _modules()
+    graph = {}
+    for name, path in modules.items():
+        package = name if path.stem == "__init__" else name.rsplit(".", 1)[0]
+        graph[name] = _imports(path, package, set(modules)) - {name}
+    # A package's __init__ is imported by each of its modules' imports; it is not an edge of the data flow.
+    inits = set(SOURCES)
+    graph = {m: {d for d in deps if d not in inits} for m, deps in graph.items()}
+    circles, state = [], {}
+
+    def walk(node, stack):
+        state[node] = "open"
+        for dep in sorted(graph[node]):
+            if state.get(dep) == "open":
+                circles.append(stack[stack.index(dep) :] + [dep])
+            elif dep not in state:
+                walk(dep, [*stack, dep])
+        state[node] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            walk(m, [m])
+    assert not circles, " ; ".join(" -> ".join(c) for c in circles)
+
+
+def _run(code: str) -> str:
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_the_planning_modules_load_neither_gymnasium_pybullet_nor_torch():
+    code = (
+        "import sys, fm2gym.grid, fm2gym.fm2, fm2gym.planner, fm2gym.hand, fm2gym.workspace, fm2gym.scene;"
+        "print(sorted(m for m in ('gymnasium', 'pybullet', 'torch') if m in sys.modules))"
+    )
+    assert _run(code) == "[]"
+
+
+def test_the_ids_are_registered_whichever_of_fm2gym_and_gymnasium_comes_first():
+    after = "import fm2gym.grid; import gymnasium as gym; print('fm2gym/Grasp-v0' in gym.registry)"
+    before = "import gymnasium as gym; import fm2gym; print(len([i for i in gym.registry if i.startswith('fm2gym/')]))"
+    assert _run(after) == "True" and _run(before) == "6"
