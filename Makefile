@@ -33,6 +33,7 @@ bench: setup
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_env.py
 	$(BIN)/python scripts/bench_expert.py --episodes 100 --jobs 2
+	$(BIN)/python scripts/bench_soak.py
 
 lint: setup
 	$(BIN)/ruff check .

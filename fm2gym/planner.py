@@ -238,6 +238,21 @@ def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarr
     return out
 
 
+def _finger_gaps(spec, palms, rot, angles) -> np.ndarray:
+    """The smallest surface gap (m) between links of two different fingers, for the hand at ``angles``
+    (H, F, 3) with its palm at ``palms`` (H, 3): below zero, two fingers pass through each other."""
+    pts, radii, _ = _closed_hand(spec, palms, rot, angles)
+    per_finger = 3 * _points_per_link(spec)
+    fingers = pts[:, : spec.n_fingers * per_finger].reshape(len(palms), spec.n_fingers, per_finger, 3)
+    r = radii[: spec.n_fingers * per_finger].reshape(spec.n_fingers, per_finger)
+    gaps = np.full(len(palms), np.inf)
+    for i in range(spec.n_fingers):
+        for j in range(i + 1, spec.n_fingers):
+            d = np.linalg.norm(fingers[:, i, :, None] - fingers[:, j, None], axis=-1) - (r[i][:, None] + r[j][None])
+            gaps = np.minimum(gaps, d.min(axis=(1, 2)))
+    return gaps
+
+
 def _hand_clearance(spec, scene, palms, rot, angles) -> np.ndarray:
     """Smallest surface clearance (m) of the hand at ``angles`` (H, F, 3) with its palm at ``palms`` (H, 3)."""
     pts, radii, _ = _closed_hand(spec, palms, rot, angles)
@@ -271,7 +286,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             continue
         lo, hi = rng_h
         lo = max(lo, extent + 0.005)  # the palm stays clear of the object
-        best, touching, open_touching = None, 0, 0
+        best, touching, open_touching, crossing = None, 0, 0, 0
         heights = np.linspace(lo, hi, 5) if hi >= lo else np.empty(0)
         # Each finger's inverse kinematics at every height at once (palm frame: the contact h further ahead).
         ik = [spec.reachable(i, targets_axes[i] + np.outer(heights, (0.0, 0.0, 1.0))) for i in range(spec.n_fingers)]
@@ -280,8 +295,12 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         palms = centre - heights[reach, None] * approach  # the stand-offs every contact is reachable from
         closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
         finals = _final_clearance(spec, scene, palms, rot, closed, targets_world) if len(palms) else []
+        finger_gaps = _finger_gaps(spec, palms, rot, closed) if len(palms) else []
         clear = []  # (height, palm, angles, clearance) where the closed hand touches nothing else
-        for h, palm, angles, clearance in zip(heights[reach], palms, closed, finals, strict=True):
+        for h, palm, angles, clearance, gap in zip(heights[reach], palms, closed, finals, finger_gaps, strict=True):
+            if gap < 0.0002:
+                crossing += 1
+                continue
             if clearance < 0.0002:
                 touching += 1
                 continue
@@ -304,8 +323,15 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                 if best is None or key > best[0]:
                     best = (key, h, angles, targets_world)
         if best is None:
-            why = "the closed hand would touch the object or the table" if touching else "the open hand would touch"
-            reasons.append(f"{cand.label}: {why if touching or open_touching else 'no stand-off clear of the object'}")
+            if touching:
+                why = "the closed hand would touch the object or the table"
+            elif open_touching:
+                why = "the open hand would touch"
+            elif crossing:
+                why = "two fingers would touch each other"
+            else:
+                why = "no stand-off clear of the object"
+            reasons.append(f"{cand.label}: {why}")
             continue
         eps = grasp_quality(cand.points, cand.normals, friction=obj.friction)
         if eps <= 1e-3:

@@ -8,6 +8,13 @@ resident set size (RSS, from /proc/self/statm) is sampled every ``--every`` step
 after ``--warmup`` steps minus the RSS at ``--warmup``: the target is under 5 MiB per task. The three tasks
 run one after the other in one process, so a later task's figure includes what an earlier one left.
 Writes its table into BENCHMARKS.md and every sample into ``runs/bench/soak.json``.
+
+Why the warm-up is long: the process's heap settles over the first few hundred resets, then stays. Measured
+on Approach-v0 (box, one step per episode): after 30 resets, RSS rose 2.3 MiB over the next 180; after 300,
+0.04 MiB. glibc's malloc raises its mmap threshold as large arrays are freed, so the FM2 maps of later resets
+come from the heap; with the threshold fixed (``MALLOC_MMAP_THRESHOLD_=65536``) the same 180 resets after 30
+rose 0.9 MiB. What leaked for good was PyBullet's: a cylinder's hull given as vertices (27 KiB a reset, never
+freed), now loaded from a file (``fm2gym/urdf.py``).
 """
 
 from __future__ import annotations
@@ -82,7 +89,8 @@ def main():
         "",
         f"{args.steps:,} random steps per task, the three object kinds taking turns episode by episode, resets "
         f"included, all in one process; RSS sampled every {args.every:,} steps; growth: the largest RSS after "
-        f"{args.warmup:,} steps minus the RSS then. {machine()}. Target: under {TARGET_MIB:g} MiB per task.",
+        f"{args.warmup:,} steps minus the RSS then (the heap settles over the first few hundred resets: "
+        f"see the script's docstring). {machine()}. Target: under {TARGET_MIB:g} MiB per task.",
         "",
         "| task | resets | RSS at warm-up (MiB) | growth after (MiB) | final RSS (MiB) | steps/s, resets included |",
         "|---|---:|---:|---:|---:|---:|",

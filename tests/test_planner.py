@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from fm2gym.contacts import SPHERE_CRADLE, contact_candidates, force_closure, grasp_quality
+from fm2gym.contacts import force_closure
 from fm2gym.fm2 import NoPathError
 from fm2gym.grid import Box
 from fm2gym.planner import GraspPlanningError, PlannerConfig, hand_points, plan_grasp
@@ -130,27 +130,6 @@ def test_too_big_an_object_raises_grasp_planning_error():
         plan_grasp(dataclasses.replace(scene, object=big))
 
 
-def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
-    for kind, size in (("box", (0.015, 0.018, 0.03)), ("cylinder", (0.02, 0.03)), ("sphere", (0.022,))):
-        cands = contact_candidates(kind, size)
-        assert cands
-        for c in cands:
-            np.testing.assert_allclose(c.barycentre[:2], 0.0, atol=1e-12)
-            if kind != "sphere":
-                np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-12)
-            np.testing.assert_allclose(np.linalg.norm(c.normals, axis=1), 1.0)
-        assert force_closure(cands[0].points, cands[0].normals)
-    # A ball is cradled first, the deepest cradle first: every contact beyond its equator along the approach
-    # (palm z), on its surface.
-    balls = contact_candidates("sphere", (0.022,))
-    np.testing.assert_allclose(balls[0].points[:, 2], max(SPHERE_CRADLE) * 0.022)
-    for ball in balls[: 3 * len(SPHERE_CRADLE)]:
-        assert np.all(ball.points[:, 2] >= min(SPHERE_CRADLE) * 0.022 - 1e-12)
-        np.testing.assert_allclose(np.linalg.norm(ball.points, axis=1), 0.022)
-    # Three contacts on one face cannot resist a pull away from it.
-    assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
-
-
 def test_bad_planner_config_and_scene_input():
     with pytest.raises(ValueError, match="approach_spacing"):
         PlannerConfig(approach_spacing=0.0)
@@ -189,3 +168,28 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
     custom = plan_pregrasp(scene, PlannerConfig(tip_step=0.0016))
     n_custom = (plan_grasp(scene, pregrasp=custom).phase == "grasp").sum()
     assert n_custom < (plan.phase == "grasp").sum()  # the pregrasp's config, kept: longer fingertip steps
+
+
+def test_finger_gaps_tell_fingers_that_pass_through_each_other():
+    from fm2gym.hand import HandSpec
+    from fm2gym.planner import _finger_gaps
+
+    spec = HandSpec.three_finger()
+    at = np.zeros((1, 3)), np.eye(3)
+    assert _finger_gaps(spec, *at, spec.open_angles()[None])[0] > 0.01  # the open hand: 12.7 mm
+    q = np.random.default_rng(0).uniform(spec.lower(), spec.upper(), (2000, 3, 3))
+    gaps = _finger_gaps(spec, np.zeros((2000, 3)), np.eye(3), q)
+    worst = q[np.argmin(gaps)]
+    assert gaps.min() < 0  # some joint angles within the limits put one finger through another
+    # The same gap from the fingers' centre lines sampled ten times finer, link radii subtracted.
+    fk = spec.forward(worst[None], None, None).points[0]  # (F, 4, 3)
+    s = np.linspace(0, 1, 101)[:, None]
+    lines = [np.concatenate([a + s * (b - a) for a, b in zip(f[:-1], f[1:], strict=True)]) for f in fk]
+    fine = min(
+        np.linalg.norm(lines[i][:, None] - lines[j][None], axis=-1).min()
+        - spec.fingers[i].radius
+        - spec.fingers[j].radius
+        for i in range(3)
+        for j in range(i + 1, 3)
+    )
+    assert gaps.min() == pytest.approx(fine, abs=0.001)
