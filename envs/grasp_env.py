@@ -1,7 +1,9 @@
-"""The fm2gym environments: a three-finger hand and an object in PyBullet, with FM2 observation features.
+"""The fm2gym environment: a three-finger hand and an object in PyBullet, with FM2 observation features.
 
-One class, :class:`FM2GraspEnv`, serves the three tasks; ``envs/__init__.py`` registers them and their
-``Dense`` variants. See the class docstring for spaces, rewards, success and versions.
+:class:`FM2GraspEnv` composes a task (``envs/tasks.py``: Approach, Grasp, ApproachGrasp, each one class:
+start, goals, success), the hand in physics (:class:`fm2gym.sim.World`) and the FM2 fields of the
+episode's plan; ``envs/__init__.py`` registers the ids and their ``Dense`` variants. See the class
+docstring for spaces, rewards, success and versions.
 """
 
 from __future__ import annotations
@@ -11,25 +13,26 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+from fm2gym.envs.tasks import TASK_CLASSES, Task
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
-from fm2gym.contacts import grasp_quality
 from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS, sample_scene
 from fm2gym.sim import World
 
-TASKS = ("approach", "grasp", "approach_grasp")
+TASKS = tuple(TASK_CLASSES)
 MAX_PATCH_SIZE = 15  # cells per side of the observation's velocity-map patch (patch_size**3 values)
 MAX_RENDER_SIZE = 4096  # pixels per side of a rendered frame
 REWARD_TYPES = ("sparse", "dense", "fm2")
 FEATURES = ("fm2", "none")
 
 
-class FM2GraspEnv(gym.Env):
+class FM2GraspEnv(gym.Env, EzPickle):
     """Precision grasping with a three-finger hand in PyBullet, planned by Fast Marching Square.
 
     Tasks (``task``)
@@ -40,6 +43,8 @@ class FM2GraspEnv(gym.Env):
           planner's pre-shape; close the fingertips onto the contact points into a precision grasp.
         - ``"approach_grasp"`` (``fm2gym/ApproachGrasp-v0``): approach, precision grasp, then lift the object
           5 cm and hold it for one simulated second.
+        - or a :class:`fm2gym.envs.tasks.Task` instance: a new task is a subclass (its start, goal and success)
+          passed as ``task=`` or registered with it in ``kwargs``.
 
     Action space
         ``Box(-1, 1, (3 + 3F,))`` for the tasks that move the palm, ``Box(-1, 1, (3F,))`` for ``grasp``
@@ -113,7 +118,7 @@ class FM2GraspEnv(gym.Env):
 
     def __init__(
         self,
-        task: str = "grasp",
+        task: str | Task = "grasp",
         object: str = "random",
         clutter: int = 0,
         features: str = "fm2",
@@ -134,9 +139,15 @@ class FM2GraspEnv(gym.Env):
         camera_pitch: float = -30.0,
         camera_target=None,
     ):
-        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
-        if task not in TASKS:
-            raise ValueError(f"task must be one of {TASKS}, got {task!r}")
+        # A pickled env carries its options and unpickles fresh, to be reset (PyBullet's client cannot be
+        # pickled), as SB3's vectorised environments and multiprocessing do with environment factories.
+        EzPickle.__init__(self, **{k: v for k, v in locals().items() if k not in ("self", "__class__")})
+        if isinstance(task, Task):
+            self._task = task
+        elif isinstance(task, str) and task in TASK_CLASSES:
+            self._task = TASK_CLASSES[task]()
+        else:
+            raise ValueError(f"task must be one of {TASKS} or a fm2gym.envs.tasks.Task, got {task!r}")
         if object != "random" and object not in OBJECT_KINDS:
             raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
         if features not in FEATURES:
@@ -177,7 +188,7 @@ class FM2GraspEnv(gym.Env):
         ):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
-        self.task, self.object_kind, self.clutter = task, object, int(clutter)
+        self.task, self.object_kind, self.clutter = self._task.name, object, int(clutter)
         self.features, self.reward_type = features, reward_type
         self.patch_size, self.patch_spacing = int(patch_size), float(patch_spacing)
         self.palm_speed, self.joint_step = float(palm_speed), float(joint_step)
@@ -198,9 +209,9 @@ class FM2GraspEnv(gym.Env):
         self.world = World(self.hand, gui=render_mode == "human")
         self.dt = self.world.dt
         n = self.hand.n_fingers
-        self.moves_palm = task != "grasp"
+        self.moves_palm = self._task.moves_palm
         self.action_space = spaces.Box(-1.0, 1.0, ((3 if self.moves_palm else 0) + 3 * n,), np.float32)
-        goal_dim = 3 if task == "approach" else 3 * n
+        goal_dim = 3 if self._task.palm_goal else 3 * n
         n_points = 1 + n
         sizes = {
             "palm_position": 3,
@@ -236,6 +247,8 @@ class FM2GraspEnv(gym.Env):
         self.plan_id = 0
         self.step_count = 0
         self._fields = None
+        self.contacts: list = []  # this step's contacts of the hand, and the object's position (m): what the
+        self.object_position = np.zeros(3)  # observation read, for the task's success test
 
     # --- episode set-up ------------------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
@@ -253,16 +266,13 @@ class FM2GraspEnv(gym.Env):
             raise RuntimeError("20 sampled scenes in a row had no feasible grasp plan")
         self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
         self.plan_id, self.step_count = self.plan_id + 1, 0
-        if self.task == "grasp":
-            start_palm, start_q = pre.pregrasp, pre.preshape
-        else:
-            start_palm, start_q = np.asarray(scene.palm_start), np.asarray(scene.start_angles)
+        start_palm, start_q = self._task.start(self)
         self.world.build(scene, pre.palm_rotation, start_palm, start_q)
         self.palm_target = np.array(start_palm, dtype=float)
         self.joint_targets = np.array(start_q, dtype=float)
         self.object_start = self.world.object_pose()[0]
-        self.lift_hold, self.lifted, self.grasped_once = 0, False, False
-        self.goal = (pre.pregrasp if self.task == "approach" else pre.tip_targets.ravel()).astype(float)
+        self._task.reset(self)
+        self.goal = self._task.goal(self)
         self._fields = self._feature_fields(pre) if self.features == "fm2" or self.reward_type == "fm2" else None
         obs = self._observation()
         self._prev_achieved = obs["achieved_goal"].copy()  # not the last episode's: reset infos repeat too
@@ -294,13 +304,7 @@ class FM2GraspEnv(gym.Env):
         cfg = self.planner_config
         grid = pre.grid
         palm_w = np.minimum(np.maximum(pre.distance, 0.0) / cfg.laws_saturation, 1.0)
-        if self.task == "grasp":  # the palm is held at its goal, the pre-grasp pose (T = 0, no descent)
-            palm_t = np.zeros(grid.shape)
-        else:
-            palm_t = pre.waves.arrival
-            palm_t = palm_t.filled(palm_t.max() * 1.5 + 1.0)
-        if self.task == "approach":  # the descent's last stretch: straight down to the pre-grasp pose
-            palm_t = palm_t + np.linalg.norm(pre.pre_approach - pre.pregrasp)
+        palm_t = self._task.palm_arrival(self)
         # A small grid around the object for the fingertips: 8 mm cells, 10 cm around the centre.
         centre = np.asarray(pre.scene.object.position)
         tip_grid = VoxelGrid.from_bounds(centre - 0.1, centre + 0.1, 0.008)
@@ -312,8 +316,8 @@ class FM2GraspEnv(gym.Env):
         tip_w = fm2.grey_level(dist, cfg.tip_saturation)
         occ = tip_w <= 0
         tip_t = []
-        # While approaching, the fingertips have no goal of their own: their arrival times are not needed.
-        for f, target in enumerate(pre.tip_targets if self.task != "approach" else []):
+        # Where the fingertips have no goal of their own (approaching), their arrival times are not needed.
+        for f, target in enumerate(pre.tip_targets if self._task.tip_goals else []):
             # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
             # pre-grasp pose (about 1,000 of the grid's 17,576 cells). Elsewhere T is that of the nearest cell
             # the wave reached plus the distance to it: it rises away from the workspace.
@@ -372,15 +376,15 @@ class FM2GraspEnv(gym.Env):
         q, dq = w.joint_state()
         tips = w.fingertips()
         obj_pos, obj_quat = w.object_pose()
-        self._object_position = obj_pos  # read once a step: the success tests below use it too
-        self._contacts = w.contacts()
-        touching = {c.link for c in self._contacts if c.other == "object"}
+        self.object_position = obj_pos  # read once a step: the success tests use it too
+        self.contacts = w.contacts()
+        touching = {c.link for c in self.contacts if c.other == "object"}
         flags = np.array([f"{f.name}_tip" in touching for f in self.hand.fingers], dtype=float)
         parts = [palm, quat, q.ravel(), dq.ravel(), tips.ravel(), obj_pos, obj_quat, flags]
         if self.features == "fm2":
             parts.append(self._features(palm, tips))
         observation = np.concatenate(parts).astype(np.float32)
-        achieved = palm if self.task == "approach" else tips.ravel()
+        achieved = palm if self._task.palm_goal else tips.ravel()
         return {
             "observation": observation,
             "achieved_goal": np.asarray(achieved, dtype=np.float32),
@@ -393,8 +397,8 @@ class FM2GraspEnv(gym.Env):
         # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
         palm_s = f["palm"](np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
         tip_s = f["tip"](tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
-        if self.task == "approach":
-            own = np.zeros((n, 4))  # the fingertips have no goal of their own while approaching
+        if not self._task.tip_goals:
+            own = np.zeros((n, 4))  # the fingertips have no goal of their own (approaching)
         else:
             own = tip_s[:, 4:].reshape(n, n, 4)[np.arange(n), np.arange(n)]  # each fingertip's own goal
         rows = np.vstack([palm_s[0], np.hstack([tip_s[:, :4], own])])  # (1 + F, 8): W, grad W, T, grad T
@@ -405,61 +409,17 @@ class FM2GraspEnv(gym.Env):
 
     # --- success and reward --------------------------------------------------------------------------------
     def _info(self, obs):
-        contacts = self._contacts
+        contacts = self.contacts
         tip_names = [f"{f.name}_tip" for f in self.hand.fingers]
         on_object = [c for c in contacts if c.other == "object"]
-        other_link = any(c.link not in tip_names for c in on_object)
-        hit = any(c.other != "object" for c in contacts)
-        tips_on = [any(c.link == name for c in on_object) for name in tip_names]
         info = {
-            "other_contact": bool(other_link),
-            "collision": bool(hit),
-            "tip_contacts": int(sum(tips_on)),
+            "other_contact": any(c.link not in tip_names for c in on_object),
+            "collision": any(c.other != "object" for c in contacts),
+            "tip_contacts": int(sum(any(c.link == name for c in on_object) for name in tip_names)),
             "prev_achieved_goal": getattr(self, "_prev_achieved", obs["achieved_goal"]).copy(),
         }
-        if self.task == "approach":
-            palm = obs["achieved_goal"].astype(float)
-            near = np.linalg.norm(palm - self.pregrasp.pregrasp) <= self.palm_tolerance
-            # The fingers' inverse kinematics only once the palm is there (the costliest test, by far).
-            success = bool(near and not contacts) and all(
-                self.hand.inverse(i, t, palm, self.pregrasp.palm_rotation, closest=False).reachable
-                for i, t in enumerate(self.pregrasp.tip_targets)
-            )
-        else:
-            grasped, error, epsilon = self._precision_grasp(on_object, tip_names)
-            info["grasped"] = grasped
-            info["contact_error"], info["epsilon"] = error, epsilon
-            success = grasped
-            if self.task == "approach_grasp":
-                self.grasped_once = self.grasped_once or grasped
-                height = self._object_position[2] - self.object_start[2]
-                self.lifted = self.lifted or height >= 0.05
-                # Held: up in the hand after a precision grasp (which link holds it during the lift is free).
-                held = self.grasped_once and bool(on_object) and height >= 0.05
-                self.lift_hold = self.lift_hold + 1 if held else 0
-                info["lift_height"] = float(height)
-                info["dropped"] = bool(self.lifted and height < 0.01)
-                success = self.lift_hold >= int(round(1.0 / self.dt))
-        info["is_success"] = bool(success)
+        info["is_success"] = bool(self._task.success(self, obs, info))
         return info
-
-    def _precision_grasp(self, on_object, tip_names) -> tuple[bool, float, float]:
-        """Whether the fingertips hold a precision grasp; with the largest contact error (m) and the
-        Ferrari-Canny epsilon of the measured contacts (inf and 0 until every fingertip touches the object)."""
-        points, normals = [], []
-        for name in tip_names:
-            mine = [c for c in on_object if c.link == name]
-            if not mine:
-                return False, float("inf"), 0.0
-            c = max(mine, key=lambda c: c.force)
-            points.append(c.position)
-            normals.append(-c.normal)  # into the object
-        centre = self._object_position
-        targets = self.pregrasp.contacts + (centre - self.object_start)  # the contact targets move with the object
-        error = float(np.linalg.norm(np.array(points) - targets, axis=1).max())
-        epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, self.scene.object.friction))
-        only_tips = not any(c.link not in tip_names for c in on_object)
-        return bool(only_tips and error <= self.contact_tolerance and epsilon > 1e-6), error, epsilon
 
     def compute_reward(self, achieved_goal, desired_goal, info):
         """Rewards for a batch (or one) of achieved and desired goals; ``info`` a dict or a sequence of them."""
@@ -491,7 +451,7 @@ class FM2GraspEnv(gym.Env):
         for b in range(len(ag)):
             pts = ag[b].reshape(-1, 3)
             if own[b] and f is not None:
-                if self.task == "approach":
+                if self._task.palm_goal:
                     out[b] = -f["palm"](pts)[0, 4]
                 else:
                     s = f["tip"](pts)
@@ -511,14 +471,6 @@ class FM2GraspEnv(gym.Env):
 
     def close(self):
         self.world.close()
-
-    def __getstate__(self):
-        # A PyBullet client cannot be pickled: a pickled env carries its settings and unpickles fresh, to be
-        # reset (as SB3's vectorised environments and multiprocessing do with environment factories).
-        return {"kwargs": self._kwargs}
-
-    def __setstate__(self, state):
-        self.__init__(**state["kwargs"])
 
 
 def _whole(v) -> bool:

@@ -9,6 +9,7 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 import pytest
+from fm2gym.envs.tasks import precision_grasp
 
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert
@@ -31,20 +32,20 @@ def grasp():
     env, _ = _until_success("fm2gym/Grasp-v0")
     u = env.unwrapped
     tips = [f"{f.name}_tip" for f in u.hand.fingers]
-    yield u, tips, [c for c in u._contacts if c.other == "object"]
+    yield u, tips, [c for c in u.contacts if c.other == "object"]
     env.close()
 
 
 def test_the_expert_grasp_is_a_precision_grasp(grasp):
     u, tips, on_object = grasp
-    grasped, error, epsilon = u._precision_grasp(on_object, tips)
+    grasped, error, epsilon = precision_grasp(u, on_object)
     assert grasped and error <= u.contact_tolerance and epsilon > 1e-6
 
 
 def test_fingertips_all_pushing_one_way_are_no_grasp(grasp):
     u, tips, on_object = grasp
     same = [dataclasses.replace(c, normal=on_object[0].normal.copy()) for c in on_object]
-    grasped, _, epsilon = u._precision_grasp(same, tips)
+    grasped, _, epsilon = precision_grasp(u, same)
     assert epsilon == pytest.approx(0.0, abs=1e-9) and not grasped  # no force closure
 
 
@@ -52,7 +53,7 @@ def test_another_link_on_the_object_is_no_precision_grasp(grasp):
     u, tips, on_object = grasp
     distal = next(name for name in u.world.link_names.values() if name.endswith("_distal"))
     extra = dataclasses.replace(on_object[0], link=distal, force=0.1)
-    assert not u._precision_grasp([*on_object, extra], tips)[0]
+    assert not precision_grasp(u, [*on_object, extra])[0]
 
 
 def test_a_contact_off_its_target_is_no_grasp(grasp):
@@ -61,13 +62,13 @@ def test_a_contact_off_its_target_is_no_grasp(grasp):
         dataclasses.replace(c, position=c.position + (2 * u.contact_tolerance, 0.0, 0.0)) if c.link == tips[0] else c
         for c in on_object
     ]
-    grasped, error, _ = u._precision_grasp(moved, tips)
+    grasped, error, _ = precision_grasp(u, moved)
     assert error > u.contact_tolerance and not grasped
 
 
 def test_a_fingertip_off_the_object_is_no_grasp(grasp):
     u, tips, on_object = grasp
-    grasped, error, epsilon = u._precision_grasp([c for c in on_object if c.link != tips[-1]], tips)
+    grasped, error, epsilon = precision_grasp(u, [c for c in on_object if c.link != tips[-1]])
     assert not grasped and error == float("inf") and epsilon == 0.0
 
 
