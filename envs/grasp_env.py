@@ -19,6 +19,7 @@ from gymnasium.utils import EzPickle
 from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
+from fm2gym.actions import ActionModel
 from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
@@ -210,7 +211,12 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.dt = self.world.dt
         n = self.hand.n_fingers
         self.moves_palm = self._task.moves_palm
-        self.action_space = spaces.Box(-1.0, 1.0, ((3 if self.moves_palm else 0) + 3 * n,), np.float32)
+        #: How an action moves the targets (and, inverted, which action reaches a target): one model for the
+        #: env and the FM2 expert.
+        self.action_model = ActionModel(
+            self.moves_palm, self.palm_speed, self.joint_step, self.dt, self.hand.lower(), self.hand.upper()
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (self.action_model.size,), np.float32)
         goal_dim = 3 if self._task.palm_goal else 3 * n
         n_points = 1 + n
         sizes = {
@@ -246,6 +252,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.plan_error: Exception | None = None  # why the episode has no whole plan, if it has none
         self.plan_id = 0
         self.step_count = 0
+        self.palm_target, self.joint_targets = np.zeros(3), self.hand.open_angles()  # set at each reset
         self._fields = None
         self.contacts: list = []  # this step's contacts of the hand, and the object's position (m): what the
         self.object_position = np.zeros(3)  # observation read, for the task's success test
@@ -298,6 +305,22 @@ class FM2GraspEnv(gym.Env, EzPickle):
             except (fm2.NoPathError, GraspPlanningError) as err:
                 self.plan_error = err
         return self._plan
+
+    def expert_view(self) -> dict:
+        """What a scripted policy needs of the episode, in one call (one message under a VecEnv): ``plan_id``
+        (changes with every reset; fetch :attr:`plan` when it does), ``task`` (its name), ``step_count``,
+        ``action_model``, ``obs_layout``, the current ``palm_target`` and ``joint_targets``, and
+        ``plan_error``."""
+        return {
+            "plan_id": self.plan_id,
+            "task": self.task,
+            "step_count": self.step_count,
+            "action_model": self.action_model,
+            "obs_layout": self.obs_layout,
+            "palm_target": self.palm_target.copy(),
+            "joint_targets": self.joint_targets.copy(),
+            "plan_error": self.plan_error,
+        }
 
     def _feature_fields(self, pre: Pregrasp):
         """Velocity maps and arrival times for the features and the fm2 potential, made once per episode."""
@@ -352,13 +375,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
         if self.pregrasp is None:
             raise RuntimeError("call reset() before step()")
-        a = np.clip(a, -1.0, 1.0)
-        if self.moves_palm:
-            self.palm_target = self.palm_target + a[:3] * self.palm_speed * self.dt
-            a = a[3:]
-        self.joint_targets = np.clip(
-            self.joint_targets + a.reshape(-1, 3) * self.joint_step, self.hand.lower(), self.hand.upper()
-        )
+        self.palm_target, self.joint_targets = self.action_model.apply(self.palm_target, self.joint_targets, a)
         self.world.command(self.palm_target, self.joint_targets)
         self.world.step()
         self.step_count += 1

@@ -15,6 +15,10 @@ the object falls ``slip`` metres further behind the palm it presses the fingerti
 to ``max_squeeze``; then it holds. Where the environment could make no whole plan (``env.plan`` is None and
 ``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert holds the hand still
 for the episode and warns once.
+
+What it reads of the environment is one public view, ``env.expert_view()`` (one call a step, also to a
+VecEnv's worker), and the plan when a new episode starts; it reaches the plan's targets by inverting the
+env's own :class:`~fm2gym.actions.ActionModel`, and replans with the plan's (the env's) planner settings.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import warnings
 import numpy as np
 
 from fm2gym import fm2
+from fm2gym.actions import ActionModel
 from fm2gym.planner import GraspPlanningError, Plan, plan_grasp
 
 __all__ = ["FM2Expert", "run_episode"]
@@ -58,9 +63,7 @@ class _Track:
     palm_target: np.ndarray
     joint_targets: np.ndarray
     task: str  # the environment's settings, read once per episode, not at every step
-    palm_speed: float
-    joint_step: float
-    dt: float
+    actions: ActionModel  # the environment's action scaling, inverted to reach the plan's targets
     layout: dict[str, slice]  # the environment's observation layout (``obs_layout``)
     depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
     squeeze: tuple[float, np.ndarray] | None = None  # (depth, joint targets) last computed
@@ -96,10 +99,17 @@ class FM2Expert:
         self.replans = 0
 
     # --- access to the environments, single or vectorised --------------------------------------------------
-    def _attr(self, name: str, i: int):
-        if hasattr(self.env, "get_attr"):  # an SB3 VecEnv
-            return self.env.get_attr(name, indices=[i])[0]
-        return getattr(self.env.unwrapped, name)
+    # The env's public view (FM2GraspEnv.expert_view), one call a step, through wrappers and VecEnv workers;
+    # the plan itself only when a new episode has one.
+    def _view(self, i: int) -> dict:
+        if hasattr(self.env, "env_method"):  # an SB3 VecEnv
+            return self.env.env_method("expert_view", indices=[i])[0]
+        return self.env.unwrapped.expert_view()
+
+    def _plan(self, i: int):
+        if hasattr(self.env, "get_attr"):
+            return self.env.get_attr("plan", indices=[i])[0]
+        return self.env.unwrapped.plan
 
     def _n_envs(self) -> int:
         return getattr(self.env, "num_envs", 1)
@@ -113,40 +123,38 @@ class FM2Expert:
         actions = np.stack([self._act(i, obs_b[i]) for i in range(len(obs_b))]).astype(np.float32)
         return (actions if batched else actions[0]), state
 
-    def _track(self, i: int) -> _Track:
-        plan_id = self._attr("plan_id", i)
+    def _track(self, i: int, view: dict) -> _Track:
         tr = self._tracks.get(i)
-        if tr is None or tr.plan_id != plan_id:
-            plan = self._attr("plan", i)
-            task = self._attr("task", i)
+        if tr is None or tr.plan_id != view["plan_id"]:
+            plan = self._plan(i)
+            task = view["task"]
             if plan is None:
                 warnings.warn(
-                    f"no plan for this episode ({self._attr('plan_error', i)}): the expert holds the hand still",
+                    f"no plan for this episode ({view['plan_error']}): the expert holds the hand still",
                     stacklevel=3,
                 )
             offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" and plan is not None else 0
             tr = _Track(
-                plan_id,
+                view["plan_id"],
                 plan,
                 offset,
-                self._attr("palm_target", i).copy(),
-                self._attr("joint_targets", i).copy(),
+                view["palm_target"],
+                view["joint_targets"],
                 task,
-                self._attr("palm_speed", i),
-                self._attr("joint_step", i),
-                self._attr("dt", i),
-                self._attr("obs_layout", i),
+                view["action_model"],
+                view["obs_layout"],
                 depth=self.grasp_squeeze,
             )
             self._tracks[i] = tr
         return tr
 
     def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
-        tr = self._track(i)
+        view = self._view(i)
+        tr = self._track(i, view)
         task = tr.task
         if tr.plan is None:  # nothing to follow: the targets stay where they are
-            return np.zeros(len(tr.palm_target) * (task != "grasp") + tr.joint_targets.size)
-        step_count = self._attr("step_count", i)
+            return np.zeros(tr.actions.size)
+        step_count = view["step_count"]
         k = step_count + tr.offset
         plan = tr.plan
         layout = tr.layout
@@ -180,14 +188,10 @@ class FM2Expert:
                 tr.squeeze = (tr.depth, self._squeezed(plan, tr.depth))
             q_goal = tr.squeeze[1]
             palm_goal = plan.pregrasp - plan.palm_rotation[:, 2] * tr.lifted
-        speed, joint_step, dt = tr.palm_speed, tr.joint_step, tr.dt
-        palm_a = np.clip((palm_goal - tr.palm_target) / (speed * dt), -1, 1)
-        joint_a = np.clip((q_goal - tr.joint_targets) / joint_step, -1, 1)
-        tr.palm_target = tr.palm_target + palm_a * speed * dt
-        tr.joint_targets = np.clip(tr.joint_targets + joint_a * joint_step, spec.lower(), spec.upper())
-        if task == "grasp":
-            return joint_a.ravel()
-        return np.concatenate([palm_a, joint_a.ravel()])
+        action, tr.palm_target, tr.joint_targets = tr.actions.action_for(
+            tr.palm_target, tr.joint_targets, palm_goal, q_goal
+        )
+        return action
 
     def _lift(self, tr: _Track, palm_now: np.ndarray, object_now: np.ndarray):
         """One step of the closed-loop lift: raise the palm target ``lift_step`` while the object follows the

@@ -72,3 +72,30 @@ def test_expert_is_deterministic():
         runs.append(np.array(actions))
     env.close()
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_expert_reads_one_view_through_wrappers_and_subprocess_workers():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    wrapped = gym.wrappers.RecordEpisodeStatistics(gym.make("fm2gym/Grasp-v0", object="box"))
+    try:
+        assert run_episode(wrapped, FM2Expert(wrapped), 3)[0]["is_success"]
+    finally:
+        wrapped.close()
+    vec = make_vec_env(
+        "fm2gym:fm2gym/Grasp-v0", n_envs=2, seed=0, env_kwargs={"object": "box"}, vec_env_cls=SubprocVecEnv
+    )
+    try:
+        expert, obs, done = FM2Expert(vec), vec.reset(), np.zeros(2, bool)
+        successes = [None, None]
+        for _ in range(100):
+            obs, _, dones, infos = vec.step(expert.predict(obs)[0])
+            for i in np.flatnonzero(dones & ~done):
+                successes[i] = infos[i]["is_success"]
+            done |= dones
+            if done.all():
+                break
+        assert successes == [True, True]
+    finally:
+        vec.close()
