@@ -274,7 +274,13 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     size = obj.size
     if obj.kind == "box":  # the box's half extents along the palm's axes (the palm may be turned a quarter)
         size = tuple(np.abs(rot.T @ obj.rotation) @ np.asarray(obj.size))
-    for cand in contact_candidates(obj.kind, size, spec.n_fingers):
+    candidates = contact_candidates(obj.kind, size, spec.n_fingers)
+    if not candidates:
+        raise GraspPlanningError(
+            f"no feasible precision grasp: no contact sets for a {obj.kind} with {spec.n_fingers} fingers "
+            "(box contacts are defined for three)"
+        )
+    for cand in candidates:
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
         gaps = np.linalg.norm(targets_axes[:, None] - targets_axes[None], axis=-1) - (radii[:, None] + radii[None])
         if np.any(gaps[np.triu_indices(spec.n_fingers, 1)] < 0.001):

@@ -193,3 +193,14 @@ def test_finger_gaps_tell_fingers_that_pass_through_each_other():
         for j in range(i + 1, 3)
     )
     assert gaps.min() == pytest.approx(fine, abs=0.001)
+
+
+def test_every_refusal_names_its_reason():
+    from fm2gym.hand import HandSpec
+
+    with pytest.raises(GraspPlanningError, match="no contact sets for a box with 5 fingers"):
+        plan_grasp(sample_scene(0, "box", hand=HandSpec.five_finger()))
+    with pytest.raises(
+        GraspPlanningError, match=r"no feasible precision grasp: .+: no stand-off reaches every contact"
+    ):
+        plan_grasp(sample_scene(0, "sphere", hand=HandSpec.five_finger()))
