@@ -25,7 +25,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["Contacts", "contact_candidates", "grasp_quality", "force_closure", "SPHERE_CRADLE"]
+__all__ = [
+    "Contacts",
+    "SPHERE_CRADLE",
+    "box_candidates",
+    "centred",
+    "cradle_candidates",
+    "force_closure",
+    "grasp_quality",
+    "round_candidates",
+]
 
 # How far beyond a ball's equator (in radii, along the approach) its cradles lie, the deepest tried first.
 SPHERE_CRADLE = (0.3, 0.25, 0.2, 0.15, 0.1)
@@ -44,7 +53,7 @@ class Contacts:
         return self.points.mean(axis=0)
 
 
-def _box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
+def box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
     """Thumb on the -y face, index on +x, middle on -x, fingers' y chosen so the barycentre is the centre."""
     if n_fingers != 3:
         return
@@ -59,7 +68,7 @@ def _box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
         yield Contacts(pts, normals, f"box y1={y1:.4f} dz={z:.4f}")
 
 
-def _cradle_candidates(radius: float, n_fingers: int):
+def cradle_candidates(radius: float, n_fingers: int):
     """A ball's contacts evenly spaced on circles ``SPHERE_CRADLE`` radii beyond its equator, thumb toward -y."""
     for depth, offset in itertools.product(SPHERE_CRADLE, (0.0, -10.0, 10.0)):
         z = depth * radius
@@ -69,7 +78,7 @@ def _cradle_candidates(radius: float, n_fingers: int):
         yield Contacts(pts, -pts / radius, f"ball cradle depth={depth:.2f} offset={offset:.0f}deg")
 
 
-def _round_candidates(radius: float, height_span: float, n_fingers: int):
+def round_candidates(radius: float, height_span: float, n_fingers: int):
     """Equal angular spacing around the vertical axis, the thumb toward -y: the barycentre is on the axis."""
     for offset, dz in itertools.product((0.0, -10.0, 10.0), (0.0, -0.2, 0.2)):
         # Thumb at -90 deg; the fingers spread evenly over the +y side.
@@ -86,20 +95,9 @@ def _round_candidates(radius: float, height_span: float, n_fingers: int):
         yield Contacts(pts, normals, f"round offset={offset:.0f}deg dz={z:.4f}")
 
 
-def contact_candidates(kind: str, size, n_fingers: int = 3) -> list[Contacts]:
-    """Candidate contact sets for an object of ``kind`` and ``size`` (see :class:`fm2gym.scene.GraspObject`),
-    best-guess first, every one with its barycentre at the object's centre (in palm axes), or for a ball's
-    cradle on the approach axis through it."""
-    if kind == "box":
-        hx, hy, hz = size
-        cands = list(_box_candidates(hx, hy, hz, n_fingers))
-    elif kind == "cylinder":
-        cands = list(_round_candidates(size[0], size[1], n_fingers))
-    elif kind == "sphere":
-        cands = list(_cradle_candidates(size[0], n_fingers)) + list(_round_candidates(size[0], size[0], n_fingers))
-    else:
-        raise ValueError(f"object kind must be box, cylinder or sphere, got {kind!r}")
-    return [c for c in cands if np.linalg.norm(c.barycentre[:2]) < 1e-9]
+def centred(candidates) -> list[Contacts]:
+    """The candidates whose barycentre lies on the approach axis through the object's centre (palm axes)."""
+    return [c for c in candidates if np.linalg.norm(c.barycentre[:2]) < 1e-9]
 
 
 def _wrenches(points, normals, friction: float, edges: int, torque_scale: float) -> np.ndarray:

@@ -32,10 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fm2gym import fm2, formation
-from fm2gym.contacts import Contacts, contact_candidates, grasp_quality
+from fm2gym.contacts import Contacts, grasp_quality
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.metrics import arc_lengths, path_metrics
+from fm2gym.objects import kind
 from fm2gym.scene import Scene
 from fm2gym.urdf import DISTAL_COLLISION_RADIUS
 from fm2gym.workspace import standoff_range
@@ -271,10 +272,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
     radii = np.array([f.radius for f in spec.fingers])
     reasons = []
-    size = obj.size
-    if obj.kind == "box":  # the box's half extents along the palm's axes (the palm may be turned a quarter)
-        size = tuple(np.abs(rot.T @ obj.rotation) @ np.asarray(obj.size))
-    candidates = contact_candidates(obj.kind, size, spec.n_fingers)
+    candidates = kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec.n_fingers)
     if not candidates:
         raise GraspPlanningError(
             f"no feasible precision grasp: no contact sets for a {obj.kind} with {spec.n_fingers} fingers "
@@ -351,11 +349,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
 
 
 def _half_extents(obj) -> np.ndarray:
-    if obj.kind == "box":
-        return np.asarray(obj.size)
-    if obj.kind == "cylinder":
-        return np.array([obj.size[0], obj.size[0], obj.size[1]])
-    return np.full(3, obj.size[0])
+    return kind(obj.kind).half_extents(obj.size)
 
 
 def _hand_extent(spec: HandSpec) -> tuple[float, float]:

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fm2gym.grid import Box, Cylinder, HalfSpace, Sphere
+from fm2gym.grid import Box, HalfSpace
 from fm2gym.hand import DEG, HandSpec
+from fm2gym.objects import KINDS, kind
 
 __all__ = [
     "GraspObject",
@@ -30,7 +31,7 @@ __all__ = [
 
 MAX_CLUTTER = 20  # obstacles a sampled scene may hold
 
-OBJECT_KINDS = ("box", "cylinder", "sphere")
+OBJECT_KINDS = tuple(KINDS)
 
 
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
@@ -54,11 +55,9 @@ class GraspObject:
     friction: float = 0.8
 
     def __post_init__(self):
-        sizes = {"box": 3, "cylinder": 2, "sphere": 1}
-        if self.kind not in sizes:
-            raise ValueError(f"object kind must be one of {OBJECT_KINDS}, got {self.kind!r}")
-        if len(self.size) != sizes[self.kind] or not all(np.isfinite(s) and s > 0 for s in self.size):
-            raise ValueError(f"a {self.kind}'s size must be {sizes[self.kind]} positive values (m), got {self.size!r}")
+        n = len(kind(self.kind).size_names)
+        if len(self.size) != n or not all(np.isfinite(s) and s > 0 for s in self.size):
+            raise ValueError(f"a {self.kind}'s size must be {n} positive values (m), got {self.size!r}")
         if not (np.isfinite(self.mass) and self.mass > 0 and np.isfinite(self.friction) and self.friction > 0):
             raise ValueError(f"mass and friction must be positive, got {self.mass!r}, {self.friction!r}")
         if np.shape(self.position) != (3,) or not np.all(np.isfinite(self.position)):
@@ -73,7 +72,7 @@ class GraspObject:
     @property
     def half_height(self) -> float:
         """Half the object's vertical extent (m)."""
-        return float(self.size[-1] if self.kind != "sphere" else self.size[0])
+        return kind(self.kind).half_height(self.size)
 
     @property
     def rotation(self) -> np.ndarray:
@@ -84,12 +83,7 @@ class GraspObject:
         """The object as a grid primitive (world frame), made once: planning asks for it thousands of times."""
         prim = self.__dict__.get("_primitive")
         if prim is None:
-            if self.kind == "box":
-                prim = Box(self.position, self.size, rotation=self.rotation)
-            elif self.kind == "cylinder":
-                prim = Cylinder(self.position, self.size[0], self.size[1], rotation=self.rotation)
-            else:
-                prim = Sphere(self.position, self.size[0])
+            prim = kind(self.kind).primitive(self.position, self.size, self.rotation)
             object.__setattr__(self, "_primitive", prim)  # a cache, not a field: equality and hash ignore it
         return prim
 
@@ -156,19 +150,12 @@ class Scene:
         return np.min([p.signed_distance(pts) for p in self.primitives(include_object)], axis=0)
 
 
-def _sample_object(rng: np.random.Generator, kind: str, table: float) -> GraspObject:
+def _sample_object(rng: np.random.Generator, name: str, table: float) -> GraspObject:
     yaw = float(rng.uniform(-math.pi / 6, math.pi / 6))
     xy = rng.uniform(-0.04, 0.04, 2)
-    if kind == "box":
-        size = (rng.uniform(0.012, 0.0175), rng.uniform(0.014, 0.02), rng.uniform(0.02, 0.035))
-    elif kind == "cylinder":
-        size = (rng.uniform(0.015, 0.022), rng.uniform(0.02, 0.035))
-    else:
-        size = (rng.uniform(0.018, 0.025),)
-    size = tuple(round(float(s), 4) for s in size)
-    half = size[-1] if kind != "sphere" else size[0]
+    size = kind(name).sample_size(rng)
     mass = float(rng.uniform(0.05, 0.2))
-    return GraspObject(kind, size, (float(xy[0]), float(xy[1]), table + half), yaw, mass, 0.8)
+    return GraspObject(name, size, (float(xy[0]), float(xy[1]), table + kind(name).half_height(size)), yaw, mass, 0.8)
 
 
 def sample_scene(

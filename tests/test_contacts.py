@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from fm2gym.contacts import SPHERE_CRADLE, contact_candidates, force_closure, grasp_quality
+from fm2gym.contacts import SPHERE_CRADLE, force_closure, grasp_quality
+from fm2gym.objects import contact_candidates
 
 
 def _equator(n: int = 3, radius: float = 0.02):
