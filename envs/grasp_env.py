@@ -1,7 +1,7 @@
 """The fm2gym environment: a three-finger hand and an object in PyBullet, with FM2 observation features.
 
 :class:`FM2GraspEnv` composes a task (``envs/tasks.py``: Approach, Grasp, ApproachGrasp, each one class:
-start, goals, success), the hand in physics (:class:`fm2gym.sim.World`) and the FM2 fields of the
+start, goals, success), the hand in physics (``envs/hand_robot.py``: actions, sensing) and the FM2 fields of the
 episode's plan; ``envs/__init__.py`` registers the ids and their ``Dense`` variants. See the class
 docstring for spaces, rewards, success and versions.
 """
@@ -13,18 +13,17 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+from fm2gym.envs.hand_robot import HandRobot
 from fm2gym.envs.tasks import TASK_CLASSES, Task
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
-from fm2gym.actions import ActionModel
 from fm2gym.grid import FieldSampler, VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS, sample_scene
-from fm2gym.sim import World
 
 TASKS = tuple(TASK_CLASSES)
 MAX_PATCH_SIZE = 15  # cells per side of the observation's velocity-map patch (patch_size**3 values)
@@ -207,16 +206,13 @@ class FM2GraspEnv(gym.Env, EzPickle):
         )
         self.hand = HandSpec.three_finger()
         self.planner_config = PlannerConfig()
-        self.world = World(self.hand, gui=render_mode == "human")
-        self.dt = self.world.dt
+        self.robot = HandRobot(
+            self.hand, self._task.moves_palm, self.palm_speed, self.joint_step, gui=render_mode == "human"
+        )
+        self.world, self.dt = self.robot.world, self.robot.dt
         n = self.hand.n_fingers
         self.moves_palm = self._task.moves_palm
-        #: How an action moves the targets (and, inverted, which action reaches a target): one model for the
-        #: env and the FM2 expert.
-        self.action_model = ActionModel(
-            self.moves_palm, self.palm_speed, self.joint_step, self.dt, self.hand.lower(), self.hand.upper()
-        )
-        self.action_space = spaces.Box(-1.0, 1.0, (self.action_model.size,), np.float32)
+        self.action_model, self.action_space = self.robot.action_model, self.robot.action_space
         goal_dim = 3 if self._task.palm_goal else 3 * n
         n_points = 1 + n
         sizes = {
@@ -252,7 +248,6 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.plan_error: Exception | None = None  # why the episode has no whole plan, if it has none
         self.plan_id = 0
         self.step_count = 0
-        self.palm_target, self.joint_targets = np.zeros(3), self.hand.open_angles()  # set at each reset
         self._fields = None
         self.contacts: list = []  # this step's contacts of the hand, and the object's position (m): what the
         self.object_position = np.zeros(3)  # observation read, for the task's success test
@@ -274,9 +269,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
         self.plan_id, self.step_count = self.plan_id + 1, 0
         start_palm, start_q = self._task.start(self)
-        self.world.build(scene, pre.palm_rotation, start_palm, start_q)
-        self.palm_target = np.array(start_palm, dtype=float)
-        self.joint_targets = np.array(start_q, dtype=float)
+        self.robot.reset(scene, pre.palm_rotation, start_palm, start_q)
         self.object_start = self.world.object_pose()[0]
         self._task.reset(self)
         self.goal = self._task.goal(self)
@@ -375,9 +368,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
         if self.pregrasp is None:
             raise RuntimeError("call reset() before step()")
-        self.palm_target, self.joint_targets = self.action_model.apply(self.palm_target, self.joint_targets, a)
-        self.world.command(self.palm_target, self.joint_targets)
-        self.world.step()
+        self.robot.set_action(a)
         self.step_count += 1
         obs = self._observation()
         info = self._info(obs)
@@ -388,13 +379,12 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     # --- observations --------------------------------------------------------------------------------------
     def _observation(self):
-        w = self.world
-        palm, quat = w.palm_pose()
-        q, dq = w.joint_state()
-        tips = w.fingertips()
-        obj_pos, obj_quat = w.object_pose()
+        sensed = self.robot.get_obs()
+        palm, quat, tips = sensed["palm_position"], sensed["palm_quaternion"], sensed["fingertips"]
+        q, dq = sensed["joint_angles"], sensed["joint_velocities"]
+        obj_pos, obj_quat = sensed["object_position"], sensed["object_quaternion"]
         self.object_position = obj_pos  # read once a step: the success tests use it too
-        self.contacts = w.contacts()
+        self.contacts = sensed["contacts"]
         touching = {c.link for c in self.contacts if c.other == "object"}
         flags = np.array([f"{f.name}_tip" in touching for f in self.hand.fingers], dtype=float)
         parts = [palm, quat, q.ravel(), dq.ravel(), tips.ravel(), obj_pos, obj_quat, flags]
@@ -486,8 +476,18 @@ class FM2GraspEnv(gym.Env, EzPickle):
         target = c["target"] if c["target"] is not None else self.object_start + np.array([0.0, 0.0, 0.05])
         return self.world.render(c["width"], c["height"], target, c["distance"], c["yaw"], c["pitch"])
 
+    @property
+    def palm_target(self) -> np.ndarray:
+        """The palm's commanded position (m)."""
+        return self.robot.palm_target
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """The joints' commanded angles (F, 3; rad)."""
+        return self.robot.joint_targets
+
     def close(self):
-        self.world.close()
+        self.robot.close()
 
 
 def _whole(v) -> bool:
