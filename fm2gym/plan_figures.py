@@ -16,7 +16,7 @@ from fm2gym import formation
 from fm2gym.figures import FINGER_COLOURS, draw_box, draw_sphere, pyplot
 from fm2gym.grid import Box, Sphere, VoxelGrid
 from fm2gym.metrics import arc_lengths
-from fm2gym.planner import Plan, PlannerConfig
+from fm2gym.planner import Plan
 
 __all__ = ["write_plan_figures"]
 
@@ -94,9 +94,9 @@ def fig5_velocity_slice(plan: Plan, out: Path) -> Path:
     plt = pyplot()
     from matplotlib.patches import Ellipse
 
-    scene, cfg = plan.scene, plan.config or PlannerConfig()
+    scene, cfg = plan.scene, plan.config
     c = np.asarray(scene.object.position)
-    box = plan.approach_grid
+    box = plan.first_stage.grid
     lower, upper = (box.lower, box.upper) if box is not None else (c - 0.25, c + 0.35)
     grid = VoxelGrid.from_bounds((c[0], lower[1], lower[2]), (c[0] + 1e-4, upper[1], upper[2]), 0.0025)
     pts = grid.cell_centres().reshape(-1, 3)

@@ -130,44 +130,43 @@ class PlannerConfig:
 
 @dataclass
 class Plan:
-    """A kinematic grasp plan, one row per step of ``dt`` seconds.
+    """A kinematic grasp plan, one row per step of ``dt`` seconds, and the first stage it went on from.
 
-    ``palm_positions`` (N, 3) and the fixed ``palm_rotation`` (3, 3); ``angles`` (N, F, 3) in radians;
-    ``phase`` (N,) of "open", "close" (the approach's two stages) and "grasp"; ``followers`` (N, F, 4, 3)
-    every joint and fingertip in the world. What the laws read: ``leader_grey`` (N,) the grey level at the
-    leader on the laws' map, ``leader_grey_gradient`` (N,; 1/m) its gradient along the leader's motion
-    (0 where the palm stands still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map (the
-    approach: at the step's angles, the least over the final straight stretch's palm poses, where the
-    fingertips will be) and on its contact's map (the grasp). ``contacts`` and ``normals`` (F, 3, world;
-    normals inward), ``tip_targets`` (F, 3) the fingertip centres at contact, ``pregrasp`` the palm's
-    pre-grasp position and ``standoff`` its distance behind the object's centre. ``metrics`` holds the path
-    and grasp measures and the planning time per stage (s).
+    ``palm_positions`` (N, 3); ``angles`` (N, F, 3) in radians; ``phase`` (N,) of "open", "close" (the
+    approach's two stages) and "grasp"; ``followers`` (N, F, 4, 3) every joint and fingertip in the world.
+    What the laws read: ``leader_grey`` (N,) the grey level at the leader on the laws' map,
+    ``leader_grey_gradient`` (N,; 1/m) its gradient along the leader's motion (0 where the palm stands
+    still), ``tip_grey`` (N, F) each fingertip's on the fingertips' map (the approach: at the step's angles,
+    the least over the final straight stretch's palm poses, where the fingertips will be) and on its
+    contact's map (the grasp). ``first_stage`` is the :class:`Pregrasp` it was planned from (the scene, the
+    settings, the contacts and the pre-grasp pose, the approach's grid, maps and waves), whose scene,
+    ``config``, ``palm_rotation``, ``contacts``, ``normals`` (inward), ``tip_targets``, ``pregrasp`` and
+    ``standoff`` the plan shows as its own. ``metrics`` holds the path and grasp measures and the planning
+    time per stage (s).
     """
 
-    scene: Scene
+    first_stage: Pregrasp
     times: np.ndarray
     palm_positions: np.ndarray
-    palm_rotation: np.ndarray
     angles: np.ndarray
     phase: np.ndarray
     followers: np.ndarray
-    contacts: np.ndarray
-    normals: np.ndarray
-    tip_targets: np.ndarray
-    pregrasp: np.ndarray
-    standoff: float
     palm_path: fm2.PlannedPath
     finger_paths: list[np.ndarray]
     leader_grey: np.ndarray | None = None
     leader_grey_gradient: np.ndarray | None = None
     tip_grey: np.ndarray | None = None
     metrics: dict[str, float | str | bool] = field(default_factory=dict)
-    approach_grid: VoxelGrid | None = None  # the scene grid of the approach ...
-    approach_distance: np.ndarray | None = None  # ... the distance (m) to the scene's solids on it ...
-    approach_cspace: np.ndarray | None = None  # ... and the open hand's configuration-space obstacles
-    pre_approach: np.ndarray | None = None  # the FM2 goal of the palm, above the pre-grasp pose
-    preshape: np.ndarray | None = None  # the angles the approach ends at (the laws' pre-shape)
-    config: PlannerConfig | None = None  # the planner's settings it was made with
+
+    # The first stage's results, as the plan's own.
+    scene = property(lambda self: self.first_stage.scene)
+    config = property(lambda self: self.first_stage.config)
+    palm_rotation = property(lambda self: self.first_stage.palm_rotation)
+    contacts = property(lambda self: self.first_stage.contacts)
+    normals = property(lambda self: self.first_stage.normals)
+    tip_targets = property(lambda self: self.first_stage.tip_targets)
+    pregrasp = property(lambda self: self.first_stage.pregrasp)
+    standoff = property(lambda self: self.first_stage.standoff)
 
     @property
     def n_steps(self) -> int:
@@ -699,29 +698,17 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     angles = np.concatenate([app.angles, np.stack(angles)])
     followers = spec.forward(angles, None, None).points @ rot.T + palm_all[:, None, None, :]
     plan = Plan(
-        scene=scene,
-        config=cfg,
+        first_stage=pre,
         times=np.arange(n_total) * cfg.dt,
         palm_positions=palm_all,
-        palm_rotation=rot,
         angles=angles,
         phase=np.concatenate([app.phase, np.full(n_grasp, "grasp")]),
         followers=followers,
-        contacts=pre.contacts,
-        normals=pre.normals,
-        tip_targets=tip_targets,
-        pregrasp=palm_pre,
-        standoff=pre.standoff,
         palm_path=app.palm_path,
         finger_paths=finger_paths,
         leader_grey=np.concatenate([app.leader_grey, np.full(n_grasp, app.leader_grey[-1])]),
         leader_grey_gradient=np.concatenate([app.leader_grey_gradient, np.zeros(n_grasp)]),
         tip_grey=np.concatenate([app.tip_grey, np.array(tip_rows)]),
-        approach_grid=pre.grid,
-        approach_distance=pre.distance,
-        approach_cspace=pre.cspace,
-        pre_approach=pre.pre_approach,
-        preshape=pre.preshape,
     )
     t0 = time.perf_counter()
     plan.metrics = _metrics(plan, cfg)

@@ -155,8 +155,10 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
     pre = plan_pregrasp(scene)
     plan = plan_grasp(scene, pregrasp=pre)
     fresh = plan_grasp(scene)
-    for name in ("palm_positions", "angles", "tip_targets", "contacts", "pregrasp", "preshape"):
+    assert plan.first_stage is pre  # held, not copied
+    for name in ("palm_positions", "angles", "tip_targets", "contacts", "pregrasp"):
         np.testing.assert_array_equal(getattr(plan, name), getattr(fresh, name))
+    np.testing.assert_array_equal(plan.first_stage.preshape, fresh.first_stage.preshape)
     np.testing.assert_array_equal(plan.palm_path.points, pre.waves.path(scene.palm_start).points)
     assert plan.angles[plan.phase != "grasp"][-1] == pytest.approx(pre.preshape)
     start = pre.grid.nearest_index(np.asarray(scene.palm_start))
