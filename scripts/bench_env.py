@@ -3,8 +3,8 @@ includes the first stage of the FM2 plan and the FM2 maps), written into BENCHMA
 installed, PandaPickAndPlace-v3 runs in blocks alternated with each id's, so that both see the same load on a
 shared machine and the ratio holds.
 
-Targets: at least 1500 steps/s on Grasp-v0 and 1000 on ApproachGrasp-v0 with FM2 features; median reset
-under 30 ms.
+Targets (issue 14): every id's step at most 1.3 x its physics alone, at least 1.2 x PandaPickAndPlace-v3 with
+resets included, and a median reset at most 12 PandaPickAndPlace-v3 steps.
 
     python scripts/bench_env.py [--steps 2000] [--blocks 5] [--resets 20] [--out BENCHMARKS.md]
 """
@@ -45,15 +45,32 @@ class Stepper:
             times.append(time.perf_counter() - t0)
         return statistics.median(times)
 
-    def block(self, steps: int) -> float:
-        """Seconds spent in ``steps`` calls of step()."""
-        spent = 0.0
+    def block(self, steps: int) -> tuple[float, float]:
+        """Seconds spent in ``steps`` calls of step(), and in the resets that ended episodes among them."""
+        spent = resetting = 0.0
         for _ in range(steps):
             action = self.env.action_space.sample()
             t0 = time.perf_counter()
             _, _, term, trunc, _ = self.env.step(action)
             spent += time.perf_counter() - t0
             if term or trunc:
+                t0 = time.perf_counter()
+                self.env.reset()
+                resetting += time.perf_counter() - t0
+        return spent, resetting
+
+    def physics_block(self, steps: int) -> float:
+        """Seconds spent in the physics alone over ``steps`` random actions: the same world and commands as a
+        step, without the observation, reward or info (fm2gym's hand robot's ``set_action``); the episodes
+        are reset, untimed, at the id's time limit."""
+        robot, limit = self.env.unwrapped.robot, self.env.spec.max_episode_steps
+        spent = 0.0
+        for i in range(steps):
+            action = self.env.action_space.sample()
+            t0 = time.perf_counter()
+            robot.set_action(action)
+            spent += time.perf_counter() - t0
+            if (i + 1) % limit == 0:
                 self.env.reset()
         return spent
 
@@ -79,8 +96,8 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
         parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings.get("approach_waves", 0))
         parts.setdefault("... of which the approach's laws", []).append(pre.timings.get("approach_laws", 0))
         timed("FM2 feature maps (fingertip waves, gradients)", u._feature_fields, pre)
-        start = (pre.pregrasp, pre.preshape) if u.task == "grasp" else (u.scene.palm_start, u.scene.start_angles)
-        timed("physics: swap the bodies, place the hand", u.world.build, u.scene, pre.palm_rotation, *start)
+        start = u._task.start(u)
+        timed("physics: swap the bodies, place the hand", u.robot.reset, u.scene, pre.palm_rotation, *start)
         timed("first observation and info", lambda: u._info(u._observation()))  # noqa: B023 - called at once
     env.close()
     return {name: statistics.median(v) * 1000 for name, v in parts.items()}
@@ -98,7 +115,7 @@ def solver_cost(steps: int, rounds: int = 2, iterations=(50, 100)) -> list[tuple
             for n in iterations:
                 fm2gym.sim.SOLVER_ITERATIONS = n  # read when the simulation is made, in gym.make
                 env = Stepper("fm2gym/Grasp-v0")
-                rates[n].append(steps / env.block(steps))
+                rates[n].append(steps / env.block(steps)[0])
                 env.env.close()
     finally:
         fm2gym.sim.SOLVER_ITERATIONS = default
@@ -124,31 +141,39 @@ def main():
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
             reset = env.resets(args.resets)
-            ours, ratios = 0.0, []
+            ours = physics = with_resets = 0.0
+            ratios, panda_step = [], []
             for _ in range(args.blocks):
-                t = env.block(per_block)
-                ours += t
+                t, t_reset = env.block(per_block)
+                ours, with_resets = ours + t, with_resets + t + t_reset
+                physics += env.physics_block(per_block)
                 if panda is not None:
-                    t_panda = panda.block(per_block)
-                    panda_rates.append(per_block / t_panda)
-                    ratios.append(t_panda / t)
+                    p_step, p_reset = panda.block(per_block)
+                    panda_rates.append(per_block / (p_step + p_reset))
+                    panda_step.append(p_step / per_block)
+                    ratios.append((p_step + p_reset) / (t + t_reset))
             env.env.close()
-            rate = per_block * args.blocks / ours
+            n = per_block * args.blocks
             ratio = statistics.median(ratios) if ratios else None
-            results.append((env_id, features, rate, ratio, reset))
-            shown = f", {ratio:.2f} x panda" if ratio else ""
-            print(f"{env_id} {features}: {rate:,.0f} steps/s{shown}, reset {reset * 1000:.0f} ms", flush=True)
+            in_panda_steps = reset / statistics.median(panda_step) if panda_step else None
+            results.append(
+                (env_id, features, n / ours, n / physics, ours / physics, n / with_resets, ratio, reset, in_panda_steps)
+            )
+            print(results[-1], flush=True)
     rows = [
-        f"| {env_id} | {features} | {rate:,.0f} | {f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} |"
-        for env_id, features, rate, ratio, reset in results
+        f"| {env_id} | {features} | {rate:,.0f} | {bare:,.0f} | {over:.2f} | {rate_r:,.0f} | "
+        f"{f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} | {f'{k:.0f}' if k else '-'} |"
+        for env_id, features, rate, bare, over, rate_r, ratio, reset, k in results
     ]
     if panda is not None:
         rows.append(
-            f"| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | {statistics.median(panda_rates):,.0f} "
-            "(median of its blocks) | 1.00 | - |"
+            f"| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | - | - | - | {statistics.median(panda_rates):,.0f} "
+            "(median of its blocks) | 1.00 | - | - |"
         )
     else:
-        rows.append("| PandaPickAndPlace-v3 | - | not installed (`pip install -e '.[bench]'`) | - | - |")
+        rows.append(
+            "| PandaPickAndPlace-v3 | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
+        )
     split = ("fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
@@ -159,13 +184,17 @@ def main():
         "## Environment speed (`scripts/bench_env.py`)",
         "",
         f"Single process, random actions: {per_block * args.blocks} steps per id in {args.blocks} blocks, each "
-        "followed by a block of PandaPickAndPlace-v3 (step() alone is timed; resets apart); the ratio is the "
-        f"median of the blocks' ratios. Reset: the median of {args.resets} seeded resets. {machine()}. Targets: "
-        "Grasp-v0 >= 1500 steps/s, ApproachGrasp-v0 >= 1000 (FM2 features), median reset < 30 ms; the issue "
-        "puts PandaPickAndPlace-v3 at about 800 steps/s, so in ratios to it: 1.9 and 1.25.",
+        "followed by a block of the same env's physics alone (its hand robot's `set_action`: the command and "
+        "the physics steps, no observation, reward or info) and a block of PandaPickAndPlace-v3. Steps/s: "
+        "step() alone; with resets: the episodes' resets within the blocks counted too; the ratio to "
+        "PandaPickAndPlace-v3 (resets included for both) is the median of the blocks' ratios. Reset: the median "
+        f"of {args.resets} seeded resets, also in PandaPickAndPlace-v3 steps (the median of its step times in "
+        f"the same run). {machine()}. Targets (issue 14): a step at most 1.3 x its physics, at least 1.2 x "
+        "PandaPickAndPlace-v3 with resets, a reset at most 12 of its steps.",
         "",
-        "| id | features | steps / s | ratio to PandaPickAndPlace-v3 | median reset (ms) |",
-        "|---|---|---:|---:|---:|",
+        "| id | features | steps / s | physics only, steps / s | step / physics (time) | steps / s with resets "
+        "| ratio to PandaPickAndPlace-v3, with resets | median reset (ms) | reset in Panda steps |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
         f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone):",
