@@ -301,12 +301,15 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     def expert_view(self) -> dict:
         """What a scripted policy needs of the episode, in one call (one message under a VecEnv): ``plan_id``
-        (changes with every reset; fetch :attr:`plan` when it does), ``task`` (its name), ``step_count``,
+        (changes with every reset; fetch :attr:`plan` when it does), ``task`` (its name), the task's
+        ``plan_part`` and ``lifts`` (:class:`fm2gym.envs.tasks.Task`), ``step_count``,
         ``action_model``, ``obs_layout``, the current ``palm_target`` and ``joint_targets``, and
         ``plan_error``."""
         return {
             "plan_id": self.plan_id,
             "task": self.task,
+            "plan_part": self._task.plan_part,
+            "lifts": self._task.lifts,
             "step_count": self.step_count,
             "action_model": self.action_model,
             "obs_layout": self.obs_layout,

@@ -26,12 +26,17 @@ __all__ = ["Task", "Approach", "Grasp", "ApproachGrasp", "TASK_CLASSES", "precis
 class Task:
     """A task's interface. ``name`` is its option value; ``moves_palm``: whether actions move the palm (the
     first three action values); ``palm_goal``: whether the goal is the palm's position (else the fingertips');
-    ``tip_goals``: whether each fingertip has a goal of its own (its FM2 arrival time in the features)."""
+    ``tip_goals``: whether each fingertip has a goal of its own (its FM2 arrival time in the features).
+    For a scripted policy (:class:`fm2gym.expert.FM2Expert`): ``plan_part``, the part of the episode's plan
+    the task runs ("approach": up to the pre-grasp pose; "grasp": from it; "whole"), and ``lifts``, whether
+    the object is to be lifted once grasped."""
 
     name = "task"
     moves_palm = True
     palm_goal = False
     tip_goals = True
+    plan_part = "whole"
+    lifts = False
 
     def start(self, env: FM2GraspEnv) -> tuple[np.ndarray, np.ndarray]:
         """The palm position (m) and joint angles (F, 3; rad) the episode starts from."""
@@ -60,6 +65,7 @@ class Approach(Task):
 
     name = "approach"
     palm_goal = True
+    plan_part = "approach"
     tip_goals = False  # the fingertips have no goal of their own while approaching
 
     def palm_arrival(self, env):
@@ -83,6 +89,7 @@ class Grasp(Task):
 
     name = "grasp"
     moves_palm = False
+    plan_part = "grasp"
 
     def start(self, env):
         return env.pregrasp.pregrasp, env.pregrasp.preshape
@@ -102,6 +109,8 @@ class ApproachGrasp(Grasp):
 
     name = "approach_grasp"
     moves_palm = True
+    plan_part = "whole"
+    lifts = True
 
     def start(self, env):
         return Task.start(self, env)

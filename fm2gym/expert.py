@@ -62,7 +62,8 @@ class _Track:
     offset: int  # plan step of the episode's first step (the grasp task starts at the grasp phase)
     palm_target: np.ndarray
     joint_targets: np.ndarray
-    task: str  # the environment's settings, read once per episode, not at every step
+    part: str  # the task's plan_part and lifts (fm2gym.envs.tasks.Task), read once per episode
+    lifts: bool
     actions: ActionModel  # the environment's action scaling, inverted to reach the plan's targets
     layout: dict[str, slice]  # the environment's observation layout (``obs_layout``)
     depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
@@ -127,20 +128,21 @@ class FM2Expert:
         tr = self._tracks.get(i)
         if tr is None or tr.plan_id != view["plan_id"]:
             plan = self._plan(i)
-            task = view["task"]
+            part, lifts = view["plan_part"], view["lifts"]
             if plan is None:
                 warnings.warn(
                     f"no plan for this episode ({view['plan_error']}): the expert holds the hand still",
                     stacklevel=3,
                 )
-            offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if task == "grasp" and plan is not None else 0
+            offset = int(np.nonzero(plan.phase != "grasp")[0][-1]) if part == "grasp" and plan is not None else 0
             tr = _Track(
                 view["plan_id"],
                 plan,
                 offset,
                 view["palm_target"],
                 view["joint_targets"],
-                task,
+                part,
+                lifts,
                 view["action_model"],
                 view["obs_layout"],
                 depth=self.grasp_squeeze,
@@ -151,7 +153,7 @@ class FM2Expert:
     def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
         view = self._view(i)
         tr = self._track(i, view)
-        task = tr.task
+        part = tr.part
         if tr.plan is None:  # nothing to follow: the targets stay where they are
             return np.zeros(tr.actions.size)
         step_count = view["step_count"]
@@ -162,22 +164,22 @@ class FM2Expert:
         spec = plan.scene.hand
         n = spec.n_fingers
         q_now = obs[layout["joint_angles"]].reshape(n, 3).astype(float)
-        if task != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
+        if part != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
             if np.linalg.norm(palm_now - plan.palm_positions[k]) > self.replan_distance:
                 tr = self._replan(tr, palm_now, q_now, step_count)
                 plan, k = tr.plan, step_count + tr.offset
         # The approach task ends at the pre-grasp pose: its plan stops where the grasp phase would start.
-        end = int(np.nonzero(plan.phase != "grasp")[0][-1]) + 1 if task == "approach" else plan.n_steps
+        end = int(np.nonzero(plan.phase != "grasp")[0][-1]) + 1 if part == "approach" else plan.n_steps
         if k + 1 < end:
             palm_goal, q_goal = plan.palm_positions[k + 1], plan.angles[k + 1]
-        elif task == "approach":
+        elif part == "approach":
             palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
         else:
             after = k + 1 - plan.n_steps
             object_now = obs[layout["object_position"]].astype(float)
             if tr.object_start is None:
                 tr.object_start = object_now  # where the object is when the squeeze begins: the lift's reference
-            if task == "approach_grasp":
+            if tr.lifts:
                 all_on = bool(np.all(obs[layout["tip_contacts"]] > 0.5))
                 tr.touched = tr.touched + 1 if all_on else 0
                 if tr.touched >= self.touch_steps or tr.depth > self.grasp_squeeze:
