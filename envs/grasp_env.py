@@ -17,10 +17,9 @@ from fm2gym.envs.hand_robot import HandRobot
 from fm2gym.envs.tasks import TASK_CLASSES, Task
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
-from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from fm2gym import fm2
-from fm2gym.grid import FieldSampler, VoxelGrid
+from fm2gym.fields import episode_fields
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS, sample_scene
@@ -241,7 +240,6 @@ class FM2GraspEnv(gym.Env, EzPickle):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
-        self._workspace_points = {}
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
@@ -279,14 +277,6 @@ class FM2GraspEnv(gym.Env, EzPickle):
         info = self._info(obs)
         return obs, info
 
-    def _workspace_voxels(self, finger: int) -> np.ndarray:
-        """The centres (palm frame, m) of finger ``finger``'s workspace voxels, at the planner's fingertip grid
-        spacing; loaded once."""
-        if finger not in self._workspace_points:
-            ws = self.hand.workspace(finger, self.planner_config.grasp_spacing)
-            self._workspace_points[finger] = ws.grid.cell_centres()[ws.mask]
-        return self._workspace_points[finger]
-
     @property
     def plan(self) -> Plan | None:
         """The episode's whole kinematic plan (approach, precision grasp), made on first use from
@@ -319,48 +309,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         }
 
     def _feature_fields(self, pre: Pregrasp):
-        """Velocity maps and arrival times for the features and the fm2 potential, made once per episode."""
-        cfg = self.planner_config
-        grid = pre.grid
-        palm_w = np.minimum(np.maximum(pre.distance, 0.0) / cfg.laws_saturation, 1.0)
-        palm_t = self._task.palm_arrival(self)
-        # A small grid around the object for the fingertips: 8 mm cells, 10 cm around the centre.
-        centre = np.asarray(pre.scene.object.position)
-        tip_grid = VoxelGrid.from_bounds(centre - 0.1, centre + 0.1, 0.008)
-        pts = tip_grid.cell_centres().reshape(-1, 3)
-        radius = max(f.radius for f in self.hand.fingers)
-        obj_d = pre.scene.object.primitive().signed_distance(pts)
-        others = pre.scene.signed_distance(pts, include_object=False)
-        dist = np.minimum(obj_d - max(0.0, radius - tip_grid.spacing[0]), others - radius).reshape(tip_grid.shape)
-        tip_w = fm2.grey_level(dist, cfg.tip_saturation)
-        occ = tip_w <= 0
-        tip_t = []
-        # Where the fingertips have no goal of their own (approaching), their arrival times are not needed.
-        for f, target in enumerate(pre.tip_targets if self._task.tip_goals else []):
-            # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
-            # pre-grasp pose (about 1,000 of the grid's 17,576 cells). Elsewhere T is that of the nearest cell
-            # the wave reached plus the distance to it: it rises away from the workspace.
-            voxels = self._workspace_voxels(f) @ pre.palm_rotation.T + pre.pregrasp
-            cells = np.rint(tip_grid.world_to_index(np.vstack([voxels, target]))).astype(int)
-            cells = cells[np.all((cells >= 0) & (cells < tip_grid.shape), axis=1)]
-            # A box around them, one cell wider: the mask grows by a cell (the palm's constraint gives a little,
-            # and it joins cells that touch only at an edge, which a wave cannot cross).
-            i_lo = np.maximum(cells.min(0) - 1, 0)
-            i_hi = np.minimum(cells.max(0) + 1, np.array(tip_grid.shape) - 1)
-            sub, box = tip_grid.window(i_lo, i_hi)
-            inside = np.zeros(sub.shape, dtype=bool)
-            inside[tuple((cells - i_lo).T)] = True
-            inside = binary_dilation(inside, iterations=1)
-            occ_f = occ[box] | ~inside
-            occ_f[tuple(sub.nearest_index(target))] = False
-            w_f = np.where(occ_f, 0.0, np.maximum(tip_w[box], 1e-3))
-            t = fm2.arrival_time(w_f, target, sub.spacing, sub.origin)
-            gap, nearest = distance_transform_edt(np.ma.getmaskarray(t), sampling=sub.spacing, return_indices=True)
-            tip_t.append(_extend_box(t.data[tuple(nearest)] + gap, i_lo, tip_grid))
-        # Each grid's fields and their gradients stacked as channels, so one interpolation serves them all.
-        palm_stack = _with_gradients(grid, [palm_w, palm_t])  # W, grad W, T, grad T
-        tip_stack = _with_gradients(tip_grid, [tip_w, *tip_t])  # W, grad W, then T, grad T per finger
-        return {"palm": FieldSampler(grid, palm_stack), "tip": FieldSampler(tip_grid, tip_stack)}
+        """The episode's FM2 fields (:func:`fm2gym.fields.episode_fields`), with the task's palm arrival time."""
+        return episode_fields(pre, self._task.palm_arrival(self), self._task.tip_goals)
 
     # --- stepping ------------------------------------------------------------------------------------------
     def step(self, action):
@@ -501,35 +451,6 @@ def _whole(v) -> bool:
 def _real(v) -> bool:
     """Whether ``v`` is a finite real number (a bool is not)."""
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and bool(np.isfinite(v))
-
-
-def _extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) -> np.ndarray:
-    """A field computed on a box of ``grid``'s cells (starting at cell ``lower_index``) over the whole grid:
-    outside the box, the value at the nearest box cell plus the distance to it (m). An arrival time so
-    extended still has its single minimum inside the box, and rises away from it at unit slope."""
-    index, gap = [], []
-    for axis, (n, start, size, h) in enumerate(zip(grid.shape, lower_index, values.shape, grid.spacing, strict=True)):
-        cells = np.arange(n)
-        nearest = np.clip(cells, start, start + size - 1)
-        shape = [1] * grid.ndim
-        shape[axis] = n
-        index.append((nearest - start).reshape(shape))
-        gap.append(((cells - nearest) * h).reshape(shape) ** 2)
-    return values[tuple(index)] + np.sqrt(sum(gap))
-
-
-def _with_gradients(grid: VoxelGrid, fields) -> np.ndarray:
-    """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields)).
-
-    In float32, as the observations are: half the memory to fill at each reset. Features differ from float64
-    stacks by about 1e-7, which is enough to change a trained agent's rollouts now and then.
-    """
-    out = []
-    for f in fields:
-        f = np.asarray(f, dtype=np.float32)
-        out.append(f)
-        out.extend(np.gradient(f, *grid.spacing))
-    return np.stack(out, axis=-1)
 
 
 __all__ = ["FM2GraspEnv", "TASKS", "REWARD_TYPES", "FEATURES"]

@@ -83,6 +83,8 @@ class PlannerConfig:
     scene. ``sleeve_length`` is the length of the approach sleeve above the palm's FM2 goal (0: none), a tube
     of walls around the approach axis, open at its far end, that the palm's FM2 path enters and follows so
     that it meets the final straight stretch to the pre-grasp pose at a small turn (see :func:`_sleeve`).
+    ``feature_spacing`` and ``feature_extent`` are the cell size and half width (m) of the fingertips' grid
+    of the environments' FM2 fields (:mod:`fm2gym.fields`), centred on the object.
     """
 
     approach_spacing: float = 0.015
@@ -101,6 +103,8 @@ class PlannerConfig:
     standoff_step: float = 0.0005
     margin: float = 0.05
     sleeve_length: float = 0.06
+    feature_spacing: float = 0.008
+    feature_extent: float = 0.1
 
     def __post_init__(self):
         positive = (
@@ -115,6 +119,8 @@ class PlannerConfig:
             "tip_step",
             "contact_tol",
             "standoff_step",
+            "feature_spacing",
+            "feature_extent",
         )
         for name in positive + ("dt", "margin"):
             v = getattr(self, name)

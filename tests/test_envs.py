@@ -185,7 +185,7 @@ def test_1000_random_steps_with_resets(envs, env_id):
 
 
 def test_extend_box_adds_the_distance_to_the_box():
-    from fm2gym.envs.grasp_env import _extend_box
+    from fm2gym.fields import extend_box as _extend_box
 
     grid = VoxelGrid((0.0, 0.0, 0.0), (0.01, 0.01, 0.01), (6, 5, 4))
     values = np.arange(2 * 2 * 2, dtype=float).reshape(2, 2, 2)

@@ -78,6 +78,7 @@ def _run(code: str) -> str:
 def test_the_planning_modules_load_neither_gymnasium_pybullet_nor_torch():
     code = (
         "import sys, fm2gym.grid, fm2gym.fm2, fm2gym.planner, fm2gym.hand, fm2gym.workspace, fm2gym.scene;"
+        "import fm2gym.fields, fm2gym.objects, fm2gym.actions, fm2gym.formation, fm2gym.contacts;"
         "print(sorted(m for m in ('gymnasium', 'pybullet', 'torch') if m in sys.modules))"
     )
     assert _run(code) == "[]"
