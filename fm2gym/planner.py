@@ -218,11 +218,11 @@ def _closed_hand(spec, palms, rot, angles):
     return hand_points(spec, fol, palms, rot)
 
 
-def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarray:
+def _final_clearance(spec, scene, hand, targets_world) -> np.ndarray:
     """Smallest surface clearance (m) of the hand closed on its contacts, per palm position (H,): to the
     object, leaving out the fingertips (they touch it), and to the table and the obstacles, fingertips
-    included. ``palms`` (H, 3), ``angles`` (H, F, 3), ``targets_world`` (F, 3)."""
-    pts, radii, tips = _closed_hand(spec, palms, rot, angles)
+    included. ``hand`` is :func:`_closed_hand`'s points, radii and fingertip flags; ``targets_world`` (F, 3)."""
+    pts, radii, tips = hand
     # The distal phalanx as the URDF's collision shape has it (fm2gym.urdf): thinner than the fingertip
     # (DISTAL_COLLISION_RADIUS of its radius) and stopping a fingertip radius short of the tip, whose
     # sphere is the contact, so that the planner checks the hand that the physics simulates. (In physics,
@@ -244,14 +244,14 @@ def _final_clearance(spec, scene, palms, rot, angles, targets_world) -> np.ndarr
     return out
 
 
-def _finger_gaps(spec, palms, rot, angles) -> np.ndarray:
-    """The smallest surface gap (m) between links of two different fingers, for the hand at ``angles``
-    (H, F, 3) with its palm at ``palms`` (H, 3): below zero, two fingers pass through each other."""
-    pts, radii, _ = _closed_hand(spec, palms, rot, angles)
+def _finger_gaps(spec, hand) -> np.ndarray:
+    """The smallest surface gap (m) between links of two different fingers, per hand pose (H,), from
+    :func:`_closed_hand`'s points and radii: below zero, two fingers pass through each other."""
+    pts, radii, _ = hand
     per_finger = 3 * _points_per_link(spec)
-    fingers = pts[:, : spec.n_fingers * per_finger].reshape(len(palms), spec.n_fingers, per_finger, 3)
+    fingers = pts[:, : spec.n_fingers * per_finger].reshape(len(pts), spec.n_fingers, per_finger, 3)
     r = radii[: spec.n_fingers * per_finger].reshape(spec.n_fingers, per_finger)
-    gaps = np.full(len(palms), np.inf)
+    gaps = np.full(len(pts), np.inf)
     for i in range(spec.n_fingers):
         for j in range(i + 1, spec.n_fingers):
             d = np.linalg.norm(fingers[:, i, :, None] - fingers[:, j, None], axis=-1) - (r[i][:, None] + r[j][None])
@@ -303,8 +303,10 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         reach = np.all([ok for ok, _ in ik], axis=0) if len(heights) else np.zeros(0, bool)
         palms = centre - heights[reach, None] * approach  # the stand-offs every contact is reachable from
         closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
-        finals = _final_clearance(spec, scene, palms, rot, closed, targets_world) if len(palms) else []
-        finger_gaps = _finger_gaps(spec, palms, rot, closed) if len(palms) else []
+        # The closed hand's points once, for its clearance to the scene and between its fingers.
+        hand = _closed_hand(spec, palms, rot, closed) if len(palms) else None
+        finals = _final_clearance(spec, scene, hand, targets_world) if len(palms) else []
+        finger_gaps = _finger_gaps(spec, hand) if len(palms) else []
         clear = []  # (height, palm, angles, clearance) where the closed hand touches nothing else
         for h, palm, angles, clearance, gap in zip(heights[reach], palms, closed, finals, finger_gaps, strict=True):
             if gap < 0.0002:

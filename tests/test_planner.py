@@ -174,13 +174,13 @@ def test_pregrasp_is_the_plans_first_stage_and_carries_its_waves():
 
 def test_finger_gaps_tell_fingers_that_pass_through_each_other():
     from fm2gym.hand import HandSpec
-    from fm2gym.planner import _finger_gaps
+    from fm2gym.planner import _closed_hand, _finger_gaps
 
     spec = HandSpec.three_finger()
     at = np.zeros((1, 3)), np.eye(3)
-    assert _finger_gaps(spec, *at, spec.open_angles()[None])[0] > 0.01  # the open hand: 12.7 mm
+    assert _finger_gaps(spec, _closed_hand(spec, *at, spec.open_angles()[None]))[0] > 0.01  # open hand: 12.7 mm
     q = np.random.default_rng(0).uniform(spec.lower(), spec.upper(), (2000, 3, 3))
-    gaps = _finger_gaps(spec, np.zeros((2000, 3)), np.eye(3), q)
+    gaps = _finger_gaps(spec, _closed_hand(spec, np.zeros((2000, 3)), np.eye(3), q))
     worst = q[np.argmin(gaps)]
     assert gaps.min() < 0  # some joint angles within the limits put one finger through another
     # The same gap from the fingers' centre lines sampled ten times finer, link radii subtracted.
