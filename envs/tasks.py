@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fm2gym.contacts import grasp_quality
+from fm2gym.contacts import CLOSURE_EPSILON, grasp_quality
 
 if TYPE_CHECKING:
     from fm2gym.envs.grasp_env import FM2GraspEnv
@@ -155,7 +155,7 @@ def precision_grasp(env: FM2GraspEnv, on_object=None) -> tuple[bool, float, floa
     error = float(np.linalg.norm(np.array(points) - targets, axis=1).max())
     epsilon = float(grasp_quality(np.array(points), np.array(normals), centre, env.scene.object.friction))
     only_tips = not any(c.link not in tip_names for c in on_object)
-    return bool(only_tips and error <= env.contact_tolerance and epsilon > 1e-6), error, epsilon
+    return bool(only_tips and error <= env.contact_tolerance and epsilon > CLOSURE_EPSILON), error, epsilon
 
 
 #: The tasks by their ``task=`` option value.

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 __all__ = [
+    "CLOSURE_EPSILON",
     "Contacts",
     "SPHERE_CRADLE",
     "box_candidates",
@@ -38,6 +39,8 @@ __all__ = [
 
 # How far beyond a ball's equator (in radii, along the approach) its cradles lie, the deepest tried first.
 SPHERE_CRADLE = (0.3, 0.25, 0.2, 0.15, 0.1)
+# The Ferrari-Canny epsilon above which contacts are in force closure (above the hull's round-off).
+CLOSURE_EPSILON = 1e-6
 
 
 @dataclass(frozen=True)
@@ -142,5 +145,5 @@ def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: in
 
 
 def force_closure(points, normals, centre=None, friction: float = 0.8, edges: int = 8) -> bool:
-    """Whether the contacts hold the object against any wrench (epsilon > 1e-6, above round-off)."""
-    return grasp_quality(points, normals, centre, friction, edges) > 1e-6  # above round-off
+    """Whether the contacts hold the object against any wrench (epsilon above ``CLOSURE_EPSILON``)."""
+    return grasp_quality(points, normals, centre, friction, edges) > CLOSURE_EPSILON
