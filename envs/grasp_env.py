@@ -63,9 +63,10 @@ class FM2GraspEnv(gym.Env, EzPickle):
         the FM2 descent direction (3) and arrival time (s, at 1 m/s) toward the current goal; then a
         ``patch_size``-cubed patch of the velocity map around the palm (cells of ``patch_spacing`` m). In
         ``grasp`` the palm is held at its goal, so its arrival time and descent direction are 0. A fingertip's
-        wave runs inside its finger's workspace with the palm at the pre-grasp pose (the paper's grasp phase);
-        elsewhere its arrival time grows with the distance to the cells the wave reached, so the descent
-        direction leads back into the workspace.
+        wave is the one the planner's grasp phase descends (:func:`fm2gym.fields.grasp_waves`): inside its
+        finger's workspace with the palm at the pre-grasp pose, toward its contact; elsewhere its arrival
+        time grows with the distance to the cells the wave reached, so the descent direction leads back
+        into the workspace.
         ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
         (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
         ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its
@@ -110,7 +111,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         - v0: initial release (not yet published; changed in place). Since the agents in the README were
           evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
           fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
-          100 solver iterations per physics step.
+          100 solver iterations per physics step; the fingertips' arrival times and descent directions
+          those of the planner's own grasp-phase waves (before: a second wave on the 8 mm feature grid).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
@@ -355,13 +357,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
         f = self._fields
         n = len(tips)
         # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
-        palm_s = f["palm"](np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
-        tip_s = f["tip"](tips)  # (F, 4 + 4F): W, grad W, then T, grad T per finger
-        if not self._task.tip_goals:
-            own = np.zeros((n, 4))  # the fingertips have no goal of their own (approaching)
-        else:
-            own = tip_s[:, 4:].reshape(n, n, 4)[np.arange(n), np.arange(n)]  # each fingertip's own goal
-        rows = np.vstack([palm_s[0], np.hstack([tip_s[:, :4], own])])  # (1 + F, 8): W, grad W, T, grad T
+        palm_s = f.palm(np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
+        tip_s = f.tip(tips)  # (F, 4): W, grad W
+        # Each fingertip's T and grad T on its finger's grasp-phase wave; none while approaching.
+        own = f.tip_arrivals(tips) if self._task.tip_goals else np.zeros((n, 4))
+        rows = np.vstack([palm_s[0], np.hstack([tip_s, own])])  # (1 + F, 8): W, grad W, T, grad T
         norm = np.linalg.norm(rows[:, 5:8], axis=1, keepdims=True)
         descent = np.divide(-rows[:, 5:8], norm, out=np.zeros((len(rows), 3)), where=norm > 0)
         out = np.hstack([rows[:, :4], descent, rows[:, 4:5]])  # W, grad W, descent direction, T
@@ -412,10 +412,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
             pts = ag[b].reshape(-1, 3)
             if own[b] and f is not None:
                 if self._task.palm_goal:
-                    out[b] = -f["palm"](pts)[0, 4]
+                    out[b] = -f.palm(pts)[0, 4]
                 else:
-                    s = f["tip"](pts)
-                    out[b] = -sum(s[k, 4 + 4 * k] for k in range(len(pts)))
+                    out[b] = -f.tip_arrivals(pts)[:, 0].sum()
             else:
                 out[b] = -np.linalg.norm(pts - dg[b].reshape(-1, 3), axis=1).sum()
         return out

@@ -1,102 +1,169 @@
-"""The FM2 fields of an episode, for observation features and the "fm2" reward's potential.
+"""The FM2 fields of an episode, for observation features and the "fm2" reward's potential, and the
+grasp phase's fingertip waves, which the planner descends and the features sample: one construction.
 
 Made once per episode from the plan's first stage (:class:`fm2gym.planner.Pregrasp`), with its settings
 (:class:`fm2gym.planner.PlannerConfig`): on the approach's scene grid the palm's grey level ``W`` (the laws'
 map) and an arrival time ``T`` (the task's: the palm's FM2 wave, or 0 where the palm holds still); on a
 small grid around the object (``feature_spacing`` cells, ``feature_extent`` about its centre) the fingertips'
-grey level and, per finger, the arrival time of an FM2 wave toward its contact run only inside the finger's
-workspace with the palm at the pre-grasp pose, the paper's grasp phase. Every field comes with its gradient,
-stacked as channels so one interpolation samples them all (:class:`fm2gym.grid.FieldSampler`).
-Pure NumPy and SciPy: the planning layer, no Gymnasium or PyBullet.
+grey level (``tip_saturation``); and per finger the paper's grasp phase (section III-C,
+:func:`finger_wave`): an FM2 wave toward its contact, the palm at the pre-grasp pose, on the finger's
+workspace grid (``grasp_spacing`` cells, palm frame, ``grasp_saturation``), the cells outside the workspace
+walls. :func:`fm2gym.planner.plan_grasp` descends these same waves (:func:`grasp_waves`, made once per
+:class:`~fm2gym.planner.Pregrasp`), so the fingertip features are the fields the expert follows.
+Every field comes with its gradient, stacked as channels so one interpolation samples them all
+(:class:`fm2gym.grid.FieldSampler`). Pure NumPy and SciPy: the planning layer, no Gymnasium or PyBullet.
 """
 
 from __future__ import annotations
 
-import functools
+import time
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.ndimage import binary_dilation, distance_transform_edt
+from scipy.ndimage import distance_transform_edt
 
 from fm2gym import fm2
 from fm2gym.grid import FieldSampler, VoxelGrid
 
 if TYPE_CHECKING:
     from fm2gym.hand import HandSpec
-    from fm2gym.planner import Pregrasp
+    from fm2gym.planner import PlannerConfig, Pregrasp
+    from fm2gym.scene import Scene
 
-__all__ = ["episode_fields", "extend_box", "with_gradients", "workspace_voxels"]
+__all__ = ["EpisodeFields", "FingerWave", "episode_fields", "finger_wave", "grasp_waves", "with_gradients"]
 
-
-@functools.lru_cache(maxsize=64)
-def workspace_voxels(hand: HandSpec, finger: int, spacing: float) -> np.ndarray:
-    """The centres (palm frame, m) of finger ``finger``'s workspace voxels at ``spacing`` (m); made once."""
-    ws = hand.workspace(finger, spacing)
-    return ws.grid.cell_centres()[ws.mask]
+#: Room (m) around a finger's start and contact that its grasp-phase wave covers: the part of the
+#: workspace that matters, which keeps the waves small.
+WINDOW_MARGIN = 0.025
 
 
-def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = True) -> dict[str, FieldSampler]:
-    """The episode's fields: ``"palm"`` on the scene grid (W, grad W, T, grad T) with ``palm_arrival`` as T,
-    and ``"tip"`` on the fingertips' grid (W, grad W, then T, grad T per finger; without ``tip_goals``, the
-    fingertips having no goal of their own, W and grad W alone)."""
+@dataclass(eq=False)
+class FingerWave:
+    """One finger's grasp-phase FM2 waves toward its contact (palm frame: ``waves.grid`` is a window of the
+    finger's workspace grid), with the palm at ``palm`` (m, world) turned by ``rotation`` (3, 3; palm axes as
+    columns). Its arrival time is defined everywhere: on the window's cells the wave did not reach (the
+    walls) it is that of the nearest reached cell plus the distance to it, and beyond the window that of the
+    nearest window point plus the distance to it, so it rises away from the workspace at unit slope and its
+    descent leads back into it."""
+
+    finger: int
+    waves: fm2.Waves
+    palm: np.ndarray
+    rotation: np.ndarray
+
+    def __post_init__(self):
+        t, grid = self.waves.arrival, self.waves.grid
+        gap, nearest = distance_transform_edt(np.ma.getmaskarray(t), sampling=grid.spacing, return_indices=True)
+        filled = np.ma.getdata(t)[tuple(nearest)] + gap
+        self._sampler = FieldSampler(self.waves.grid, with_gradients(self.waves.grid, [filled]))
+        self._lower, self._upper = self.waves.grid.lower, self.waves.grid.upper
+
+    def path(self, start) -> np.ndarray:
+        """The FM2 path (world points, m) from fingertip position ``start`` (world) to the contact.
+        Raises :class:`fm2gym.fm2.NoPathError` where the wave does not reach the start."""
+        local = self.waves.path(self.rotation.T @ (np.asarray(start, dtype=float) - self.palm)).points
+        return local @ self.rotation.T + self.palm
+
+    def arrival(self, points) -> np.ndarray:
+        """Arrival time (s at unit speed) and its gradient (world, s/m) at world points (N, 3): (N, 4)."""
+        local = (np.asarray(points, dtype=float).reshape(-1, 3) - self.palm) @ self.rotation
+        inside = np.clip(local, self._lower, self._upper)
+        s = self._sampler(inside)[:, :4].astype(float)  # T, grad T (palm frame)
+        out = local - inside
+        gap = np.linalg.norm(out, axis=1)
+        far = gap > 0
+        s[far, 0] += gap[far]
+        # Beyond the window T grows with the distance: along the clamped axes its gradient is the distance's.
+        s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
+        s[:, 1:] = s[:, 1:] @ self.rotation.T
+        return s
+
+
+def finger_wave(
+    scene: Scene, spec: HandSpec, f: int, palm, rot, start_world, target_world, cfg: PlannerConfig
+) -> FingerWave:
+    """The paper's grasp phase for finger ``f`` (section III-C): the palm fixed at ``palm`` (world, m) turned
+    by ``rot``, the cells of the finger's workspace grid (``cfg.grasp_spacing``) outside its workspace, in
+    front of the palm plane or within a fingertip radius of a solid become walls, and FM2's waves
+    (``cfg.grasp_saturation``) run toward the fingertip's contact target ``target_world``, on the window of
+    the grid around it and ``start_world`` (:data:`WINDOW_MARGIN` either side)."""
+    palm, rot = np.asarray(palm, dtype=float), np.asarray(rot, dtype=float)
+    finger = spec.fingers[f]
+    ws = spec.workspace(f, cfg.grasp_spacing)
+    start = rot.T @ (np.asarray(start_world, dtype=float) - palm)
+    goal = rot.T @ (np.asarray(target_world, dtype=float) - palm)
+    lo_i = np.floor(ws.grid.world_to_index(np.minimum(start, goal) - WINDOW_MARGIN)).astype(int)
+    hi_i = np.ceil(ws.grid.world_to_index(np.maximum(start, goal) + WINDOW_MARGIN)).astype(int)
+    lo_i = np.clip(lo_i, 0, np.array(ws.grid.shape) - 2)
+    hi_i = np.clip(hi_i, lo_i + 1, np.array(ws.grid.shape) - 1)
+    sub, sl = ws.grid.window(lo_i, hi_i)
+    centres = sub.cell_centres().reshape(-1, 3)
+    world = centres @ rot.T + palm
+    blocked = scene.object.primitive().signed_distance(world) <= max(0.0, finger.radius - cfg.grasp_spacing)
+    for p in scene.primitives(include_object=False):
+        blocked |= p.signed_distance(world) <= finger.radius
+    blocked |= centres[:, 2] < finger.radius  # in front of the palm plane
+    occupancy = blocked.reshape(sub.shape) | ~ws.mask[sl]
+    # The ends are free by construction (reachable, clear of solids); keep their cells open for the waves.
+    for p in (start, goal):
+        occupancy[tuple(sub.nearest_index(p))] = False
+    waves = fm2.waves(occupancy, goal, sub.spacing, sub.origin, saturation=cfg.grasp_saturation)
+    return FingerWave(f, waves, palm, rot)
+
+
+def grasp_waves(pre: Pregrasp) -> list[FingerWave]:
+    """Every finger's grasp-phase waves (:func:`finger_wave`) for a first stage: from the fingertips at the
+    pre-shape, the palm at the pre-grasp pose, to the contact targets. Made on first use and kept on ``pre``
+    (its ``timings["grasp_waves"]`` says how long they took)."""
+    if pre.grasp_waves is None:
+        t0 = time.perf_counter()
+        spec, rot = pre.scene.hand, pre.palm_rotation
+        tips = spec.fingertips(pre.preshape, pre.pregrasp, rot)
+        pre.grasp_waves = [
+            finger_wave(pre.scene, spec, f, pre.pregrasp, rot, tips[f], pre.tip_targets[f], pre.config)
+            for f in range(spec.n_fingers)
+        ]
+        pre.timings["grasp_waves"] = time.perf_counter() - t0
+    return pre.grasp_waves
+
+
+@dataclass(eq=False)
+class EpisodeFields:
+    """An episode's fields: ``palm`` on the scene grid (channels W, grad W, T, grad T), ``tip`` the
+    fingertips' grey level on the grid around the object (W, grad W) and ``fingers`` each finger's
+    grasp-phase waves (empty where the fingertips have no goal of their own)."""
+
+    palm: FieldSampler
+    tip: FieldSampler
+    fingers: list[FingerWave]
+
+    def tip_arrivals(self, tips) -> np.ndarray:
+        """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4)."""
+        return np.vstack([w.arrival(tip) for w, tip in zip(self.fingers, np.reshape(tips, (-1, 3)), strict=True)])
+
+
+def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = True) -> EpisodeFields:
+    """The episode's fields (:class:`EpisodeFields`) with ``palm_arrival`` as the palm's T; without
+    ``tip_goals`` (the fingertips having no goal of their own) no finger waves."""
     cfg = pre.config
     grid = pre.grid
     palm_w = fm2.grey_level(pre.distance, cfg.laws_saturation)
-    palm_t = palm_arrival
     # A small grid around the object for the fingertips (8 mm cells, 10 cm around the centre by default).
     centre = np.asarray(pre.scene.object.position)
     half = cfg.feature_extent
     tip_grid = VoxelGrid.from_bounds(centre - half, centre + half, cfg.feature_spacing)
     pts = tip_grid.cell_centres().reshape(-1, 3)
-    hand = pre.scene.hand
-    radius = max(f.radius for f in hand.fingers)
+    radius = max(f.radius for f in pre.scene.hand.fingers)
     obj_d = pre.scene.object.primitive().signed_distance(pts)
     others = pre.scene.signed_distance(pts, include_object=False)
     dist = np.minimum(obj_d - max(0.0, radius - tip_grid.spacing[0]), others - radius).reshape(tip_grid.shape)
     tip_w = fm2.grey_level(dist, cfg.tip_saturation)
-    occ = tip_w <= 0
-    tip_t = []
-    # Where the fingertips have no goal of their own (approaching), their arrival times are not needed.
-    for f, target in enumerate(pre.tip_targets if tip_goals else []):
-        # The paper's grasp phase: each finger's wave runs only inside its workspace with the palm at the
-        # pre-grasp pose (about 1,000 of the grid's 17,576 cells). Elsewhere T is that of the nearest cell
-        # the wave reached plus the distance to it: it rises away from the workspace.
-        voxels = workspace_voxels(hand, f, cfg.grasp_spacing) @ pre.palm_rotation.T + pre.pregrasp
-        cells = np.rint(tip_grid.world_to_index(np.vstack([voxels, target]))).astype(int)
-        cells = cells[np.all((cells >= 0) & (cells < tip_grid.shape), axis=1)]
-        # A box around them, one cell wider: the mask grows by a cell (the palm's constraint gives a little,
-        # and it joins cells that touch only at an edge, which a wave cannot cross).
-        i_lo = np.maximum(cells.min(0) - 1, 0)
-        i_hi = np.minimum(cells.max(0) + 1, np.array(tip_grid.shape) - 1)
-        sub, box = tip_grid.window(i_lo, i_hi)
-        inside = np.zeros(sub.shape, dtype=bool)
-        inside[tuple((cells - i_lo).T)] = True
-        inside = binary_dilation(inside, iterations=1)
-        occ_f = occ[box] | ~inside
-        occ_f[tuple(sub.nearest_index(target))] = False
-        w_f = np.where(occ_f, 0.0, np.maximum(tip_w[box], 1e-3))
-        t = fm2.arrival_time(w_f, target, sub.spacing, sub.origin)
-        gap, nearest = distance_transform_edt(np.ma.getmaskarray(t), sampling=sub.spacing, return_indices=True)
-        tip_t.append(extend_box(t.data[tuple(nearest)] + gap, i_lo, tip_grid))
     # Each grid's fields and their gradients stacked as channels, so one interpolation serves them all.
-    palm_stack = with_gradients(grid, [palm_w, palm_t])  # W, grad W, T, grad T
-    tip_stack = with_gradients(tip_grid, [tip_w, *tip_t])  # W, grad W, then T, grad T per finger
-    return {"palm": FieldSampler(grid, palm_stack), "tip": FieldSampler(tip_grid, tip_stack)}
-
-
-def extend_box(values: np.ndarray, lower_index: np.ndarray, grid: VoxelGrid) -> np.ndarray:
-    """A field computed on a box of ``grid``'s cells (starting at cell ``lower_index``) over the whole grid:
-    outside the box, the value at the nearest box cell plus the distance to it (m). An arrival time so
-    extended still has its single minimum inside the box, and rises away from it at unit slope."""
-    index, gap = [], []
-    for axis, (n, start, size, h) in enumerate(zip(grid.shape, lower_index, values.shape, grid.spacing, strict=True)):
-        cells = np.arange(n)
-        nearest = np.clip(cells, start, start + size - 1)
-        shape = [1] * grid.ndim
-        shape[axis] = n
-        index.append((nearest - start).reshape(shape))
-        gap.append(((cells - nearest) * h).reshape(shape) ** 2)
-    return values[tuple(index)] + np.sqrt(sum(gap))
+    palm_stack = with_gradients(grid, [palm_w, palm_arrival])  # W, grad W, T, grad T
+    tip_stack = with_gradients(tip_grid, [tip_w])  # W, grad W
+    fingers = grasp_waves(pre) if tip_goals else []
+    return EpisodeFields(FieldSampler(grid, palm_stack), FieldSampler(tip_grid, tip_stack), fingers)
 
 
 def with_gradients(grid: VoxelGrid, fields) -> np.ndarray:

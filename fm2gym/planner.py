@@ -33,6 +33,7 @@ import numpy as np
 
 from fm2gym import fm2, formation
 from fm2gym.contacts import Contacts, grasp_quality
+from fm2gym.fields import grasp_waves
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
 from fm2gym.metrics import arc_lengths, path_metrics
@@ -436,7 +437,9 @@ class Pregrasp:
     ``pre_approach``, the palm's FM2 goal above the pre-grasp pose; ``approach`` the laws' rows
     (:class:`Approach`), made with the approach ``sleeve``'s walls added to ``cspace`` (None where the route
     goes without: the palm starts in them or they wall it off). ``config`` is the planner's settings and
-    ``timings`` the seconds per stage.
+    ``timings`` the seconds per stage. ``grasp_waves`` holds the grasp phase's fingertip waves
+    (:func:`fm2gym.fields.grasp_waves`, made on first use: by the environment's features or by
+    :func:`plan_grasp`).
     """
 
     scene: Scene
@@ -456,6 +459,7 @@ class Pregrasp:
     approach: Approach
     timings: dict[str, float] = field(default_factory=dict)
     sleeve: np.ndarray | None = None
+    grasp_waves: list | None = None
 
 
 def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
@@ -659,18 +663,18 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
             raise ValueError(f"pregrasp was planned with another config: {pre.config}, not {config}")
     cfg = pre.config
     spec = scene.hand
-    timings = dict(pre.timings)
     rot, tip_targets, palm_pre = pre.palm_rotation, pre.tip_targets, pre.pregrasp
     app = pre.approach
 
     # --- grasp: one FM2 path per fingertip inside its workspace, the palm fixed ---------------------------
+    # The waves are the first stage's (fm2gym.fields.grasp_waves): an environment may have made them at reset.
+    waves = grasp_waves(pre)
+    timings = dict(pre.timings)
     t0 = time.perf_counter()
     q = app.angles[-1].copy()
     tips_now = spec.fingertips(q, palm_pre, rot)
-    finger_paths = [
-        _finger_path(scene, spec, f, palm_pre, rot, tips_now[f], tip_targets[f], cfg) for f in range(spec.n_fingers)
-    ]
-    timings["grasp_fm2"] = time.perf_counter() - t0
+    finger_paths = [w.path(tip) for w, tip in zip(waves, tips_now, strict=True)]
+    timings["grasp_descent"] = time.perf_counter() - t0
 
     # Step 3: each fingertip covers its path, the longest at tip_step a step and the others in proportion so
     # that they arrive together, until the grey level at the fingertip says its contact is reached.
@@ -759,35 +763,6 @@ def _resample_n(points: np.ndarray, n: int) -> np.ndarray:
         return np.repeat(points[:1], n, axis=0)
     t = np.linspace(0.0, s[-1], n)
     return np.stack([np.interp(t, s, points[:, k]) for k in range(3)], axis=1)
-
-
-def _finger_path(scene, spec, f, palm, rot, start_world, target_world, cfg) -> np.ndarray:
-    """FM2 path (world points) of fingertip ``f`` to its target, walled in by the finger's workspace."""
-    finger = spec.fingers[f]
-    ws = spec.workspace(f, cfg.grasp_spacing)
-    start = rot.T @ (start_world - palm)
-    goal = rot.T @ (target_world - palm)
-    # Only the part of the workspace around the two ends matters; cropping keeps the waves small.
-    lo_i = np.floor(ws.grid.world_to_index(np.minimum(start, goal) - 0.025)).astype(int)
-    hi_i = np.ceil(ws.grid.world_to_index(np.maximum(start, goal) + 0.025)).astype(int)
-    lo_i = np.clip(lo_i, 0, np.array(ws.grid.shape) - 2)
-    hi_i = np.clip(hi_i, lo_i + 1, np.array(ws.grid.shape) - 1)
-    sub, sl = ws.grid.window(lo_i, hi_i)
-    centres = sub.cell_centres().reshape(-1, 3)
-    world = centres @ rot.T + palm
-    obj_sdf = scene.object.primitive().signed_distance(world)
-    others = [p.signed_distance(world) for p in scene.primitives(include_object=False)]
-    blocked = obj_sdf <= max(0.0, finger.radius - cfg.grasp_spacing)
-    for d in others:
-        blocked |= d <= finger.radius
-    blocked |= centres[:, 2] < finger.radius  # in front of the palm plane
-    walls = ~ws.mask[sl]
-    occupancy = blocked.reshape(sub.shape) | walls
-    # The ends are free by construction (reachable, clear of solids); keep their cells open for the waves.
-    for p in (start, goal):
-        occupancy[tuple(sub.nearest_index(p))] = False
-    path = fm2.plan(occupancy, start, goal, sub.spacing, sub.origin, saturation=cfg.grasp_saturation)
-    return path.points @ rot.T + palm
 
 
 def _metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:

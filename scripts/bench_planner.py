@@ -40,7 +40,16 @@ from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md he
 BEGIN, END = "<!-- bench_planner:begin -->", "<!-- bench_planner:end -->"
 CLAIMS_BEGIN, CLAIMS_END = "<!-- bench_planner_claims:begin -->", "<!-- bench_planner_claims:end -->"
 OBJECTS = ("box", "cylinder", "sphere")
-STAGES = ("contacts", "approach_grid", "approach_waves", "approach_descent", "approach_laws", "grasp_fm2", "grasp_ik")
+STAGES = (
+    "contacts",
+    "approach_grid",
+    "approach_waves",
+    "approach_descent",
+    "approach_laws",
+    "grasp_waves",
+    "grasp_descent",
+    "grasp_ik",
+)
 
 
 def main():

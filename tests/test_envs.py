@@ -9,7 +9,8 @@ from fm2gym.envs import ENV_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.grid import VoxelGrid
+from fm2gym.planner import plan_grasp, plan_pregrasp
+from fm2gym.scene import sample_scene
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +109,7 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
 def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert(monkeypatch):
     """Rare: with heavy clutter a fingertip's path can be walled off (seed 170 with clutter=5 did, before the
     hand's placements changed); here the fingertip planner is made to find no path."""
-    import fm2gym.planner
+    import fm2gym.fields
     from fm2gym.expert import FM2Expert
 
     env = gym.make("fm2gym/ApproachGrasp-v0", features="none")
@@ -120,7 +121,7 @@ def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert(monkeypatch)
             raise fm2gym.fm2.NoPathError("goal is unreachable from start: no free corridor joins them")
 
         with monkeypatch.context() as m:
-            m.setattr(fm2gym.planner, "_finger_path", walled_off)
+            m.setattr(fm2gym.fields, "finger_wave", walled_off)
             assert u.plan is None and isinstance(u.plan_error, fm2gym.fm2.NoPathError)
         with pytest.warns(UserWarning, match="no plan for this episode"):
             action, _ = FM2Expert(env).predict(obs)
@@ -184,17 +185,6 @@ def test_1000_random_steps_with_resets(envs, env_id):
     _random_steps(_env(envs, env_id), 1000, seed=2)
 
 
-def test_extend_box_adds_the_distance_to_the_box():
-    from fm2gym.fields import extend_box as _extend_box
-
-    grid = VoxelGrid((0.0, 0.0, 0.0), (0.01, 0.01, 0.01), (6, 5, 4))
-    values = np.arange(2 * 2 * 2, dtype=float).reshape(2, 2, 2)
-    out = _extend_box(values, np.array([1, 2, 1]), grid)
-    assert out.shape == grid.shape
-    np.testing.assert_array_equal(out[1:3, 2:4, 1:3], values)  # the box itself, unchanged
-    assert out[5, 0, 3] == pytest.approx(values[1, 0, 1] + 0.01 * np.sqrt(3**2 + 2**2 + 1**2))
-
-
 def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_its_goal(envs):
     env = _env(envs, "fm2gym/Grasp-v0")
     for seed in range(6):
@@ -204,18 +194,40 @@ def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_i
         rows = obs["observation"][u.obs_layout["fm2_points"]].reshape(4, 8)  # W, grad W, descent, T per point
         np.testing.assert_array_equal(rows[0, 4:], 0.0)  # the palm: no descent, zero arrival time
         tips = u.world.fingertips()
-        values = u._fields["tip"]  # W, grad W, then T, grad T per finger
-        grid = values.grid
+        fields = u._fields
+        # The features' fingertip waves are the very ones the planner descends.
+        assert fields.fingers is u.pregrasp.grasp_waves and len(fields.fingers) == u.hand.n_fingers
         for f, target in enumerate(u.pregrasp.tip_targets):
-            far = np.where(target - grid.lower > grid.upper - target, grid.lower, grid.upper)  # out of reach
-            far = far + 0.5 * (target - far) / np.linalg.norm(target - far) * grid.spacing[0]  # just inside
-            at = values(np.vstack([target, tips[f], far]))[:, 4 + 4 * f : 8 + 4 * f]  # T, grad T
-            t_target, t_here, t_far = at[:, 0]
-            # T rises from the target, to the fingertip's start inside the workspace and out beyond it (the
-            # start's T may exceed the corner's: its way round the workspace's walls can be the longer).
-            assert t_target < min(t_here, t_far) and np.isfinite(t_here)
-            assert at[2, 1:] @ (target - far) < 0  # T falls toward the target: the descent leads back
+            wave = fields.fingers[f]
+            far = target + 0.15 * u.pregrasp.palm_rotation[:, 2]  # beyond the window, past the contact
+            t_target, t_here, t_far = wave.arrival(np.vstack([target, tips[f], far]))[:, 0]
+            np.testing.assert_allclose(rows[1 + f, 7], t_here, rtol=1e-6)  # the observation's T is the wave's
+            # T rises from the target, to the fingertip's start inside the workspace and out beyond it.
+            assert t_target < min(t_here, t_far) and np.isfinite(t_here) and t_far >= 0.1
+            # Beyond the window T rises at unit slope: a step away adds the step's length.
+            step = 0.01 * u.pregrasp.palm_rotation[:, 2]
+            assert wave.arrival(far + step)[0, 0] - t_far == pytest.approx(0.01, rel=1e-4)
+            assert wave.arrival(far)[0, 1:] @ (target - far) < 0  # T falls toward the target: descent leads back
     assert u.plan is not None and u.plan.metrics["success"]  # the whole plan still comes on demand
+
+
+def test_finger_wave_is_the_planners_grasp_phase():
+    """The fingertip paths of a plan descend the first stage's grasp waves, made once."""
+    from fm2gym.fields import grasp_waves
+
+    scene = sample_scene(4, "cylinder")
+    pre = plan_pregrasp(scene)
+    waves = grasp_waves(pre)
+    assert grasp_waves(pre) is waves and "grasp_waves" in pre.timings
+    plan = plan_grasp(scene, pregrasp=pre)
+    tips = scene.hand.fingertips(pre.preshape, pre.pregrasp, pre.palm_rotation)
+    for w, path, tip, target in zip(waves, plan.finger_paths, tips, pre.tip_targets, strict=True):
+        np.testing.assert_array_equal(path, w.path(tip))
+        np.testing.assert_allclose(path[0], tip, atol=1e-9)
+        assert np.linalg.norm(path[-1] - target) < 0.003
+        t = w.arrival(path)[:, 0]
+        # The path runs down the arrival time (its last point, the contact, lies in the goal's own cell).
+        assert t[0] > t[-1] and np.all(np.diff(t[:-1]) < 0)
 
 
 def test_features_none_ablates_the_fm2_features(envs):

@@ -87,7 +87,7 @@ def test_planning_time_is_reported_by_stage():
     m = plan_grasp(scene).metrics
     wall = time.perf_counter() - start
     stages = ["contacts", "approach_grid", "approach_waves", "approach_descent", "approach_laws"]
-    stages += ["grasp_fm2", "grasp_ik", "metrics"]
+    stages += ["grasp_waves", "grasp_descent", "grasp_ik", "metrics"]
     assert sorted(k[5:] for k in m if k.startswith("time_") and k != "time_total") == sorted(stages)
     assert all(m[f"time_{s}"] > 0 for s in stages)
     # Each stage timed once, none twice: the stages' sum is no more than the call's own wall time.
