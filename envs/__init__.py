@@ -4,7 +4,9 @@ Registered when ``fm2gym`` is imported, or, when Gymnasium is not loaded yet, as
 ``import fm2gym.grid`` and the other planning modules load neither Gymnasium nor PyBullet; the entry
 points are strings, so PyBullet loads only on ``gym.make``): ``fm2gym/Approach-v0``, ``fm2gym/Grasp-v0``,
 ``fm2gym/ApproachGrasp-v0`` with sparse rewards, and ``fm2gym/ApproachDense-v0``, ``fm2gym/GraspDense-v0``,
-``fm2gym/ApproachGraspDense-v0`` with dense ones. Every option of
+``fm2gym/ApproachGraspDense-v0`` with dense ones, and each of the six with the five-finger hand
+(``hand="five_finger"``) as ``fm2gym/FiveFinger<name>-v0`` (``fm2gym/FiveFingerGrasp-v0``,
+``fm2gym/FiveFingerGraspDense-v0``, ...). Every option of
 :class:`fm2gym.envs.grasp_env.FM2GraspEnv` passes through ``gym.make(id, **options)``.
 """
 
@@ -13,21 +15,20 @@ TASK_IDS = {"Approach": ("approach", 150), "Grasp": ("grasp", 100), "ApproachGra
 
 
 REWARDS = (("", "sparse"), ("Dense", "dense"))
+HAND_PREFIXES = (("", "three_finger"), ("FiveFinger", "five_finger"))
 ENV_IDS = [f"fm2gym/{name}{suffix}-v0" for name in TASK_IDS for suffix, _ in REWARDS]
+FIVE_FINGER_IDS = [f"fm2gym/FiveFinger{name}{suffix}-v0" for name in TASK_IDS for suffix, _ in REWARDS]
 
 
 def register_envs() -> list[str]:
     """Register every fm2gym id with Gymnasium (idempotent); returns them."""
     from gymnasium.envs.registration import register, registry
 
-    for name, (task, steps) in TASK_IDS.items():
-        for suffix, reward in REWARDS:
-            env_id = f"fm2gym/{name}{suffix}-v0"
-            if env_id not in registry:
-                register(
-                    env_id,
-                    entry_point=ENTRY_POINT,
-                    max_episode_steps=steps,
-                    kwargs={"task": task, "reward_type": reward},
-                )
-    return list(ENV_IDS)
+    for prefix, hand in HAND_PREFIXES:
+        for name, (task, steps) in TASK_IDS.items():
+            for suffix, reward in REWARDS:
+                env_id = f"fm2gym/{prefix}{name}{suffix}-v0"
+                if env_id not in registry:
+                    kwargs = {"task": task, "reward_type": reward} | ({"hand": hand} if prefix else {})
+                    register(env_id, entry_point=ENTRY_POINT, max_episode_steps=steps, kwargs=kwargs)
+    return ENV_IDS + FIVE_FINGER_IDS

@@ -1,4 +1,4 @@
-"""The fm2gym environment: a three-finger hand and an object in PyBullet, with FM2 observation features.
+"""The fm2gym environment: a hand and an object in PyBullet, with FM2 observation features.
 
 :class:`FM2GraspEnv` composes a task (``envs/tasks.py``: Approach, Grasp, ApproachGrasp, each one class:
 start, goals, success), the hand in physics (``envs/hand_robot.py``: actions, sensing) and the FM2 fields of the
@@ -28,11 +28,18 @@ TASKS = tuple(TASK_CLASSES)
 MAX_PATCH_SIZE = 15  # cells per side of the observation's velocity-map patch (patch_size**3 values)
 MAX_RENDER_SIZE = 4096  # pixels per side of a rendered frame
 REWARD_TYPES = ("sparse", "dense", "fm2")
+#: The hands by name (the ``hand`` option): a thumb opposing two fingers, or four (the paper's future work).
+HANDS = {"three_finger": HandSpec.three_finger, "five_finger": HandSpec.five_finger}
 FEATURES = ("fm2", "none")
 
 
 class FM2GraspEnv(gym.Env, EzPickle):
-    """Precision grasping with a three-finger hand in PyBullet, planned by Fast Marching Square.
+    """Precision grasping with a robotic hand in PyBullet, planned by Fast Marching Square.
+
+    Hands (``hand``)
+        ``"three_finger"`` (the default: a thumb opposing two fingers), ``"five_finger"`` (a thumb opposing
+        four, the paper's future work; ``fm2gym/FiveFinger...`` ids) or a :class:`fm2gym.hand.HandSpec`.
+        F below is the hand's number of fingers.
 
     Tasks (``task``)
         - ``"approach"`` (``fm2gym/Approach-v0``): from a random start, bring the palm to the pre-grasp pose
@@ -47,7 +54,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     Action space
         ``Box(-1, 1, (3 + 3F,))`` for the tasks that move the palm, ``Box(-1, 1, (3F,))`` for ``grasp``
-        (F = 3 fingers). The first three are the palm's velocity in the world, scaled by ``palm_speed``
+        (F fingers). The first three are the palm's velocity in the world, scaled by ``palm_speed``
         (m/s; the palm target moves ``palm_speed * dt`` per unit per step); then, per finger, the change of
         the (gamma, beta, alpha) joint targets, scaled by ``joint_step`` (rad per unit per step). Values
         outside [-1, 1] are clipped; joint targets are kept within the joint limits; a NaN or a wrong shape
@@ -121,6 +128,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self,
         task: str | Task = "grasp",
         object: str = "random",
+        hand: str | HandSpec = "three_finger",
         clutter: int = 0,
         features: str = "fm2",
         reward_type: str = "sparse",
@@ -149,6 +157,12 @@ class FM2GraspEnv(gym.Env, EzPickle):
             self._task = TASK_CLASSES[task]()
         else:
             raise ValueError(f"task must be one of {TASKS} or a fm2gym.envs.tasks.Task, got {task!r}")
+        if isinstance(hand, HandSpec):
+            self.hand = hand
+        elif isinstance(hand, str) and hand in HANDS:
+            self.hand = HANDS[hand]()
+        else:
+            raise ValueError(f"hand must be one of {tuple(HANDS)} or a fm2gym.hand.HandSpec, got {hand!r}")
         if object != "random" and object not in OBJECT_KINDS:
             raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
         if features not in FEATURES:
@@ -205,7 +219,6 @@ class FM2GraspEnv(gym.Env, EzPickle):
             pitch=float(camera_pitch),
             target=camera_target,
         )
-        self.hand = HandSpec.three_finger()
         self.planner_config = PlannerConfig()
         self.robot = HandRobot(
             self.hand, self._task.moves_palm, self.palm_speed, self.joint_step, gui=render_mode == "human"
@@ -452,4 +465,4 @@ def _real(v) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and bool(np.isfinite(v))
 
 
-__all__ = ["FM2GraspEnv", "TASKS", "REWARD_TYPES", "FEATURES"]
+__all__ = ["FM2GraspEnv", "TASKS", "REWARD_TYPES", "FEATURES", "HANDS"]

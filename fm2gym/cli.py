@@ -97,7 +97,8 @@ def _collect(args, parser) -> list[Path]:
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
     if args.env not in gym.registry:
-        parser.error(f"--env must be a registered environment id, one of {', '.join(fm2gym.ENV_IDS)}; got {args.env!r}")
+        ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS)
+        parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
     dataset_id = args.dataset_id or demos.default_dataset_id(args.env)
     try:
         path = demos.dataset_path(dataset_id, args.out)
@@ -176,9 +177,8 @@ def main(argv=None) -> int:
         if args.episodes < 1:
             parser.error(f"--episodes must be at least 1, got {args.episodes}")
         if args.env not in gym.registry:
-            parser.error(
-                f"--env must be a registered environment id, one of {', '.join(fm2gym.ENV_IDS)}; got {args.env!r}"
-            )
+            ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS)
+            parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
         paths = _expert(args.env, args.object, args.episodes, args.out)
     elif args.command == "plan":
         from fm2gym.scene import MAX_CLUTTER

@@ -27,6 +27,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 __all__ = [
     "CLOSURE_EPSILON",
+    "SPREAD_PATTERNS",
     "Contacts",
     "SPHERE_CRADLE",
     "box_candidates",
@@ -35,6 +36,7 @@ __all__ = [
     "force_closure",
     "grasp_quality",
     "round_candidates",
+    "spread_candidates",
 ]
 
 # How far beyond a ball's equator (in radii, along the approach) its cradles lie, the deepest tried first.
@@ -147,3 +149,109 @@ def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: in
 def force_closure(points, normals, centre=None, friction: float = 0.8, edges: int = 8) -> bool:
     """Whether the contacts hold the object against any wrench (epsilon above ``CLOSURE_EPSILON``)."""
     return grasp_quality(points, normals, centre, friction, edges) > CLOSURE_EPSILON
+
+
+#: Angle patterns (deg, palm axes: the thumb at -90) for a thumb opposing four fingers, tried in turn by
+#: :func:`spread_candidates`: the thumb's angle and the middle and ring fingers'; the index's and the little
+#: finger's angles are solved for so that the barycentre lies on the approach axis.
+SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in (54.0, 60.0, 45.0, 70.0, 50.0, 65.0, 40.0))
+
+
+def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PATTERNS, per_pattern: int = 3):
+    """Contact sets for a thumb opposing any number of fingers, found through the hand's reach.
+
+    One finger per contact, ordered as the hand's (thumb first; the index at the +x side and the last
+    finger at the -x side), each at an angle about the approach axis and a height ``dz`` along it (palm
+    axes, about the object's centre). ``surface(theta, dz)`` gives the contact points and inward normals
+    (N, 3 each) at angles (rad) and heights (m); ``reach(f, tips)`` whether finger ``f`` reaches fingertip
+    centres ``tips`` (N, 3; palm frame); ``radii`` (F,) the fingertip radii. For each angle pattern (see
+    :data:`SPREAD_PATTERNS`; the fingers between the index and the last spread evenly between the two
+    angles it gives) and each palm stand-off in ``heights`` (m), every finger's reachable heights among
+    ``spans`` (m, the allowed ``dz``) are found, and one height per finger chosen, as close to a common
+    value as their ranges allow and with a mean of 0, so that the barycentre lies at the centre: the
+    contacts stagger with the fingers' lengths (a shorter finger's nearer the palm). Yields up to
+    ``per_pattern`` sets per pattern, the least staggered first.
+    """
+    from scipy.optimize import least_squares
+
+    radii = np.asarray(radii, dtype=float)
+    n = len(radii)
+    if n < 3:
+        return
+    heights = np.asarray(heights, dtype=float)
+    spans = np.asarray(spans, dtype=float)
+
+    def balanced(theta, dz):  # the index's and the last finger's angles that centre the barycentre
+        def residual(v):
+            t = theta.copy()
+            t[1], t[-1] = v
+            return surface(t, dz)[0][:, :2].sum(axis=0)
+
+        sol = least_squares(residual, [theta[1], theta[-1]], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        t = theta.copy()
+        t[1], t[-1] = sol.x
+        return t, float(np.abs(residual(sol.x)).max())
+
+    def tips_at(theta, dz, h, r):  # fingertip centres (radii r; palm frame) for contacts at (theta, dz), stand-off h
+        pts, nrm = surface(theta, dz)
+        return pts - np.asarray(r, dtype=float).reshape(-1, 1) * nrm + np.outer(h, (0.0, 0.0, 1.0))
+
+    for pattern in patterns:
+        thumb, second, last_inner = np.radians(pattern)
+        inner = np.linspace(second, last_inner, n - 3) if n > 3 else np.empty(0)
+        step = 2 * math.pi / n
+        theta, err = balanced(np.concatenate([[thumb, thumb + step], inner, [thumb - step]]), np.zeros(n))
+        if err > 1e-9:
+            continue
+        # Which heights each finger reaches from each stand-off: (F, H, D), one call per finger.
+        table = []
+        for f in range(n):
+            tips = tips_at(np.full(len(spans), theta[f]), spans, np.zeros(len(spans)), np.full(len(spans), radii[f]))
+            grid = tips[None] + heights[:, None, None] * np.array([0.0, 0.0, 1.0])
+            table.append(reach(f, grid.reshape(-1, 3)).reshape(len(heights), len(spans)))
+        table = np.stack(table)
+        options = []
+        for k, h in enumerate(heights):
+            choice = _staggered_heights(table[:, k], spans)
+            if choice is not None:
+                options.append((float(np.ptp(choice)), float(h), choice))
+        found = 0
+        for spread, h, choice in sorted(options, key=lambda o: (o[0], o[1])):
+            th, err = balanced(theta, choice)
+            tips = tips_at(th, choice, np.full(n, h), radii)
+            if err > 1e-9 or not all(reach(f, tips[f : f + 1])[0] for f in range(n)):
+                continue
+            gaps = np.linalg.norm(tips[:, None] - tips[None], axis=-1) - (radii[:, None] + radii[None])
+            if gaps[np.triu_indices(n, 1)].min() < 0.001:  # the fingertips would touch each other
+                continue
+            pts, nrm = surface(th, choice)
+            yield Contacts(pts, nrm, f"spread {pattern[1]:.0f}/{pattern[2]:.0f}deg h={h:.3f} stagger={spread:.4f}")
+            found += 1
+            if found == per_pattern:
+                break
+
+
+def _staggered_heights(ok: np.ndarray, spans: np.ndarray):
+    """One contact height per finger from ``spans`` (D,) where ``ok`` (F, D) says it reaches, their mean
+    exactly 0 and as close to a common value as the reachable heights allow; None where there is none."""
+    if not ok.any(axis=1).all():
+        return None
+    lo = np.array([spans[o].min() for o in ok])
+    hi = np.array([spans[o].max() for o in ok])
+    if lo.sum() > 0 or hi.sum() < 0:
+        return None
+    a, b = float(lo.min()), float(hi.max())
+    for _ in range(50):  # the common value c each finger comes as close to as its range allows: mean 0
+        c = 0.5 * (a + b)
+        if np.clip(c, lo, hi).sum() > 0:
+            b = c
+        else:
+            a = c
+    choice = np.clip(0.5 * (a + b), lo, hi)
+    choice -= choice.mean()
+    # Each chosen height near one the finger reaches (its reachable heights need not form one interval).
+    step = float(spans[1] - spans[0]) if len(spans) > 1 else 0.0
+    for f, o in enumerate(ok):
+        if np.min(np.abs(spans[o] - choice[f])) > step:
+            return None
+    return choice

@@ -195,12 +195,17 @@ class HandSpec:
 
     @classmethod
     def five_finger(cls) -> HandSpec:
-        """The paper's future work: a thumb opposing four fingers on a wider palm (same phalanx sizes)."""
+        """The paper's future work: a thumb opposing four fingers on a wider palm (same phalanx sizes).
+
+        The four fingers are identical, as Gifu Hand III's are (an earlier version had the ring and little
+        fingers 10% shorter, human-like: the contact search then put their contacts near the palm and the
+        palm 72 mm from the object's centre, where the open fingers reached the table: 12 of 20 boxes,
+        15 of 20 cylinders and 5 of 20 balls planned, seeds 40000-40019; identical fingers: 18, 20, 20).
+        """
         fingers = [_finger("thumb", (0.0, -0.045, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009)]
         for i, (name, x) in enumerate((("index", 0.033), ("middle", 0.011), ("ring", -0.011), ("little", -0.033))):
             spread = (10 - 20 * i / 3) * DEG
-            scale = 1.0 if name in ("index", "middle") else 0.9
-            lengths = tuple(round(v * scale, 4) for v in (0.045, 0.025, 0.020))
+            lengths = (0.045, 0.025, 0.020)
             fingers.append(_finger(name, (x, 0.045, 0.0), -math.pi / 2, lengths, 10 * DEG, spread, 0.008))
         return cls(fingers=tuple(fingers), palm_half_extents=(0.05, 0.055, 0.01), name="five_finger_hand")
 

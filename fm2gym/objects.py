@@ -7,10 +7,15 @@ kind is a subclass of :class:`ObjectKind` and an entry in :data:`KINDS`.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from fm2gym import contacts
 from fm2gym.grid import Box, Cylinder, Sphere
+
+if TYPE_CHECKING:
+    from fm2gym.hand import HandSpec
 
 __all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "contact_candidates", "kind"]
 
@@ -40,9 +45,46 @@ class ObjectKind:
         """The object as a grid primitive (world frame)."""
         raise NotImplementedError
 
-    def contact_candidates(self, size, rotation: np.ndarray, n_fingers: int) -> list[contacts.Contacts]:
-        """Candidate contact sets in palm axes, best guess first; ``rotation`` is the object's in palm axes."""
+    def contact_candidates(self, size, rotation: np.ndarray, hand: HandSpec) -> list[contacts.Contacts]:
+        """Candidate contact sets for ``hand`` in palm axes, best guess first; ``rotation`` is the object's in
+        palm axes. Three fingers: the kind's own families (:func:`three_finger_candidates`); more: the
+        spread search through the hand's reach (:func:`fm2gym.contacts.spread_candidates`)."""
+        if hand.n_fingers == 3:
+            return contacts.centred(self.three_finger_candidates(size, rotation))
+        radii = [f.radius for f in hand.fingers]
+        found = contacts.spread_candidates(
+            lambda theta, dz: self.surface(size, rotation, theta, dz),
+            lambda f, tips: hand.reachable(f, tips)[0],
+            radii,
+            heights=np.arange(0.03, 0.11, 0.001),
+            spans=self.contact_heights(size, max(radii)),
+        )
+        return [c for c in contacts.centred(found) if self.clear_of_edges(size, rotation, c, max(radii))]
+
+    def three_finger_candidates(self, size, rotation: np.ndarray):
+        """A three-finger hand's candidate contact sets (palm axes), best guess first."""
         raise NotImplementedError
+
+    def surface(self, size, rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray):
+        """Points on the surface (N, 3) and inward normals (N, 3), palm axes about the centre, where a ray
+        leaving the approach axis at angle ``theta`` (rad, from the palm's x axis) and height ``dz`` (m)
+        meets it."""
+        raise NotImplementedError
+
+    def contact_heights(self, size, tip_radius: float) -> np.ndarray:
+        """The heights (m, along the approach about the centre) a contact may take, every 0.5 mm: a
+        fingertip of ``tip_radius`` (m) kept 2 mm inside the object's top and bottom."""
+        top = self.half_height(size) - tip_radius - 0.002
+        return np.arange(-top, top + 1e-9, 0.0005)
+
+    def clear_of_edges(self, size, rotation: np.ndarray, cand: contacts.Contacts, tip_radius: float) -> bool:
+        """Whether every contact of ``cand`` lies clear of the object's edges (a fingertip's pad on one face)."""
+        return True
+
+
+#: The least distance (m) of a box contact from the vertical edges of its face, where a contact search
+#: (:func:`fm2gym.contacts.spread_candidates`) places them.
+EDGE_MARGIN = 0.002
 
 
 class BoxKind(ObjectKind):
@@ -56,10 +98,29 @@ class BoxKind(ObjectKind):
     def primitive(self, position, size, rotation):
         return Box(position, size, rotation=rotation)
 
-    def contact_candidates(self, size, rotation, n_fingers):
+    def three_finger_candidates(self, size, rotation):
         # The box's half extents along the palm's axes (the palm may be turned a quarter).
         hx, hy, hz = tuple(np.abs(rotation) @ np.asarray(size))
-        return contacts.centred(contacts.box_candidates(hx, hy, hz, n_fingers))
+        return contacts.box_candidates(hx, hy, hz, 3)
+
+    def surface(self, size, rotation, theta, dz):
+        hx, hy, _ = np.abs(rotation) @ np.asarray(size)
+        c, s = np.cos(theta), np.sin(theta)
+        with np.errstate(divide="ignore"):
+            to_x, to_y = hx / np.abs(c), hy / np.abs(s)
+        on_x = to_x <= to_y
+        t = np.minimum(to_x, to_y)
+        points = np.stack([t * c, t * s, np.asarray(dz, dtype=float)], axis=-1)
+        normals = np.zeros_like(points)
+        normals[on_x, 0] = -np.sign(c[on_x])
+        normals[~on_x, 1] = -np.sign(s[~on_x])
+        return points, normals
+
+    def clear_of_edges(self, size, rotation, cand, tip_radius):
+        # A contact at least EDGE_MARGIN from the vertical edges of its face.
+        hx, hy, _ = np.abs(rotation) @ np.asarray(size)
+        along = np.where(cand.normals[:, 0] != 0, np.abs(cand.points[:, 1]) - hy, np.abs(cand.points[:, 0]) - hx)
+        return bool(np.all(along <= -EDGE_MARGIN))
 
 
 class CylinderKind(ObjectKind):
@@ -73,8 +134,13 @@ class CylinderKind(ObjectKind):
     def primitive(self, position, size, rotation):
         return Cylinder(position, size[0], size[1], rotation=rotation)
 
-    def contact_candidates(self, size, rotation, n_fingers):
-        return contacts.centred(contacts.round_candidates(size[0], size[1], n_fingers))
+    def three_finger_candidates(self, size, rotation):
+        return contacts.round_candidates(size[0], size[1], 3)
+
+    def surface(self, size, rotation, theta, dz):
+        c, s = np.cos(theta), np.sin(theta)
+        points = np.stack([size[0] * c, size[0] * s, np.asarray(dz, dtype=float)], axis=-1)
+        return points, -np.stack([c, s, np.zeros_like(c)], axis=-1)
 
 
 class SphereKind(ObjectKind):
@@ -91,20 +157,35 @@ class SphereKind(ObjectKind):
     def primitive(self, position, size, rotation):
         return Sphere(position, size[0])
 
-    def contact_candidates(self, size, rotation, n_fingers):
+    def three_finger_candidates(self, size, rotation):
         # Cradled below the equator first, then round the equator (see fm2gym.contacts).
-        cands = list(contacts.cradle_candidates(size[0], n_fingers))
-        return contacts.centred(cands + list(contacts.round_candidates(size[0], size[0], n_fingers)))
+        return list(contacts.cradle_candidates(size[0], 3)) + list(contacts.round_candidates(size[0], size[0], 3))
+
+    def surface(self, size, rotation, theta, dz):
+        r = size[0]
+        dz = np.asarray(dz, dtype=float)
+        ring = np.sqrt(np.maximum(r**2 - dz**2, 0.0))
+        points = np.stack([ring * np.cos(theta), ring * np.sin(theta), dz], axis=-1)
+        return points, -points / r
+
+    def contact_heights(self, size, tip_radius):
+        # Within 0.5 radii of the equator: farther, a fingertip's push has more of the approach in it.
+        return np.arange(-0.5 * size[0], 0.5 * size[0] + 1e-9, 0.0005)
 
 
 #: The kinds by name, in the order a random scene draws from.
 KINDS: dict[str, ObjectKind] = {k.name: k for k in (BoxKind(), CylinderKind(), SphereKind())}
 
 
-def contact_candidates(name: str, size, n_fingers: int = 3) -> list[contacts.Contacts]:
-    """Candidate contact sets for an unturned object of kind ``name`` and ``size``, in palm axes, best guess
-    first, each with its barycentre at the object's centre (a ball's cradle: on the approach axis through it)."""
-    return kind(name).contact_candidates(size, np.eye(3), n_fingers)
+def contact_candidates(name: str, size, hand: HandSpec | None = None) -> list[contacts.Contacts]:
+    """Candidate contact sets for ``hand`` (the three-finger hand by default) on an unturned object of kind
+    ``name`` and ``size``, in palm axes, best guess first, each with its barycentre at the object's centre
+    (a ball's cradle: on the approach axis through it)."""
+    if hand is None:
+        from fm2gym.hand import HandSpec
+
+        hand = HandSpec.three_finger()
+    return kind(name).contact_candidates(size, np.eye(3), hand)
 
 
 def kind(name: str) -> ObjectKind:

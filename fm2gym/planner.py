@@ -278,11 +278,11 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
     radii = np.array([f.radius for f in spec.fingers])
     reasons = []
-    candidates = kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec.n_fingers)
+    candidates = kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec)
     if not candidates:
         raise GraspPlanningError(
-            f"no feasible precision grasp: no contact sets for a {obj.kind} with {spec.n_fingers} fingers "
-            "(box contacts are defined for three)"
+            f"no feasible precision grasp: no contact set of a {obj.kind} of size {obj.size} within the reach "
+            f"of the {spec.n_fingers} fingers of {spec.name}"
         )
     for cand in candidates:
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes

@@ -1,6 +1,6 @@
-"""Regenerate the workspace masks shipped under fm2gym/assets/workspaces/: the three-finger hand's, at the
-planner's fingertip grid spacing (``PlannerConfig.grasp_spacing``), which the expert's fingertip paths and the
-environments' fingertip waves use. Shipped, a first reset does not spend up to a minute computing them.
+"""Regenerate the workspace masks shipped under fm2gym/assets/workspaces/: the three- and five-finger hands',
+at the planner's fingertip grid spacing (``PlannerConfig.grasp_spacing``), which the expert's fingertip paths
+and the environments' fingertip waves use. Shipped, a first reset does not spend up to a minute computing them.
 
 python scripts/make_workspaces.py
 """
@@ -14,12 +14,13 @@ from fm2gym.workspace import file_name, save
 OUT = Path(__file__).resolve().parents[1] / "fm2gym" / "assets" / "workspaces"
 
 if __name__ == "__main__":
-    spec, spacing = HandSpec.three_finger(), PlannerConfig().grasp_spacing
+    spacing = PlannerConfig().grasp_spacing
     written = []
-    for f in range(spec.n_fingers):
-        path = OUT / file_name(spec, f, spacing)
-        save(spec.workspace(f, spacing, cache=False), path)
-        written.append(path)
-        print(path)
+    for spec in (HandSpec.three_finger(), HandSpec.five_finger()):
+        for f in range(spec.n_fingers):
+            path = OUT / file_name(spec, f, spacing)
+            save(spec.workspace(f, spacing, cache=False), path)
+            written.append(path)
+            print(path)
     for old in set(OUT.glob("*.npz")) - set(written):
         old.unlink()  # masks of an earlier spec
