@@ -2,8 +2,8 @@
 
 - ``fm2gym demo [--out DIR]``: every figure of the project.
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
-- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--out DIR]``: plan one grasp, draw the paper's
-  Figs. 5-10 and write its metrics as JSON.
+- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--hand three_finger] [--out DIR]``: plan one grasp,
+  draw the paper's Figs. 5-10 and write its metrics as JSON.
 - ``fm2gym expert [--env fm2gym/ApproachGrasp-v0] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
@@ -28,15 +28,17 @@ def _figures(names, out: Path) -> list[Path]:
     return [getattr(figures, fn)(out) for name in names for fn in FIGURES[name]]
 
 
-def _plan(kind: str, seed: int, clutter: int, out: Path) -> list[Path]:
+def _plan(kind: str, seed: int, clutter: int, out: Path, hand: str = "three_finger") -> list[Path]:
+    from fm2gym.hand import HandSpec
     from fm2gym.plan_figures import write_plan_figures
     from fm2gym.planner import plan_grasp
     from fm2gym.scene import sample_scene
 
-    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter))
+    spec = HandSpec.five_finger() if hand == "five_finger" else HandSpec.three_finger()
+    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec))
     m = plan.metrics
     print(
-        f"planned {kind} seed {seed}: success {bool(m['success'])}, {m['steps']:.0f} steps, "
+        f"planned {kind} seed {seed} ({hand} hand): success {bool(m['success'])}, {m['steps']:.0f} steps, "
         f"palm path {m['palm_length']:.3f} m, min clearance {m['approach_min_clearance'] * 1000:.1f} mm, "
         f"contact error {m['contact_error_max'] * 1000:.2f} mm, epsilon {m['epsilon']:.3f}, "
         f"planning {m['time_total'] * 1000:.0f} ms",
@@ -148,6 +150,9 @@ def main(argv=None) -> int:
     plan.add_argument("--object", choices=OBJECTS, default="box", help="the object to grasp")
     plan.add_argument("--seed", type=int, default=3, help="the scene's seed")
     plan.add_argument("--clutter", type=int, default=0, help="obstacles on the table (at most 20)")
+    plan.add_argument(
+        "--hand", choices=("three_finger", "five_finger"), default="three_finger", help="the hand that grasps"
+    )
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
     exp.add_argument("--env", default="fm2gym/ApproachGrasp-v0", help="a registered fm2gym id")
@@ -185,7 +190,7 @@ def main(argv=None) -> int:
 
         if not 0 <= args.clutter <= MAX_CLUTTER:
             parser.error(f"--clutter must be a number of obstacles in [0, {MAX_CLUTTER}], got {args.clutter}")
-        paths = _plan(args.object, args.seed, args.clutter, args.out)
+        paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand)
     elif args.command == "demo":
         paths = (
             _figures(sorted(FIGURES), args.out)

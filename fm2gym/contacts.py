@@ -154,7 +154,7 @@ def force_closure(points, normals, centre=None, friction: float = 0.8, edges: in
 #: Angle patterns (deg, palm axes: the thumb at -90) for a thumb opposing four fingers, tried in turn by
 #: :func:`spread_candidates`: the thumb's angle and the middle and ring fingers'; the index's and the little
 #: finger's angles are solved for so that the barycentre lies on the approach axis.
-SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in (54.0, 60.0, 45.0, 70.0, 50.0, 65.0, 40.0))
+SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in (40.0, 45.0, 50.0, 54.0, 60.0, 65.0, 70.0))
 
 
 def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PATTERNS, per_pattern: int = 3):

@@ -1,12 +1,14 @@
 """The FM2 expert's success in physics: N seeded episodes per task and object, written into BENCHMARKS.md.
 
-python scripts/bench_expert.py [--episodes 100] [--first-seeds 0 10000] [--jobs 2] [--out BENCHMARKS.md]
+python scripts/bench_expert.py [--hand five_finger] [--episodes 100] [--first-seeds 0 10000] [--jobs 2]
+    [--out BENCHMARKS.md]
 
 Each block of seeds runs ``--episodes`` consecutive seeds from one of ``--first-seeds``: 0-99 are the seeds the
 physics settings were measured on, 10000-10099 seeds that no setting was tuned on.
 
 ``--jobs`` runs that many (task, object) pairs at once, one process each; every pair's episodes are the same
-whatever the number of jobs (the wall time per episode is then measured on a busier machine).
+whatever the number of jobs (the wall time per episode is then measured on a busier machine). ``--hand``
+picks the hand (the ``fm2gym/FiveFinger...`` ids for ``five_finger``); each hand has its own section.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ from fm2gym.expert import FM2Expert, run_episode
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
-BEGIN, END = "<!-- bench_expert:begin -->", "<!-- bench_expert:end -->"
-TASKS = ("fm2gym/Approach-v0", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
+TASK_NAMES = ("Approach", "Grasp", "ApproachGrasp")
+HAND_PREFIX = {"three_finger": "", "five_finger": "FiveFinger"}
 OBJECTS = ("box", "cylinder", "sphere")
 
 
@@ -60,14 +62,19 @@ def _run(args: tuple) -> dict:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hand", choices=tuple(HAND_PREFIX), default="three_finger")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--first-seeds", type=int, nargs="+", default=[0, 10000])
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
+    prefix = HAND_PREFIX[args.hand]
+    tasks = [f"fm2gym/{prefix}{name}-v0" for name in TASK_NAMES]
+    tag = "bench_expert" + ("" if args.hand == "three_finger" else f"_{args.hand}")
+    begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
     lines = [
-        BEGIN,
-        "## FM2 expert in physics (`scripts/bench_expert.py`)",
+        begin,
+        f"## FM2 expert in physics, {args.hand.replace('_', '-')} hand (`scripts/bench_expert.py --hand {args.hand}`)",
         "",
         f"{args.episodes} seeds per task, object and block of seeds; {machine()}; {args.jobs} job(s) at once. "
         "Target: 95% each.",
@@ -75,7 +82,7 @@ def main():
         "| task | object | seeds | success | failed seeds | mean length (steps) | wall time / episode (s) | replans |",
         "|---|---|---|---:|---|---:|---:|---:|",
     ]
-    pairs = [(env_id, obj, first, args.episodes) for env_id in TASKS for obj in OBJECTS for first in args.first_seeds]
+    pairs = [(env_id, obj, first, args.episodes) for env_id in tasks for obj in OBJECTS for first in args.first_seeds]
     with multiprocessing.Pool(args.jobs) as pool:
         for (env_id, obj, first, n), r in zip(pairs, pool.imap(_run, pairs), strict=True):
             pct = 100 * r["success"] / r["episodes"]
@@ -85,8 +92,8 @@ def main():
                 f"{failed or '-'} | {r['length']:.0f} | {r['seconds']:.2f} | {r['replans']} |"
             )
             print(lines[-1], flush=True)
-    lines += ["", END]
-    write(args.out, "\n".join(lines), BEGIN, END)
+    lines += ["", end]
+    write(args.out, "\n".join(lines), begin, end)
 
 
 if __name__ == "__main__":

@@ -46,7 +46,7 @@ def test_plan_writes_the_papers_figures_and_metrics(tmp_path, capsys):
     assert data["scene"] == {"object": "cylinder", "seed": 3, "size": data["scene"]["size"]}
     assert data["metrics"]["success"] == 1.0 and data["metrics"]["contact_error_max"] <= 0.002
     assert data["metrics"]["switch"] == "grey_gradient" and data["metrics"]["final_segment_turn_deg"] <= 10.0
-    assert "planned cylinder seed 3: success True" in captured.err
+    assert "planned cylinder seed 3 (three_finger hand): success True" in captured.err
 
 
 def test_plan_rejects_a_negative_clutter(capsys):
@@ -75,3 +75,13 @@ def test_every_subcommand_shows_its_options_defaults(capsys):
             main([command, "--help"])
         out = " ".join(capsys.readouterr().out.split())  # argparse wraps the help
         assert exc.value.code == 0 and shown in out, (command, out)
+
+
+def test_plan_draws_the_five_finger_hands_grasp(tmp_path, capsys):
+    import json
+
+    assert main(["plan", "--hand", "five_finger", "--object", "box", "--seed", "3", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    assert len(captured.out.split()) == 6 and "planned box seed 3 (five_finger hand): success True" in captured.err
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["metrics"]["success"] == 1.0 and data["metrics"]["contact_error_max"] <= 0.002

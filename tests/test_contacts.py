@@ -55,3 +55,34 @@ def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
         np.testing.assert_allclose(np.linalg.norm(ball.points, axis=1), 0.022)
     # Three contacts on one face cannot resist a pull away from it.
     assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
+
+
+@pytest.mark.parametrize("kind,size", [("box", (0.0125, 0.0168, 0.0348)), ("cylinder", (0.02, 0.03)), ("sphere", (0.022,))])
+def test_five_finger_contact_sets_are_centred_reachable_apart_and_in_force_closure(kind, size):
+    from fm2gym.hand import HandSpec
+    from fm2gym.objects import EDGE_MARGIN
+    from fm2gym.objects import kind as kind_of
+    from fm2gym.workspace import standoff_range
+
+    hand = HandSpec.five_finger()
+    radii = np.array([f.radius for f in hand.fingers])
+    cands = contact_candidates(kind, size, hand)
+    assert len(cands) >= 3
+    for c in cands:
+        assert c.points.shape == (5, 3)
+        np.testing.assert_allclose(c.barycentre, 0.0, atol=1e-9)  # at the centre of mass, height included
+        assert grasp_quality(c.points, c.normals) > 0.05
+        # On the surface: each point is where the kind's surface puts it at its own angle and height.
+        theta = np.arctan2(c.points[:, 1], c.points[:, 0])
+        on, normals = kind_of(kind).surface(size, np.eye(3), theta, c.points[:, 2])
+        np.testing.assert_allclose(on, c.points, atol=1e-9)
+        np.testing.assert_allclose(normals, c.normals, atol=1e-9)
+        tips = c.points - radii[:, None] * c.normals
+        gaps = np.linalg.norm(tips[:, None] - tips[None], axis=-1) - (radii[:, None] + radii[None])
+        assert gaps[np.triu_indices(5, 1)].min() >= 0.001  # the fingertips do not touch each other
+        assert standoff_range(hand, tips, step=0.0005) is not None  # one palm stand-off reaches all five
+    if kind == "box":  # every contact on a face, clear of its edges
+        half = np.asarray(size)
+        on_x = cands[0].normals[:, 0] != 0
+        assert np.all(np.abs(cands[0].points[on_x, 1]) <= half[1] - EDGE_MARGIN + 1e-12)
+        assert np.all(np.abs(cands[0].points[~on_x, 0]) <= half[0] - EDGE_MARGIN + 1e-12)

@@ -5,7 +5,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from fm2gym.envs import ENV_IDS
+from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
@@ -30,13 +30,36 @@ def _env(envs, env_id, **kwargs):
 
 def test_every_id_is_registered():
     assert set(ENV_IDS) == {f"fm2gym/{t}{d}-v0" for t in ("Approach", "Grasp", "ApproachGrasp") for d in ("", "Dense")}
-    assert all(env_id in gym.registry for env_id in ENV_IDS)
+    assert FIVE_FINGER_IDS == [i.replace("fm2gym/", "fm2gym/FiveFinger") for i in ENV_IDS]
+    assert all(env_id in gym.registry for env_id in ENV_IDS + FIVE_FINGER_IDS)
+    assert all(gym.spec(i).kwargs["hand"] == "five_finger" for i in FIVE_FINGER_IDS)
+
+
+def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
+    from fm2gym.hand import HandSpec
+
+    env = gym.make("fm2gym/Grasp-v0", hand=HandSpec.five_finger(), features="none")
+    try:
+        assert env.action_space.shape == (15,) and env.unwrapped.hand.n_fingers == 5
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match=r"hand must be one of \('three_finger', 'five_finger'\).*'six_finger'"):
+        gym.make("fm2gym/Grasp-v0", hand="six_finger")
 
 
 # The observation Box is unbounded, as panda-gym's and Gymnasium-Robotics' are (arrival times have no upper
 # bound); the checker's advice about it is expected.
 @pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
-@pytest.mark.parametrize("env_id", ENV_IDS)
+# The five-finger ids' resets search their contact sets (about 0.4 s each): two in the default run, all six in
+# the slow one.
+FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDense-v0"]
+
+
+@pytest.mark.parametrize(
+    "env_id",
+    ENV_IDS
+    + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS],
+)
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 

@@ -206,3 +206,32 @@ def test_every_refusal_names_its_reason():
         GraspPlanningError, match=r"no feasible precision grasp: .+: no stand-off reaches every contact"
     ):
         plan_grasp(sample_scene(0, "sphere", hand=HandSpec.five_finger()))
+
+
+def _five_finger_plans(kind: str, seeds) -> int:
+    from fm2gym.hand import HandSpec
+
+    hand, ok = HandSpec.five_finger(), 0
+    for seed in seeds:
+        plan = plan_grasp(sample_scene(np.random.default_rng(seed), kind, hand=hand))
+        m = plan.metrics
+        assert plan.angles.shape[1] == 5 and m["contact_error_max"] <= 0.002 and m["epsilon"] > 0
+        ok += bool(m["success"])
+    return ok
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere"])
+def test_the_five_finger_hand_plans_a_precision_grasp(kind):
+    assert _five_finger_plans(kind, range(40000, 40003)) == 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere"])
+def test_the_five_finger_hand_plans_95_percent_of_50_scenes(kind):
+    ok = 0
+    for seed in range(40000, 40050):
+        try:
+            ok += _five_finger_plans(kind, [seed])
+        except GraspPlanningError:
+            pass
+    assert ok >= 48
