@@ -57,7 +57,10 @@ def test_contact_candidates_have_barycentre_at_centre_and_force_closure():
     assert grasp_quality([[0, -1, 0], [0.1, -1, 0], [0, -1, 0.1]], [[0, 1, 0]] * 3) == 0.0
 
 
-@pytest.mark.parametrize("kind,size", [("box", (0.0125, 0.0168, 0.0348)), ("cylinder", (0.02, 0.03)), ("sphere", (0.022,))])
+FIVE_FINGER_OBJECTS = [("box", (0.0125, 0.0168, 0.0348)), ("cylinder", (0.02, 0.03)), ("sphere", (0.022,))]
+
+
+@pytest.mark.parametrize("kind,size", FIVE_FINGER_OBJECTS)
 def test_five_finger_contact_sets_are_centred_reachable_apart_and_in_force_closure(kind, size):
     from fm2gym.hand import HandSpec
     from fm2gym.objects import EDGE_MARGIN

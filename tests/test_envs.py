@@ -47,18 +47,17 @@ def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
         gym.make("fm2gym/Grasp-v0", hand="six_finger")
 
 
-# The observation Box is unbounded, as panda-gym's and Gymnasium-Robotics' are (arrival times have no upper
-# bound); the checker's advice about it is expected.
-@pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
 # The five-finger ids' resets search their contact sets (about 0.4 s each): two in the default run, all six in
 # the slow one.
 FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDense-v0"]
 
 
+# The observation Box is unbounded, as panda-gym's and Gymnasium-Robotics' are (arrival times have no upper
+# bound); the checker's advice about it is expected.
+@pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
 @pytest.mark.parametrize(
     "env_id",
-    ENV_IDS
-    + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS],
+    ENV_IDS + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS],
 )
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
