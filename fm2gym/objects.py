@@ -7,6 +7,7 @@ kind is a subclass of :class:`ObjectKind` and an entry in :data:`KINDS`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,21 +46,25 @@ class ObjectKind:
         """The object as a grid primitive (world frame)."""
         raise NotImplementedError
 
-    def contact_candidates(self, size, rotation: np.ndarray, hand: HandSpec) -> list[contacts.Contacts]:
-        """Candidate contact sets for ``hand`` in palm axes, best guess first; ``rotation`` is the object's in
-        palm axes. Three fingers: the kind's own families (:func:`three_finger_candidates`); more: the
-        spread search through the hand's reach (:func:`fm2gym.contacts.spread_candidates`)."""
+    def contact_candidates(self, size, rotation: np.ndarray, hand: HandSpec) -> Iterator[contacts.Contacts]:
+        """Candidate contact sets for ``hand`` in palm axes, best guess first, made as they are asked for;
+        ``rotation`` is the object's in palm axes. Three fingers: the kind's own families
+        (:meth:`three_finger_candidates`); more: the spread search through the hand's reach
+        (:func:`fm2gym.contacts.spread_candidates`, palm stand-offs of 50-110 mm every millimetre)."""
         if hand.n_fingers == 3:
-            return contacts.centred(self.three_finger_candidates(size, rotation))
+            yield from contacts.centred(self.three_finger_candidates(size, rotation))
+            return
         radii = [f.radius for f in hand.fingers]
         found = contacts.spread_candidates(
             lambda theta, dz: self.surface(size, rotation, theta, dz),
             lambda f, tips: hand.reachable(f, tips)[0],
             radii,
-            heights=np.arange(0.03, 0.11, 0.001),
+            heights=np.arange(0.05, 0.11, 0.001),
             spans=self.contact_heights(size, max(radii)),
         )
-        return [c for c in contacts.centred(found) if self.clear_of_edges(size, rotation, c, max(radii))]
+        for c in found:
+            if np.linalg.norm(c.barycentre[:2]) < 1e-9 and self.clear_of_edges(size, rotation, c, max(radii)):
+                yield c
 
     def three_finger_candidates(self, size, rotation: np.ndarray):
         """A three-finger hand's candidate contact sets (palm axes), best guess first."""
@@ -72,10 +77,10 @@ class ObjectKind:
         raise NotImplementedError
 
     def contact_heights(self, size, tip_radius: float) -> np.ndarray:
-        """The heights (m, along the approach about the centre) a contact may take, every 0.5 mm: a
+        """The heights (m, along the approach about the centre) a contact may take, every millimetre: a
         fingertip of ``tip_radius`` (m) kept 2 mm inside the object's top and bottom."""
         top = self.half_height(size) - tip_radius - 0.002
-        return np.arange(-top, top + 1e-9, 0.0005)
+        return np.linspace(-top, top, 2 * int(top / 0.001) + 1)
 
     def clear_of_edges(self, size, rotation: np.ndarray, cand: contacts.Contacts, tip_radius: float) -> bool:
         """Whether every contact of ``cand`` lies clear of the object's edges (a fingertip's pad on one face)."""
@@ -170,7 +175,7 @@ class SphereKind(ObjectKind):
 
     def contact_heights(self, size, tip_radius):
         # Within 0.5 radii of the equator: farther, a fingertip's push has more of the approach in it.
-        return np.arange(-0.5 * size[0], 0.5 * size[0] + 1e-9, 0.0005)
+        return np.linspace(-0.5 * size[0], 0.5 * size[0], 2 * int(0.5 * size[0] / 0.001) + 1)
 
 
 #: The kinds by name, in the order a random scene draws from.
@@ -178,14 +183,14 @@ KINDS: dict[str, ObjectKind] = {k.name: k for k in (BoxKind(), CylinderKind(), S
 
 
 def contact_candidates(name: str, size, hand: HandSpec | None = None) -> list[contacts.Contacts]:
-    """Candidate contact sets for ``hand`` (the three-finger hand by default) on an unturned object of kind
+    """Candidate contact sets (a list) for ``hand`` (the three-finger hand by default) on an unturned object of kind
     ``name`` and ``size``, in palm axes, best guess first, each with its barycentre at the object's centre
     (a ball's cradle: on the approach axis through it)."""
     if hand is None:
         from fm2gym.hand import HandSpec
 
         hand = HandSpec.three_finger()
-    return kind(name).contact_candidates(size, np.eye(3), hand)
+    return list(kind(name).contact_candidates(size, np.eye(3), hand))
 
 
 def kind(name: str) -> ObjectKind:

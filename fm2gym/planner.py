@@ -278,13 +278,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
     radii = np.array([f.radius for f in spec.fingers])
     reasons = []
-    candidates = kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec)
-    if not candidates:
-        raise GraspPlanningError(
-            f"no feasible precision grasp: no contact set of a {obj.kind} of size {obj.size} within the reach "
-            f"of the {spec.n_fingers} fingers of {spec.name}"
-        )
-    for cand in candidates:
+    for cand in kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec):
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
         gaps = np.linalg.norm(targets_axes[:, None] - targets_axes[None], axis=-1) - (radii[:, None] + radii[None])
         if np.any(gaps[np.triu_indices(spec.n_fingers, 1)] < 0.001):
@@ -353,6 +347,11 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         _, h, angles, targets_world = best
         contacts = Contacts(centre + cand.points @ rot.T, cand.normals @ rot.T, cand.label)
         return contacts, targets_world, h, angles, eps
+    if not reasons:
+        raise GraspPlanningError(
+            f"no feasible precision grasp: no contact set of a {obj.kind} of size {obj.size} within the reach "
+            f"of the {spec.n_fingers} fingers of {spec.name}"
+        )
     raise GraspPlanningError("no feasible precision grasp: " + "; ".join(reasons))
 
 
