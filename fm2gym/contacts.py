@@ -47,11 +47,16 @@ CLOSURE_EPSILON = 1e-6
 
 @dataclass(frozen=True)
 class Contacts:
-    """Contact ``points`` (F, 3) and inward surface ``normals`` (F, 3), in palm axes about the object centre."""
+    """Contact ``points`` (F, 3) and inward surface ``normals`` (F, 3), in palm axes about the object centre.
+    ``ranked``: the set comes from a family whose order is its preference (the three-finger families, their
+    order set in physics), so a planner takes the first feasible one; a set of the spread search
+    (:func:`spread_candidates`, ordered by stagger alone) is taken only clear of the scene by a millimetre
+    while another may be."""
 
     points: np.ndarray
     normals: np.ndarray
     label: str = ""
+    ranked: bool = True
 
     @property
     def barycentre(self) -> np.ndarray:
@@ -225,7 +230,8 @@ def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PAT
             if gaps[np.triu_indices(n, 1)].min() < 0.001:  # the fingertips would touch each other
                 continue
             pts, nrm = surface(th, choice)
-            yield Contacts(pts, nrm, f"spread {pattern[1]:.0f}/{pattern[2]:.0f}deg h={h:.3f} stagger={spread:.4f}")
+            label = f"spread {pattern[1]:.0f}/{pattern[2]:.0f}deg h={h:.3f} stagger={spread:.4f}"
+            yield Contacts(pts, nrm, label, ranked=False)
             found += 1
             if found == per_pattern:
                 break

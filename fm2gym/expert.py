@@ -7,7 +7,9 @@ the environment's ``env.plan``, made on the episode's first action; when the pal
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
 presses the fingertips into their contacts along the contact normals, ``grasp_squeeze`` metres: pressed
 harder, a finger's distal phalanx, which lies beside the fingertip, touches the object too and the grasp is no
-longer a precision grasp. The grasp task's episode ends there. In the ``approach_grasp`` task, once every
+longer a precision grasp; a fingertip still off the object then (the object moved as the others arrived)
+reaches on, ``squeeze_step`` metres a step while it is off, up to ``max_squeeze``. The grasp task's episode
+ends there. In the ``approach_grasp`` task, once every
 fingertip has touched the object for ``touch_steps`` steps (the observation's contact flags), it presses on,
 ``squeeze_step`` metres a step, to ``squeeze`` metres (so the grip holds), waits until ``settle`` steps
 after the plan's end, then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time
@@ -72,6 +74,7 @@ class _Track:
     object_start: np.ndarray | None = None  # the object's position (m) when the squeeze began
     lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
     touched: int = 0  # consecutive steps with every fingertip on the object, since the plan's end
+    reach: np.ndarray | None = None  # (F,) how much further (m) each fingertip presses, having not touched
 
 
 class FM2Expert:
@@ -186,8 +189,14 @@ class FM2Expert:
                     tr.depth = min(tr.depth + self.squeeze_step, max(tr.depth, self.squeeze))
                 if after > self.settle and tr.depth >= self.squeeze:
                     self._lift(tr, palm_now, object_now)
-            if tr.squeeze is None or tr.squeeze[0] != tr.depth:
-                tr.squeeze = (tr.depth, self._squeezed(plan, tr.depth))
+            # A fingertip still off the object (it moved as the others arrived) reaches on toward its contact.
+            off = obs[layout["tip_contacts"]] < 0.5
+            if tr.reach is None:
+                tr.reach = np.zeros(n)
+            tr.reach = np.where(off, np.minimum(tr.reach + self.squeeze_step, self.max_squeeze), tr.reach)
+            depth = tr.depth + tr.reach
+            if tr.squeeze is None or not np.array_equal(tr.squeeze[0], depth):
+                tr.squeeze = (depth, self._squeezed(plan, depth))
             q_goal = tr.squeeze[1]
             palm_goal = plan.pregrasp - plan.palm_rotation[:, 2] * tr.lifted
         action, tr.palm_target, tr.joint_targets = tr.actions.action_for(
@@ -208,8 +217,9 @@ class FM2Expert:
             tr.lag = lag
         tr.lifted = min(tr.lifted + self.lift_step, self.lift)
 
-    def _squeezed(self, plan: Plan, depth: float) -> np.ndarray:
-        """Joint targets that press each fingertip ``depth`` metres into its contact along the contact normal.
+    def _squeezed(self, plan: Plan, depth) -> np.ndarray:
+        """Joint targets that press each fingertip ``depth`` metres (one value, or one per finger) into its
+        contact along the contact normal.
 
         The position-controlled joints act as springs (torque ~ target - angle), so the offset is taken along
         the Jacobian's transpose, ``dq ~ J^T n``: the spring torques then make a fingertip force along the
@@ -222,6 +232,7 @@ class FM2Expert:
         h = 1e-6
         tips = spec.fingertips(q0, plan.pregrasp, plan.palm_rotation)
         out = q0.copy()
+        depth = np.broadcast_to(np.asarray(depth, dtype=float), (spec.n_fingers,))
         for f in range(spec.n_fingers):
             jac = np.empty((3, 3))
             for j in range(3):
@@ -231,7 +242,7 @@ class FM2Expert:
             push = jac.T @ plan.normals[f]
             moved = np.linalg.norm(jac @ push)
             if moved > 1e-12:
-                out[f] = q0[f] + depth * push / moved
+                out[f] = q0[f] + depth[f] * push / moved
         return np.clip(out, spec.lower(), spec.upper())
 
     def _replan(self, tr: _Track, palm_now, q_now, step_count: int) -> _Track:

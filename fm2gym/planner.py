@@ -269,7 +269,9 @@ def _hand_clearance(spec, scene, palms, rot, angles) -> np.ndarray:
 def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerConfig, timings: dict):
     """The first candidate contact set (best guess first) with force closure and a stand-off from which the
     contacts are reachable (the offline workspace analysis), the closed hand touches nothing else, and the
-    open hand touches nothing. Returns (contacts world, tip targets world, stand-off, final angles,
+    open hand touches nothing; of the spread search's candidates (not ``ranked``), the first clear of
+    everything by a millimetre, or else the clearest. Returns (contacts world, tip targets world, stand-off,
+    final angles,
     epsilon)."""
     t0 = time.perf_counter()
     obj = scene.object
@@ -278,6 +280,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
     radii = np.array([f.radius for f in spec.fingers])
     reasons = []
+    fallback = None  # the clearest feasible candidate not clear by a millimetre: (clearance, result)
     for cand in kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec):
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
         gaps = np.linalg.norm(targets_axes[:, None] - targets_axes[None], axis=-1) - (radii[:, None] + radii[None])
@@ -325,7 +328,11 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
                 # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
                 # still squeeze (a finger at its limit cannot press on).
                 margin = float(np.min(np.minimum(angles - spec.lower(), spec.upper() - angles)))
-                key = (min(clearance, open_clear) >= 0.001, margin, min(clearance, open_clear))
+                key = (
+                    min(clearance, open_clear) >= (0.001 if cand.ranked else 0.002),
+                    margin,
+                    min(clearance, open_clear),
+                )
                 if best is None or key > best[0]:
                     best = (key, h, angles, targets_world)
         if best is None:
@@ -343,10 +350,19 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         if eps <= 1e-3:
             reasons.append(f"{cand.label}: no force closure")
             continue
-        timings["contacts"] = time.perf_counter() - t0
-        _, h, angles, targets_world = best
+        key, h, angles, targets_world = best
         contacts = Contacts(centre + cand.points @ rot.T, cand.normals @ rot.T, cand.label)
-        return contacts, targets_world, h, angles, eps
+        chosen = (contacts, targets_world, h, angles, eps)
+        if key[0] or cand.ranked:  # clear by a millimetre, or its family's preference: taken
+            timings["contacts"] = time.perf_counter() - t0
+            return chosen
+        # Feasible but closer: kept while a later candidate may be clear by a millimetre.
+        if fallback is None or key[2] > fallback[0]:
+            fallback = (key[2], chosen)
+        reasons.append(f"{cand.label}: the hand closes within 1 mm of the object or the table")
+    if fallback is not None:
+        timings["contacts"] = time.perf_counter() - t0
+        return fallback[1]
     if not reasons:
         raise GraspPlanningError(
             f"no feasible precision grasp: no contact set of a {obj.kind} of size {obj.size} within the reach "
