@@ -77,7 +77,7 @@ def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     Raises ValueError naming an unknown algorithm, a missing file or env entry, or a misspelled key (with
     the closest valid one).
     """
-    cls = algorithm(algo)
+    algorithm(algo)  # an unknown algorithm stops here, before the file is read
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not path.is_file():
         raise ValueError(f"hyperparameter file {str(path)!r} does not exist")
@@ -92,19 +92,40 @@ def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     if not isinstance(table[env_id], dict):
         raise ValueError(f"{str(path)!r} [{env_id}]: expected a mapping of settings, got {table[env_id]!r}")
     params = dict(table[env_id])
-    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"} - SET_BY_TRAIN)
-    for key in params:
-        if key in SET_BY_TRAIN:
-            raise ValueError(f"{str(path)!r} [{env_id}]: {key!r} is set by the command line, not the file")
-        if key in ZOO_KEYS_UNSUPPORTED:
-            raise ValueError(f"{str(path)!r} [{env_id}]: the zoo key {key!r} is not supported by fm2gym's train.py")
-        if key not in allowed:
-            close = difflib.get_close_matches(key, sorted(allowed), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ValueError(f"{str(path)!r} [{env_id}]: unknown hyperparameter {key!r} for {algo}{hint}")
+    check_keys(algo, params, f"{str(path)!r} [{env_id}]")
     if "n_timesteps" not in params:
         raise ValueError(f"{str(path)!r} [{env_id}]: n_timesteps is required")
     return params
+
+
+def check_keys(algo: str, params: dict, where: str) -> None:
+    """A ValueError (prefixed by ``where``) for a key of ``params`` that is not a setting of ``algo`` in the
+    zoo's format: set by the command line, a zoo key train.py does not support, or misspelled."""
+    cls = algorithm(algo)
+    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"} - SET_BY_TRAIN)
+    for key in params:
+        if key in SET_BY_TRAIN:
+            raise ValueError(f"{where}: {key!r} is set by the command line, not the file")
+        if key in ZOO_KEYS_UNSUPPORTED:
+            raise ValueError(f"{where}: the zoo key {key!r} is not supported by fm2gym's train.py")
+        if key not in allowed:
+            close = difflib.get_close_matches(key, sorted(allowed), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(f"{where}: unknown hyperparameter {key!r} for {algo}{hint}")
+
+
+def with_overrides(algo: str, params: dict, overrides: dict | None) -> dict:
+    """``params`` with ``overrides`` (a mapping of the same keys, e.g. a sweep's ``hyperparams``) on top,
+    each key checked as the file's are; ``env_kwargs`` are merged, not replaced."""
+    if not overrides:
+        return dict(params)
+    if not isinstance(overrides, dict):
+        raise ValueError(f"hyperparameter overrides must be a mapping of settings, got {overrides!r}")
+    check_keys(algo, overrides, "hyperparameter overrides")
+    out = {**params, **overrides}
+    if "env_kwargs" in overrides:
+        out["env_kwargs"] = {**params.get("env_kwargs", {}), **overrides["env_kwargs"]}
+    return out
 
 
 def model_kwargs(params: dict) -> dict:

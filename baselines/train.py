@@ -53,6 +53,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
     p.add_argument("--features", choices=["fm2", "none"], default=None, help="the FM2 features (default: fm2)")
     p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
+    p.add_argument(
+        "--reward-type", choices=["sparse", "dense", "fm2"], default=None, help="the env's reward (default: the id's)"
+    )
+    p.add_argument(
+        "--hyperparams",
+        type=json.loads,
+        default=None,
+        help="JSON overrides of the file's settings, checked as they are",
+    )
     p.add_argument("--n-timesteps", type=int, default=None, help="override the file's n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="override the file's n_envs")
     p.add_argument("--seed", type=int, default=0, help="training seed (the evaluation env: seed + 10000)")
@@ -84,14 +93,17 @@ def main(argv=None) -> Path:
     # 1. Everything the run needs is checked first: a typo stops it before an environment is built.
     cls = config.algorithm(args.algo)
     config.check_env_id(args.env)
-    params = config.read_hyperparams(args.algo, args.env, args.conf_file)
+    params = config.with_overrides(
+        args.algo, config.read_hyperparams(args.algo, args.env, args.conf_file), args.hyperparams
+    )
     kwargs = config.model_kwargs(params)
     n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
     n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
     # The file's env_kwargs (an fm2gym addition to the zoo's keys), then the command line's choices.
     env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
-    env_kwargs.update({k: v for k, v in (("features", args.features), ("object", args.object)) if v is not None})
+    chosen = (("features", args.features), ("object", args.object), ("reward_type", args.reward_type))
+    env_kwargs.update({k: v for k, v in chosen if v is not None})
     for name in ("n_timesteps", "n_envs", "eval_episodes"):
         value = getattr(args, name)
         if value is not None and value < 1:

@@ -401,15 +401,22 @@ class FM2GraspEnv(gym.Env, EzPickle):
         single = ag.ndim == 1
         ag, dg = np.atleast_2d(ag), np.atleast_2d(dg)
         infos = [info] * len(ag) if isinstance(info, dict) else list(info)
+        needed = {"dense": ("tip_contacts", "other_contact", "collision"), "fm2": ("prev_achieved_goal",)}
+        missing = [k for k in needed.get(self.reward_type, ()) if any(k not in i for i in infos)]
+        if missing:  # e.g. SB3's HerReplayBuffer without copy_info_dict=True passes empty infos
+            raise ValueError(
+                f"reward_type={self.reward_type!r} needs {missing} in every info passed to compute_reward (with "
+                "SB3's HerReplayBuffer, set replay_buffer_kwargs copy_info_dict=True)"
+            )
         d = np.linalg.norm((ag - dg).reshape(len(ag), -1, 3), axis=-1)  # (B, goals)
         reached = np.all(d <= self.distance_threshold, axis=1)
         sparse = reached.astype(float) - 1.0
         if self.reward_type == "sparse":
             reward = sparse
         elif self.reward_type == "dense":
-            touch = np.array([i.get("tip_contacts", 0) for i in infos], dtype=float)
-            other = np.array([i.get("other_contact", False) for i in infos], dtype=float)
-            hit = np.array([i.get("collision", False) for i in infos], dtype=float)
+            touch = np.array([i["tip_contacts"] for i in infos], dtype=float)
+            other = np.array([i["other_contact"] for i in infos], dtype=float)
+            hit = np.array([i["collision"] for i in infos], dtype=float)
             reward = -d.sum(axis=1) + 0.1 * touch - 0.5 * other - 0.5 * hit
         else:
             prev = np.array([i["prev_achieved_goal"] for i in infos], dtype=float)

@@ -10,7 +10,7 @@ fm2gym/Grasp-v0: &her
   tau: 0.05
   learning_starts: 1000
   replay_buffer_class: HerReplayBuffer
-  replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4)"
+  replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4, copy_info_dict=True)"
   policy_kwargs: "dict(net_arch=[256, 256], n_critics=2)"
 
 fm2gym/GraspDense-v0:
