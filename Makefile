@@ -12,7 +12,7 @@ $(BIN)/fm2gym: pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet --constraint constraints.txt pip setuptools wheel
 	# torch first, pinned, so that stable-baselines3 does not pull a CUDA build
 	$(PIP) --quiet torch
-	$(PIP) --quiet -e '.[rl,demos,dev]'
+	$(PIP) --quiet -e '.[rl,demos,dev,sweep,zoo]'
 	touch $@
 
 setup: $(BIN)/fm2gym

@@ -32,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 from fm2gym.baselines import config
 
-from fm2gym.cli import HelpFormatter
+from fm2gym.help_format import HelpFormatter
 from fm2gym.metrics import path_metrics
 
 

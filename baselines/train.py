@@ -39,7 +39,7 @@ from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-from fm2gym.cli import HelpFormatter
+from fm2gym.help_format import HelpFormatter
 
 
 def parse_args(argv=None) -> argparse.Namespace:

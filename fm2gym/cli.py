@@ -10,6 +10,11 @@
 - ``fm2gym collect [--env fm2gym/ApproachGrasp-v0] [--episodes 100] [--out DIR] [--object random]
   [--features fm2] [--seed 0] [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local
   Minari dataset (needs the ``demos`` extra), print its folder and the expert's success rate.
+- ``fm2gym sweep FILE [--out DIR] [--max-concurrent N] [--address ADDR]``: a grid of training runs as Ray Tune
+  trials, each evaluated on held-out seeds, finished trials skipped (needs the ``sweep`` extra;
+  :mod:`fm2gym.baselines.sweep`), then its report.
+- ``fm2gym report DIR``: a sweep's IQM and intervals, performance profile and learning curves with rliable
+  (:mod:`fm2gym.baselines.report`).
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from fm2gym.help_format import HelpFormatter
 
 FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
 OBJECTS = ("box", "cylinder", "sphere", "random")
@@ -126,15 +133,6 @@ def _collect(args, parser) -> list[Path]:
     return [path]
 
 
-class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Every option's help shows its default, unless it has none (None, an empty list) or is a flag (False)."""
-
-    def _get_help_string(self, action):
-        if action.default is None or action.default is False or action.default == []:
-            return action.help
-        return super()._get_help_string(action)
-
-
 def main(argv=None) -> int:
     fmt = HelpFormatter
     parser = argparse.ArgumentParser(
@@ -154,6 +152,15 @@ def main(argv=None) -> int:
         "--hand", choices=("three_finger", "five_finger"), default="three_finger", help="the hand that grasps"
     )
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
+    sw = sub.add_parser(
+        "sweep", help="run a grid of training runs as Ray Tune trials, then report them", formatter_class=fmt
+    )
+    sw.add_argument("file", type=Path, help="the sweep's YAML file (see fm2gym.baselines.sweep)")
+    sw.add_argument("--out", type=Path, default=Path("runs/sweeps"), help="the sweep's folder is OUT/<name>")
+    sw.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: the cores)")
+    sw.add_argument("--address", default=None, help="an existing Ray cluster's address (default: a local Ray)")
+    rep = sub.add_parser("report", help="aggregate a sweep's trials with rliable", formatter_class=fmt)
+    rep.add_argument("sweep_dir", type=Path, help="the sweep's folder (OUT/<name>)")
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
     exp.add_argument("--env", default="fm2gym/ApproachGrasp-v0", help="a registered fm2gym id")
     exp.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
@@ -185,6 +192,23 @@ def main(argv=None) -> int:
             ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS)
             parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
         paths = _expert(args.env, args.object, args.episodes, args.out)
+    elif args.command == "sweep":
+        from fm2gym.baselines import sweep
+
+        if args.max_concurrent is not None and args.max_concurrent < 1:
+            parser.error(f"--max-concurrent must be at least 1, got {args.max_concurrent}")
+        try:
+            folder = sweep.run_sweep(args.file, args.out, args.max_concurrent, args.address)
+        except ValueError as err:
+            parser.error(str(err))
+        paths = [folder / "aggregate.json", folder / "report.md"]
+    elif args.command == "report":
+        from fm2gym.baselines import report
+
+        try:
+            paths = [report.write_report(args.sweep_dir)]
+        except ValueError as err:
+            parser.error(str(err))
     elif args.command == "plan":
         from fm2gym.scene import MAX_CLUTTER
 

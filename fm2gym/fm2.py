@@ -196,7 +196,9 @@ def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.
     unreached = np.ma.getmaskarray(travel) | blocked
     # skfmm measures from the initial front; add the front's own travel time so T(goal) = 0.
     out = np.where(inside, dist / v_goal, np.ma.getdata(travel) + radius / v_goal)
-    return np.ma.MaskedArray(out, mask=unreached & ~inside)
+    # Obstacles stay masked even inside the initial front (in 4-D a whole-cell neighbour of a goal on a cell
+    # centre lies in it, and a path descended through one).
+    return np.ma.MaskedArray(out, mask=(unreached & ~inside) | blocked)
 
 
 def _neighbour_offsets(ndim: int) -> np.ndarray:

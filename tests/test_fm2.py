@@ -272,3 +272,17 @@ def test_waves_serve_many_starts_as_plan_does():
         enclosed.check_start((10.0, 10.0))
     with pytest.raises(fm2.NoPathError, match="start .* lies in an obstacle"):
         enclosed.path((5.0, 5.0))
+
+
+def test_an_obstacle_next_to_the_goal_stays_walled_in_four_dimensions():
+    """In 4-D the second wave's initial front (half a cell diagonal) reaches the goal's whole-cell neighbours;
+    an obstacle among them was given an arrival time and a path ran through it (found by Hypothesis)."""
+    rng = np.random.default_rng(2637)
+    occupancy = rng.random((6, 6, 6, 6)) < 0.15
+    start, goal = (1, 5, 0, 0), (0, 5, 4, 3)
+    occupancy[start] = occupancy[goal] = False
+    assert occupancy[0, 5, 3, 3]
+    path = fm2.plan(occupancy, start, goal, step=0.5)
+    assert (path.clearance > 0).all()
+    assert not any(occupancy[tuple(np.rint(p).astype(int))] for p in path.points)
+    assert fm2.arrival_time(fm2.velocity_map(occupancy), goal).mask[0, 5, 3, 3]

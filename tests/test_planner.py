@@ -200,12 +200,21 @@ def test_finger_gaps_tell_fingers_that_pass_through_each_other():
 def test_every_refusal_names_its_reason():
     from fm2gym.hand import HandSpec
 
-    with pytest.raises(GraspPlanningError, match="no contact sets for a box with 5 fingers"):
-        plan_grasp(sample_scene(0, "box", hand=HandSpec.five_finger()))
+    def too_big(kind, size, hand):  # an object wider than the hand spans
+        scene = sample_scene(0, kind, hand=hand)
+        position = (*scene.object.position[:2], size[-1])
+        return dataclasses.replace(scene, object=dataclasses.replace(scene.object, size=size, position=position))
+
     with pytest.raises(
-        GraspPlanningError, match=r"no feasible precision grasp: .+: no stand-off reaches every contact"
+        GraspPlanningError,
+        match=r"no contact set of a box of size \(0.045, 0.045, 0.03\) within the "
+        "reach of the 5 fingers of five_finger_hand",
     ):
-        plan_grasp(sample_scene(0, "sphere", hand=HandSpec.five_finger()))
+        plan_grasp(too_big("box", (0.045, 0.045, 0.03), HandSpec.five_finger()))
+    with pytest.raises(
+        GraspPlanningError, match=r"no feasible precision grasp: ball cradle .+: no stand-off reaches every contact"
+    ):
+        plan_grasp(too_big("sphere", (0.06,), HandSpec.three_finger()))
 
 
 def _five_finger_plans(kind: str, seeds) -> int:

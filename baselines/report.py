@@ -1,0 +1,238 @@
+"""A sweep's statistics with rliable (Agarwal et al., 2021): IQM with stratified-bootstrap confidence intervals.
+
+    fm2gym report docs/results/sweeps/grasp-features
+
+Reads every trial's ``results.json`` (held-out success) and ``evaluations.npz`` (the learning curve) under
+the sweep's folder and groups the trials into configurations (algo, env, features, reward_type, object), one
+score per training seed. Writes into the folder:
+
+- ``aggregate.json``: ``{"rows": [...], "improvement": [...]}``; a row per configuration with ``n_seeds``,
+  ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
+  stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
+  success on the same held-out seeds; a pair per two configurations that differ in one key (features, or
+  reward_type), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
+- ``performance_profile.png``: the fraction of runs above each success level, with bands;
+- ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
+- ``report.md``: the tables and the figures.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object")
+COMPARED = ("features", "reward_type")
+REPS = 50_000  # bootstrap resamples, as rliable's default
+
+
+def _quiet(fn):
+    """rliable 1.2 hands arch a RandomState, which arch 7 deprecates with a FutureWarning per call."""
+
+    @functools.wraps(fn)
+    def wrapped(*args, **kwargs):
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            return fn(*args, **kwargs)
+
+    return wrapped
+
+
+def iqm(scores: np.ndarray) -> float:
+    """The interquartile mean of ``scores`` (runs, tasks): rliable's aggregate IQM."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(np.asarray(scores, dtype=float)))
+
+
+@_quiet
+def iqm_interval(scores, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
+    """IQM of ``scores`` (one per seed) and its 95% stratified-bootstrap percentile interval."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    x = np.asarray(scores, dtype=float).reshape(-1, 1)
+    point, interval = rly.get_interval_estimates(
+        {"x": x},
+        lambda s: np.array([metrics.aggregate_iqm(s)]),
+        reps=reps,
+        random_state=np.random.RandomState(seed),
+    )
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+@_quiet
+def improvement(a, b, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """rliable's probability of improvement of ``a`` over ``b`` (scores per seed) with its 95% interval."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    xa = np.asarray(a, dtype=float).reshape(-1, 1)
+    xb = np.asarray(b, dtype=float).reshape(-1, 1)
+    point, interval = rly.get_interval_estimates(
+        {"ab": [xa, xb]},
+        lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
+        reps=reps,
+        random_state=np.random.RandomState(seed),
+    )
+    return float(point["ab"][0]), float(interval["ab"][0, 0]), float(interval["ab"][1, 0])
+
+
+def _label(cfg: dict) -> str:
+    return f"{cfg['algo']} {cfg['env'].split('/')[-1]} features={cfg['features']} reward={cfg['reward_type']}" + (
+        f" object={cfg['object']}" if cfg["object"] != "random" else ""
+    )
+
+
+def load_trials(sweep_dir: Path) -> list[dict]:
+    """Every finished trial's results, with its learning curve (steps, success per evaluation) if any."""
+    out = []
+    for path in sorted(Path(sweep_dir).glob("*/results.json")):
+        r = json.loads(path.read_text())
+        curve = path.parent / "evaluations.npz"
+        if curve.is_file():
+            data = np.load(curve)
+            if "successes" in data:
+                r["curve"] = (data["timesteps"].astype(int), data["successes"].mean(axis=1))
+        out.append(r)
+    return out
+
+
+def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS) -> dict:
+    """The rows and improvement pairs of :func:`write_report`'s ``aggregate.json``."""
+    groups: dict[tuple, list[dict]] = {}
+    for t in trials:
+        groups.setdefault(tuple(t[k] for k in CONFIG_KEYS), []).append(t)
+    rows = []
+    for key, ts in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        scores = [t["success"] for t in sorted(ts, key=lambda t: t["seed"])]
+        point, lo, hi = iqm_interval(scores, reps=reps)
+        row = dict(zip(CONFIG_KEYS, key, strict=True))
+        row.update(
+            n_seeds=len(ts),
+            seeds=sorted(t["seed"] for t in ts),
+            n_timesteps=int(max(t["n_timesteps"] for t in ts)),
+            iqm=point,
+            ci_low=lo,
+            ci_high=hi,
+            scores=scores,
+            wall_s=float(np.mean([t["train_wall_s"] + t["eval_wall_s"] for t in ts])),
+            eval_episodes=len(ts[0]["successes"]),
+            expert=(experts or {}).get((row["env"], row["object"])),
+        )
+        rows.append(row)
+    pairs = []
+    for i, a in enumerate(rows):
+        for b in rows[i + 1 :]:
+            differ = [k for k in CONFIG_KEYS if a[k] != b[k]]
+            if len(differ) == 1 and differ[0] in COMPARED:
+                p, lo, hi = improvement(a["scores"], b["scores"])
+                pairs.append(
+                    {"a": _label(a), "b": _label(b), "key": differ[0], "probability": p, "ci_low": lo, "ci_high": hi}
+                )
+    return {"rows": rows, "improvement": pairs}
+
+
+def write_report(sweep_dir: str | Path, reps: int = REPS) -> Path:
+    """Aggregate the sweep in ``sweep_dir`` (see the module docstring); returns ``report.md``."""
+    sweep_dir = Path(sweep_dir)
+    trials = load_trials(sweep_dir)
+    if not trials:
+        raise ValueError(f"{sweep_dir} holds no finished trial (no */results.json)")
+    experts = {}
+    for path in sweep_dir.glob("expert_*.json"):
+        e = json.loads(path.read_text())
+        experts[(e["env"], e["object"])] = e["success"]
+    agg = aggregate(trials, experts, reps)
+    (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
+    figures = _figures(sweep_dir, trials, agg["rows"])
+    machine = trials[0].get("machine", "")
+    lines = [
+        f"# Sweep `{sweep_dir.name}`",
+        "",
+        f"Made by `fm2gym report {sweep_dir}` from {len(trials)} trials; {machine}. Success is the final agent's on "
+        f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
+        "with 95% stratified-bootstrap intervals (rliable).",
+        "",
+        "| algo | env | features | reward | object | seeds | steps per run | IQM success | 95% CI | wall / run (min) "
+        "| expert (same seeds) |",
+        "|---|---|---|---|---|---:|---:|---:|---|---:|---:|",
+    ]
+    for r in agg["rows"]:
+        expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
+        lines.append(
+            f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {r['n_seeds']} | "
+            f"{r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | {r['wall_s'] / 60:.1f} "
+            f"| {expert} |"
+        )
+    if agg["improvement"]:
+        lines += ["", "| a | b | differs in | P(a > b) | 95% CI |", "|---|---|---|---:|---|"]
+        for p in agg["improvement"]:
+            lines.append(
+                f"| {p['a']} | {p['b']} | {p['key']} | {p['probability']:.2f} | "
+                f"[{p['ci_low']:.2f}, {p['ci_high']:.2f}] |"
+            )
+    lines += [""] + [f"![{f.stem}]({f.name})" for f in figures] + [""]
+    out = sweep_dir / "report.md"
+    out.write_text("\n".join(lines))
+    return out
+
+
+@_quiet
+def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path]:
+    """The performance profile and the sample-efficiency curves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import metrics
+
+    labels = {tuple(r[k] for k in CONFIG_KEYS): _label(r) for r in rows}
+    scores = {_label(r): np.asarray(r["scores"], dtype=float).reshape(-1, 1) for r in rows}
+    taus = np.linspace(0.0, 1.0, 51)
+    profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name, profile in profiles.items():
+        ax.plot(taus, profile, label=name)
+        ax.fill_between(taus, cis[name][0], cis[name][1], alpha=0.2)
+    ax.set(xlabel="held-out success", ylabel="fraction of runs above", title="Performance profile", ylim=(-0.02, 1.02))
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    paths = [sweep_dir / "performance_profile.png"]
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+    curves: dict[str, list] = {}
+    for t in trials:
+        if "curve" in t:
+            curves.setdefault(labels[tuple(t[k] for k in CONFIG_KEYS)], []).append(t["curve"])
+    if curves:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for name, cs in curves.items():
+            n = min(len(c[0]) for c in cs)
+            steps = cs[0][0][:n]
+            success = np.stack([c[1][:n] for c in cs])  # (seeds, evaluations)
+            point, interval = rly.get_interval_estimates(
+                {"x": success[:, None, :]},
+                lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
+                reps=2000,
+                random_state=np.random.RandomState(0),
+            )
+            ax.plot(steps, point["x"], label=name)
+            ax.fill_between(steps, interval["x"][0], interval["x"][1], alpha=0.2)
+        ax.set(
+            xlabel="training steps",
+            ylabel="IQM success (periodic evaluations)",
+            title="Sample efficiency",
+            ylim=(-0.02, 1.02),
+        )
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(sweep_dir / "sample_efficiency.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+    return paths

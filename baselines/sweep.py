@@ -1,0 +1,255 @@
+"""Seed sweeps as Ray Tune trials: a grid of train-then-evaluate runs, resumable from committed results.
+
+    fm2gym sweep grasp-features.yml --out docs/results/sweeps [--max-concurrent 2] [--address ray://host:10001]
+
+The file (YAML) names the sweep and gives, for every key, one value or a list; the grid is every
+combination of the lists::
+
+    name: grasp-features
+    algo: [tqc]
+    env: [fm2gym/Grasp-v0]
+    features: [fm2, none]
+    reward_type: [sparse]      # optional: the id's own reward by default
+    object: random             # optional
+    seed: [0, 1, 2, 3, 4]
+    n_timesteps: 300000
+    eval_episodes: 30          # the held-out seeds, the same for every trial
+    eval_freq: 10000           # optional: the learning curve's spacing (steps; default a tenth of the run)
+    curve_episodes: 10         # optional: episodes per point of the learning curve
+    hyperparams: {}            # optional overrides of baselines/hyperparams/<algo>.yml
+
+Each trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
+evaluates the final agent on the held-out seeds ``HELD_OUT_SEED + i`` (``i < eval_episodes``), which no
+training or tuning sees. It writes ``DIR/<name>/<trial>/``: ``run.json`` and ``evaluations.npz`` (from
+train.py) and ``results.json`` (the held-out success and the wall time); the model stays in the trial's
+``model/`` folder, which is not meant for git. A trial whose ``results.json`` exists is skipped, so a sweep
+goes on where it stopped, later or on another machine, from committed results. The FM2 expert's success on
+the same held-out seeds is written once per env and object (``expert_<env>_<object>.json``).
+
+Trials run as Ray Tune trials of one CPU each, at most ``--max-concurrent`` at once (default: the cores), on a
+local Ray or, with ``--address``, an existing Ray cluster; each trial's PyTorch uses one thread, so that
+trials do not fight over cores. Ray Tune's own experiment folder is ``DIR/<name>/tune``. At the end the
+sweep's report is written (:mod:`fm2gym.baselines.report`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+import yaml
+
+#: The first held-out evaluation seed: episode i of every final evaluation starts from HELD_OUT_SEED + i.
+HELD_OUT_SEED = 200_000
+GRID_KEYS = ("algo", "env", "features", "reward_type", "object", "seed")
+REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
+SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
+
+
+def read_sweep(path: str | Path) -> dict:
+    """The sweep file, checked: a ValueError naming the key and what was expected."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"sweep file {str(path)!r} does not exist")
+    try:
+        spec = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ValueError(f"{str(path)!r} is not valid YAML: {err}") from None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{str(path)!r} must be a mapping of the sweep's keys, got {type(spec).__name__}")
+    unknown = set(spec) - set(GRID_KEYS) - set(SCALARS) - {"name"}
+    if unknown:
+        raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {sorted(GRID_KEYS + SCALARS)}")
+    missing = [k for k in REQUIRED if k not in spec]
+    if missing:
+        raise ValueError(f"{str(path)!r}: missing keys {missing}")
+    name = spec["name"]
+    if not (isinstance(name, str) and name and all(c.isalnum() or c in "-_." for c in name)):
+        raise ValueError(f"name must be a folder name (letters, digits, '-', '_', '.'), got {name!r}")
+    for key in ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes"):
+        if key in spec and not (isinstance(spec[key], int) and not isinstance(spec[key], bool) and spec[key] >= 1):
+            raise ValueError(f"{key} must be a whole number of at least 1, got {spec[key]!r}")
+    if not isinstance(spec.get("hyperparams", {}), dict):
+        raise ValueError(f"hyperparams must be a mapping of settings, got {spec['hyperparams']!r}")
+    for key in GRID_KEYS:
+        if key in spec:
+            values = spec[key] if isinstance(spec[key], list) else [spec[key]]
+            if not values:
+                raise ValueError(f"{key} must be a value or a non-empty list, got []")
+            if key == "seed" and not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+                raise ValueError(f"seed must be whole numbers, got {values!r}")
+    return spec
+
+
+def trials(spec: dict) -> list[dict]:
+    """Every trial of the grid: one value of each grid key, the scalars, and its folder name."""
+    keys = [k for k in GRID_KEYS if k in spec]
+    lists = [spec[k] if isinstance(spec[k], list) else [spec[k]] for k in keys]
+    out = []
+    for values in itertools.product(*lists):
+        t = dict(zip(keys, values, strict=True))
+        t.setdefault("features", "fm2")
+        t.setdefault("object", "random")
+        t.setdefault("reward_type", None)
+        t.update({k: spec[k] for k in SCALARS if k in spec})
+        t["trial"] = trial_name(t)
+        out.append(t)
+    names = [t["trial"] for t in out]
+    if len(set(names)) != len(names):
+        raise ValueError("two trials of the grid would share a folder: a list repeats a value")
+    return out
+
+
+def trial_name(t: dict) -> str:
+    """The trial's folder name: algo, env, features, reward, object and seed."""
+    env = t["env"].split("/")[-1]
+    reward = t["reward_type"] or "id"
+    return f"{t['algo']}_{env}_{t['features']}_{reward}_{t['object']}_s{t['seed']}"
+
+
+def run_trial(t: dict, sweep_dir: str) -> dict:
+    """Train one trial, then evaluate it on the held-out seeds; writes and returns its ``results.json``."""
+    import torch
+    from fm2gym.baselines import evaluate, train
+
+    torch.set_num_threads(1)
+    folder = Path(sweep_dir) / t["trial"]
+    model_dir = folder / "model"
+    argv = ["--algo", t["algo"], "--env", t["env"], "--features", t["features"], "--object", t["object"]]
+    argv += ["--seed", str(t["seed"]), "--n-timesteps", str(t["n_timesteps"]), "--torch-threads", "1"]
+    argv += ["--log-dir", str(folder), "--name", "model", "--no-progress-bar", "--checkpoint-freq", "0"]
+    argv += ["--eval-freq", str(t.get("eval_freq", max(1, t["n_timesteps"] // 10))), "--overwrite"]
+    argv += ["--eval-episodes", str(t.get("curve_episodes", 10))]
+    if t["reward_type"]:
+        argv += ["--reward-type", t["reward_type"]]
+    if t.get("hyperparams"):
+        argv += ["--hyperparams", json.dumps(t["hyperparams"])]
+    start = time.perf_counter()
+    train.main(argv)
+    train_wall = time.perf_counter() - start
+    run = json.loads((model_dir / "run.json").read_text())
+    start = time.perf_counter()
+    rows = evaluate.run_agent(
+        t["env"], str(model_dir / "model.zip"), t["eval_episodes"], HELD_OUT_SEED, run["env_kwargs"]
+    )
+    summary = evaluate.summarize(rows)
+    # The small results beside the model's folder, for git: the settings and the learning curve.
+    shutil.copy(model_dir / "run.json", folder / "run.json")
+    if (model_dir / "evaluations.npz").is_file():
+        shutil.copy(model_dir / "evaluations.npz", folder / "evaluations.npz")
+    results = {
+        **{k: t.get(k) for k in GRID_KEYS},
+        "reward_type": run["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
+        "n_timesteps": int(run.get("num_timesteps", t["n_timesteps"])),
+        "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
+        "success": summary["success_rate"],
+        "successes": [bool(r["success"]) for r in rows],
+        "success_ci95": summary["success_ci95"],
+        "train_wall_s": train_wall,
+        "eval_wall_s": time.perf_counter() - start,
+        "machine": _machine(),
+    }
+    tmp = folder / ".results.json.tmp"
+    tmp.write_text(json.dumps(results, indent=2))
+    os.replace(tmp, folder / "results.json")  # written last: its presence says the trial is done
+    return results
+
+
+def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
+    """The FM2 expert's success on the held-out seeds of ``env_id`` with ``obj``, computed once."""
+    path = out / f"expert_{env_id.split('/')[-1]}_{obj}.json"
+    if path.is_file():
+        data = json.loads(path.read_text())
+        if data["episodes"] >= episodes:
+            return data
+    from fm2gym.baselines import evaluate
+
+    rows = evaluate.run_agent(env_id, "expert", episodes, HELD_OUT_SEED, {"object": obj})
+    data = {
+        "env": env_id,
+        "object": obj,
+        "episodes": episodes,
+        "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + episodes - 1],
+    }
+    data["success"] = evaluate.summarize(rows)["success_rate"]
+    path.write_text(json.dumps(data, indent=2))
+    return data
+
+
+def _id_reward(env_id: str) -> str:
+    import gymnasium as gym
+
+    import fm2gym  # noqa: F401 - registers the ids
+
+    return gym.spec(env_id).kwargs.get("reward_type", "sparse")
+
+
+def _machine() -> str:
+    import platform
+
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None):
+    """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report.
+    Returns the sweep's folder."""
+    from fm2gym.baselines import config
+
+    spec = read_sweep(path)
+    grid = trials(spec)
+    for t in grid:  # a typo in the grid stops the sweep before Ray starts
+        config.algorithm(t["algo"])
+        config.check_env_id(t["env"])
+        config.with_overrides(t["algo"], config.read_hyperparams(t["algo"], t["env"]), t.get("hyperparams"))
+    sweep_dir = Path(out).resolve() / spec["name"]
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    (sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))
+    todo = [t for t in grid if not (sweep_dir / t["trial"] / "results.json").is_file()]
+    print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
+    if todo:
+        _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address)
+    for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
+        expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
+    from fm2gym.baselines import report
+
+    report.write_report(sweep_dir)
+    return sweep_dir
+
+
+def _tune(todo: list[dict], sweep_dir: Path, max_concurrent: int, address: str | None) -> None:
+    """The trials as one Ray Tune grid of one CPU each; failed trials are reported, not retried."""
+    import ray
+    from ray import tune
+
+    os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")  # trials keep the sweep's working directory
+    started = not ray.is_initialized()
+    if started:
+        ray.init(
+            address=address,
+            num_cpus=None if address else max_concurrent,
+            include_dashboard=False,
+            log_to_driver=False,
+            configure_logging=False,
+        )
+    try:
+
+        def trainable(config):
+            return run_trial(config["trial"], str(sweep_dir))
+
+        tuner = tune.Tuner(
+            tune.with_resources(trainable, {"cpu": 1}),
+            param_space={"trial": tune.grid_search(todo)},
+            tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent),
+            run_config=tune.RunConfig(name="tune", storage_path=str(sweep_dir), verbose=0),
+        )
+        results = tuner.fit()
+        errors = [str(r.error) for r in results if r.error is not None]
+        if errors:
+            raise RuntimeError(f"{len(errors)} of {len(todo)} trials failed; the first: {errors[0]}")
+    finally:
+        if started:
+            ray.shutdown()

@@ -1,0 +1,94 @@
+"""fm2gym sweep and fm2gym report: the grid, Ray Tune trials that a rerun skips, and rliable's statistics."""
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from fm2gym.baselines import report, sweep
+from scipy.stats import trim_mean
+
+from fm2gym.cli import main
+
+
+def test_aggregate_iqm_and_interval_match_a_hand_computed_bootstrap():
+    scores = [0.0, 0.2, 0.5, 0.9, 1.0]
+    # IQM: the mean of the middle half (of five seeds, the middle three).
+    assert report.iqm(np.array(scores)[:, None]) == pytest.approx((0.2 + 0.5 + 0.9) / 3)
+    # The bootstrap's exact distribution: every one of the 5^5 equally likely resamples of the seeds.
+    exact = [trim_mean(np.array(scores)[list(ix)], 0.25) for ix in itertools.product(range(5), repeat=5)]
+    lo, hi = np.percentile(exact, [2.5, 97.5])
+    point, ci_low, ci_high = report.iqm_interval(scores, reps=50_000)
+    assert point == pytest.approx(0.5333333, abs=1e-6)
+    assert ci_low == pytest.approx(lo, abs=0.02) and ci_high == pytest.approx(hi, abs=0.02)
+    # One configuration against another that differs in features only: a pair; the other key, none.
+    trials = [
+        {
+            "algo": "ppo",
+            "env": "fm2gym/GraspDense-v0",
+            "features": f,
+            "reward_type": "dense",
+            "object": "random",
+            "seed": s,
+            "success": v,
+            "n_timesteps": 1000,
+            "successes": [True],
+            "train_wall_s": 1.0,
+            "eval_wall_s": 1.0,
+        }
+        for f, vals in (("fm2", [1.0, 1.0, 0.9]), ("none", [0.0, 0.1, 0.0]))
+        for s, v in enumerate(vals)
+    ]
+    agg = report.aggregate(trials, reps=2000)
+    assert [r["features"] for r in agg["rows"]] == ["fm2", "none"] and agg["rows"][0]["n_seeds"] == 3
+    (pair,) = agg["improvement"]
+    assert pair["key"] == "features" and pair["probability"] == 1.0  # every fm2 seed beats every none seed
+
+
+def test_a_bad_sweep_file_names_the_key(tmp_path):
+    f = tmp_path / "s.yml"
+    f.write_text("name: x\nalgo: ppo\nenv: fm2gym/Grasp-v0\nseed: [0]\nn_timesteps: 10\neval_episodes: 2\nlr: 1\n")
+    with pytest.raises(ValueError, match=r"unknown keys \['lr'\]"):
+        sweep.read_sweep(f)
+    f.write_text("name: x y\nalgo: ppo\nenv: fm2gym/Grasp-v0\nseed: 0\nn_timesteps: 10\neval_episodes: 2\n")
+    with pytest.raises(ValueError, match="name must be a folder name"):
+        sweep.read_sweep(f)
+    f.write_text("name: x\nalgo: ppo\nenv: fm2gym/Grasp-v0\nseed: 0\nn_timesteps: 0\neval_episodes: 2\n")
+    with pytest.raises(ValueError, match="n_timesteps must be a whole number of at least 1, got 0"):
+        sweep.read_sweep(f)
+    f.write_text(
+        "name: x\nalgo: ppo\nenv: fm2gym/Grasp-v0\nseed: 0\nn_timesteps: 10\neval_episodes: 2\n"
+        "hyperparams: {n_stpes: 8}\n"
+    )
+    with pytest.raises(SystemExit):
+        main(["sweep", str(f), "--out", str(tmp_path / "out")])
+
+
+def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsys):
+    f = tmp_path / "two.yml"
+    f.write_text(
+        "name: two\nalgo: ppo\nenv: fm2gym/GraspDense-v0\nfeatures: [fm2, none]\nseed: 0\nn_timesteps: 1024\n"
+        "eval_episodes: 2\neval_freq: 1024\ncurve_episodes: 1\n"
+        "hyperparams: {n_envs: 1, n_steps: 512, batch_size: 64, n_epochs: 1}\n"
+    )
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), "--max-concurrent", "2"]) == 0
+    folder = tmp_path / "out" / "two"
+    done = sorted(folder.glob("*/results.json"))
+    assert [p.parent.name for p in done] == [
+        "ppo_GraspDense-v0_fm2_id_random_s0",
+        "ppo_GraspDense-v0_none_id_random_s0",
+    ]
+    for p in done:
+        r = json.loads(p.read_text())
+        assert r["n_timesteps"] == 1024 and r["eval_seeds"] == [sweep.HELD_OUT_SEED, sweep.HELD_OUT_SEED + 1]
+        assert len(r["successes"]) == 2 and r["success"] == np.mean(r["successes"])
+        assert (p.parent / "evaluations.npz").is_file() and (p.parent / "run.json").is_file()
+    agg = json.loads((folder / "aggregate.json").read_text())
+    assert {r["features"] for r in agg["rows"]} == {"fm2", "none"} and len(agg["improvement"]) == 1
+    assert all(r["expert"] is not None and r["reward_type"] == "dense" for r in agg["rows"])
+    assert (folder / "report.md").read_text().count("| ppo | fm2gym/GraspDense-v0 |") == 2
+    stamps = [p.stat().st_mtime_ns for p in done]
+    capsys.readouterr()
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
+    assert "2 trials, 2 done, 0 to run" in capsys.readouterr().out
+    assert [p.stat().st_mtime_ns for p in done] == stamps
