@@ -120,7 +120,8 @@ def velocity_map(occupancy: np.ndarray, spacing=1.0, saturation: float | None = 
 def grey_level(distance, saturation: float) -> np.ndarray:
     """The velocity map's grey level at distances (m) from the obstacles: ``min(1, d / saturation)``, and 0
     at or inside them (a negative distance). The one place the formula is written."""
-    return np.clip(np.asarray(distance, dtype=float) / saturation, 0.0, 1.0)
+    with np.errstate(over="ignore"):  # a tiny saturation: the quotient overflows to inf, clipped to 1
+        return np.clip(np.asarray(distance, dtype=float) / saturation, 0.0, 1.0)
 
 
 def _normalise(dist: np.ndarray, saturation: float | None) -> np.ndarray:

@@ -1,0 +1,11 @@
+# PPO on ApproachDense-v0 at baselines/hyperparams/ppo.yml's settings, with and without the FM2 features,
+# five training seeds each: fm2gym sweep baselines/sweeps/approach-dense.yml --out docs/results/sweeps
+name: approach-dense
+algo: ppo
+env: fm2gym/ApproachDense-v0
+features: [fm2, none]
+seed: [0, 1, 2, 3, 4]
+n_timesteps: 500000
+eval_episodes: 30
+eval_freq: 50000
+curve_episodes: 10
