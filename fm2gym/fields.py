@@ -24,7 +24,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 from fm2gym import fm2
-from fm2gym.grid import FieldSampler, VoxelGrid
+from fm2gym.grid import FieldSampler, VoxelGrid, _cell, _nlinear
 
 if TYPE_CHECKING:
     from fm2gym.hand import HandSpec
@@ -138,9 +138,41 @@ class EpisodeFields:
     tip: FieldSampler
     fingers: list[FingerWave]
 
+    def __post_init__(self):
+        # Every finger's (T, grad T) in one flat array, so that one gather samples each fingertip on its own
+        # finger's window: the arithmetic of FingerWave.arrival, one call a step instead of one per finger.
+        if not self.fingers:
+            return
+        samplers = [w._sampler for w in self.fingers]
+        starts = np.cumsum([0] + [len(s._flat) for s in samplers[:-1]])
+        self._flat = np.concatenate([s._flat[:, :4] for s in samplers])
+        self._start = starts
+        self._strides = np.stack([s._strides for s in samplers])  # (F, 3)
+        self._corners = np.stack([s._offsets for s in samplers])  # (F, 8)
+        self._shape = np.stack([s._shape for s in samplers])
+        self._wlower = np.stack([w._lower for w in self.fingers])
+        self._wupper = np.stack([w._upper for w in self.fingers])
+        self._wspacing = np.stack([s._spacing for s in samplers])
+        self._palm, self._rot = self.fingers[0].palm, self.fingers[0].rotation
+
     def tip_arrivals(self, tips) -> np.ndarray:
-        """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4)."""
-        return np.vstack([w.arrival(tip) for w, tip in zip(self.fingers, np.reshape(tips, (-1, 3)), strict=True)])
+        """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4), as
+        :meth:`FingerWave.arrival` gives them."""
+        rel = np.asarray(tips, dtype=float).reshape(-1, 3) - self._palm
+        # Row by row, as FingerWave.arrival multiplies one point: a batched product may round otherwise.
+        local = np.vstack([r[None] @ self._rot for r in rel])
+        inside = np.clip(local, self._wlower, self._wupper)
+        base, frac = _cell((inside - self._wlower) / self._wspacing, self._shape)
+        index = self._start[:, None] + (base * self._strides).sum(axis=1)[:, None] + self._corners
+        s = _nlinear(frac, self._flat[index]).astype(float)
+        out = local - inside
+        gap = np.linalg.norm(out, axis=1)
+        far = gap > 0
+        s[far, 0] += gap[far]
+        s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
+        for k in range(len(s)):
+            s[k, 1:] = s[k : k + 1, 1:] @ self._rot.T
+        return s
 
 
 def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = True) -> EpisodeFields:
