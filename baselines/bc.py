@@ -19,10 +19,15 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import nn
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+    from minari import MinariDataset
 
 __all__ = ["OBS_KEYS", "BCPolicy", "dataset_arrays", "flatten_observation", "main", "train_bc"]
 
@@ -36,7 +41,7 @@ MIN_STD = 1e-2
 CLIP = 10.0
 
 
-def flatten_observation(observation) -> np.ndarray:
+def flatten_observation(observation: dict[str, np.ndarray]) -> np.ndarray:
     """The policy's input: ``observation`` then ``desired_goal`` of a Dict observation, concatenated along the last
     axis as float32 (one row for a single observation, one row per environment for a batched one)."""
     try:
@@ -48,7 +53,7 @@ def flatten_observation(observation) -> np.ndarray:
     return np.concatenate(parts, axis=-1)
 
 
-def dataset_arrays(dataset) -> tuple[np.ndarray, np.ndarray]:
+def dataset_arrays(dataset: MinariDataset) -> tuple[np.ndarray, np.ndarray]:
     """(inputs, actions) of every step of a Minari ``dataset``: the flattened observation each action was taken
     from (the last observation of an episode has no action and is dropped), float32, one row per step."""
     inputs, actions = [], []
@@ -94,7 +99,13 @@ class BCPolicy(nn.Module):
         """Actions in [-1, 1] for a batch ``x`` of flattened (not yet normalised) observations."""
         return self.net(((x - self.obs_mean) / self.obs_std).clamp(-CLIP, CLIP))
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """SB3's policy interface: (float32 actions in [-1, 1], state) for a single Dict observation or a batched
         one (a VecEnv's); the policy is deterministic whatever ``deterministic`` says."""
         x = flatten_observation(observation)
@@ -106,7 +117,7 @@ class BCPolicy(nn.Module):
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         return (actions if x.ndim == 2 else actions[0]), state
 
-    def make_env(self, **overrides):
+    def make_env(self, **overrides) -> gym.Env:
         """The environment the policy was trained on: ``gym.make(env_id, **env_kwargs, **overrides)``."""
         import gymnasium as gym
 
@@ -116,7 +127,7 @@ class BCPolicy(nn.Module):
             raise ValueError("this policy was saved without an env_id, so its environment is unknown")
         return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
-    def save(self, path) -> Path:
+    def save(self, path: str | Path) -> Path:
         """Write the weights, normalisation, architecture and training env id + kwargs to ``path``; returns it."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -136,7 +147,7 @@ class BCPolicy(nn.Module):
         return path
 
     @classmethod
-    def load(cls, path) -> BCPolicy:
+    def load(cls, path: str | Path) -> BCPolicy:
         """A policy written by :meth:`save` (on the CPU, in evaluation mode)."""
         saved = torch.load(path, map_location="cpu", weights_only=True)
         if not isinstance(saved, dict) or saved.get("format") != _FORMAT:
@@ -161,7 +172,7 @@ def _env_of(dataset) -> tuple[str | None, dict]:
 
 
 def train_bc(
-    dataset,
+    dataset: MinariDataset,
     epochs: int,
     batch_size: int = 256,
     lr: float = 1e-3,
@@ -204,7 +215,7 @@ def train_bc(
     return policy.eval(), losses
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Train a BC policy on a local Minari dataset and save it; prints the loss of each epoch."""
     from fm2gym import demos
 

@@ -26,7 +26,9 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
@@ -35,8 +37,15 @@ from fm2gym.baselines import config
 from fm2gym.help_format import HelpFormatter
 from fm2gym.metrics import path_metrics
 
+if TYPE_CHECKING:
+    from fm2gym.baselines.bc import BCPolicy
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.vec_env import VecNormalize
 
-def parse_args(argv=None) -> argparse.Namespace:
+    from fm2gym.expert import FM2Expert
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m fm2gym.baselines.evaluate",
         description=__doc__.split("\n\n")[0],
@@ -61,10 +70,16 @@ def parse_args(argv=None) -> argparse.Namespace:
 class RandomAgent:
     """Uniform random actions from a seeded generator: the floor every agent should beat."""
 
-    def __init__(self, action_space, seed: int):
+    def __init__(self, action_space: gym.spaces.Box, seed: int):
         self.space, self.rng = action_space, np.random.default_rng(seed)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         low, high = self.space.low, self.space.high
         return self.rng.uniform(low, high).astype(np.float32), state
 
@@ -72,10 +87,16 @@ class RandomAgent:
 class NormalizedAgent:
     """An SB3 model trained under VecNormalize: its observations normalised by the saved statistics."""
 
-    def __init__(self, model, vecnormalize):
+    def __init__(self, model: BaseAlgorithm, vecnormalize: VecNormalize):
         self.model, self.norm = model, vecnormalize
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         return self.model.predict(self.norm.normalize_obs(observation), state, episode_start, deterministic)
 
 
@@ -118,7 +139,9 @@ def agent_env_kwargs(path: str) -> dict:
     return {k: v for k, v in kwargs.items() if k not in _EPISODE_OPTIONS}
 
 
-def load_agent(path: str, env: gym.Env, seed: int):
+def load_agent(
+    path: str, env: gym.Env, seed: int
+) -> FM2Expert | RandomAgent | BCPolicy | NormalizedAgent | BaseAlgorithm:
     """The policy behind ``path`` (see the module docstring), ready for ``predict``."""
     if path == "expert":
         from fm2gym.expert import FM2Expert
@@ -226,7 +249,9 @@ def summarize(rows: list[dict]) -> dict:
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     touching = [r for r in rows if np.isfinite(r["contact_error"])]
 
-    def mean(key, rs=rows) -> float:  # NaNs left out, as np.nanmean, but no warning where all are NaN
+    def mean(
+        key: str, rs: list[dict] = rows
+    ) -> float:  # NaNs left out, as np.nanmean, but no warning where all are NaN
         values = np.array([r[key] for r in rs], dtype=float)
         values = values[~np.isnan(values)]
         return float(values.mean()) if len(values) else float("nan")
@@ -316,7 +341,7 @@ def plot_curves(run_dirs: list[Path], out: Path, title: str = "", expert: float 
     return out
 
 
-def main(argv=None) -> dict:
+def main(argv: Sequence[str] | None = None) -> dict:
     args = parse_args(argv)
     config.check_env_id(args.env)
     if args.episodes < 1:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -146,7 +147,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         camera_distance: float = 0.45,
         camera_yaw: float = 45.0,
         camera_pitch: float = -30.0,
-        camera_target=None,
+        camera_target: Sequence[float] | None = None,
     ):
         # A pickled env carries its options and unpickles fresh, to be reset (PyBullet's client cannot be
         # pickled), as SB3's vectorised environments and multiprocessing do with environment factories.
@@ -266,7 +267,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.object_position = np.zeros(3)  # observation read, for the task's success test
 
     # --- episode set-up ------------------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict[str, np.ndarray], dict]:
         if options:  # none is supported: a silently ignored option would be a wrong episode
             raise ValueError(f"reset options are not supported by this environment, got {sorted(options)!r}")
         super().reset(seed=seed)
@@ -328,7 +329,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         return episode_fields(pre, self._task.palm_arrival(self), self._task.tip_goals)
 
     # --- stepping ------------------------------------------------------------------------------------------
-    def step(self, action):
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
@@ -394,7 +395,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
         info["is_success"] = bool(self._task.success(self, obs, info))
         return info
 
-    def compute_reward(self, achieved_goal, desired_goal, info):
+    def compute_reward(
+        self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: dict | Sequence[dict]
+    ) -> float | np.ndarray:
         """Rewards for a batch (or one) of achieved and desired goals; ``info`` a dict or a sequence of them."""
         ag = np.asarray(achieved_goal, dtype=float)
         dg = np.asarray(desired_goal, dtype=float)
@@ -440,7 +443,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         return out
 
     # --- rendering and closing -----------------------------------------------------------------------------
-    def render(self):
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         c = self.camera
@@ -458,7 +461,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         """The joints' commanded angles (F, 3; rad)."""
         return self.robot.joint_targets
 
-    def close(self):
+    def close(self) -> None:
         self.robot.close()
 
 

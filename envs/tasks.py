@@ -20,6 +20,8 @@ from fm2gym.contacts import CLOSURE_EPSILON, grasp_quality
 if TYPE_CHECKING:
     from fm2gym.envs.grasp_env import FM2GraspEnv
 
+    from fm2gym.sim import Contact
+
 __all__ = ["Task", "Approach", "Grasp", "ApproachGrasp", "TASK_CLASSES", "precision_grasp"]
 
 
@@ -68,12 +70,12 @@ class Approach(Task):
     plan_part = "approach"
     tip_goals = False  # the fingertips have no goal of their own while approaching
 
-    def palm_arrival(self, env):
+    def palm_arrival(self, env: FM2GraspEnv) -> np.ndarray:
         # The descent's last stretch: straight down to the pre-grasp pose.
         pre = env.pregrasp
         return super().palm_arrival(env) + np.linalg.norm(pre.pre_approach - pre.pregrasp)
 
-    def success(self, env, obs, info):
+    def success(self, env: FM2GraspEnv, obs: dict, info: dict) -> bool:
         pre = env.pregrasp
         palm = obs["achieved_goal"].astype(float)
         near = np.linalg.norm(palm - pre.pregrasp) <= env.palm_tolerance
@@ -91,13 +93,13 @@ class Grasp(Task):
     moves_palm = False
     plan_part = "grasp"
 
-    def start(self, env):
+    def start(self, env: FM2GraspEnv) -> tuple[np.ndarray, np.ndarray]:
         return env.pregrasp.pregrasp, env.pregrasp.preshape
 
-    def palm_arrival(self, env):
+    def palm_arrival(self, env: FM2GraspEnv) -> np.ndarray:
         return np.zeros(env.pregrasp.grid.shape)  # the palm is held at its goal: T = 0, no descent
 
-    def success(self, env, obs, info):
+    def success(self, env: FM2GraspEnv, obs: dict, info: dict) -> bool:
         grasped, error, epsilon = precision_grasp(env)
         info["grasped"] = grasped
         info["contact_error"], info["epsilon"] = error, epsilon
@@ -112,16 +114,16 @@ class ApproachGrasp(Grasp):
     plan_part = "whole"
     lifts = True
 
-    def start(self, env):
+    def start(self, env: FM2GraspEnv) -> tuple[np.ndarray, np.ndarray]:
         return Task.start(self, env)
 
-    def palm_arrival(self, env):
+    def palm_arrival(self, env: FM2GraspEnv) -> np.ndarray:
         return Task.palm_arrival(self, env)
 
-    def reset(self, env):
+    def reset(self, env: FM2GraspEnv) -> None:
         env.lift_hold, env.lifted, env.grasped_once = 0, False, False
 
-    def success(self, env, obs, info):
+    def success(self, env: FM2GraspEnv, obs: dict, info: dict) -> bool:
         grasped = super().success(env, obs, info)
         env.grasped_once = env.grasped_once or grasped
         height = env.object_position[2] - env.object_start[2]
@@ -134,7 +136,7 @@ class ApproachGrasp(Grasp):
         return env.lift_hold >= int(round(1.0 / env.dt))
 
 
-def precision_grasp(env: FM2GraspEnv, on_object=None) -> tuple[bool, float, float]:
+def precision_grasp(env: FM2GraspEnv, on_object: list[Contact] | None = None) -> tuple[bool, float, float]:
     """Whether the fingertips hold a precision grasp (every fingertip on the object, no other link on it, each
     contact within ``env.contact_tolerance`` of its target, force closure); with the largest contact error (m)
     and the Ferrari-Canny epsilon of the measured contacts (inf and 0 until every fingertip touches the

@@ -28,8 +28,13 @@ import threading
 import time
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+    from minari import MinariDataset
 
 __all__ = [
     "collect",
@@ -58,7 +63,7 @@ def default_dataset_id(env_id: str) -> str:
     return f"{namespace or 'fm2gym'}/{name}/expert-v0"
 
 
-def dataset_path(dataset_id: str, out_dir) -> Path:
+def dataset_path(dataset_id: str, out_dir: str | Path) -> Path:
     """Where the dataset ``dataset_id`` lives under ``out_dir``; ValueError if the id is not Minari's
     ``namespace/name-vN``."""
     from minari.dataset.minari_dataset import parse_dataset_id
@@ -123,7 +128,7 @@ def _episode(env, expert, seed: int):
 def collect(
     env_id: str,
     episodes: int,
-    out_dir,
+    out_dir: str | Path,
     dataset_id: str | None = None,
     seed: int = 0,
     successful_only: bool = False,
@@ -243,7 +248,7 @@ def collect(
     return final
 
 
-def remove_stale_folders(out_dir) -> list[Path]:
+def remove_stale_folders(out_dir: str | Path) -> list[Path]:
     """Remove the temporary folders that dead collections left in ``out_dir`` (killed by SIGKILL, say);
     returns them. A folder is a dead collection's when no process holds its lock, or, without a lock file,
     when it is older than a minute (the instant between creating a folder and locking it)."""
@@ -315,7 +320,7 @@ def _copy_namespace_metadata(src: Path, dst: Path, dataset_id: str) -> None:
             shutil.copyfile(meta, dst / folder / meta.name)
 
 
-def load(dataset_id: str, out_dir):
+def load(dataset_id: str, out_dir: str | Path) -> MinariDataset:
     """The Minari dataset ``dataset_id`` stored under ``out_dir`` (``minari.load_dataset`` with that storage root)."""
     import minari
 
@@ -326,7 +331,7 @@ def load(dataset_id: str, out_dir):
         return minari.load_dataset(dataset_id)
 
 
-def load_all(out_dir) -> list:
+def load_all(out_dir: str | Path) -> list:
     """Every Minari dataset stored under ``out_dir`` (a storage root), in the order of their ids."""
     import minari
 
@@ -339,13 +344,13 @@ def load_all(out_dir) -> list:
         return [minari.load_dataset(i) for i in ids]
 
 
-def episode_seeds(dataset) -> list[int | None]:
+def episode_seeds(dataset: MinariDataset) -> list[int | None]:
     """The reset seed of each episode of a Minari ``dataset``, in its order (None where none was recorded)."""
     metadata = dataset.storage.get_episode_metadata(dataset.episode_indices)
     return [None if m.get("seed") is None else int(m["seed"]) for m in metadata]
 
 
-def collection_info(dataset) -> dict:
+def collection_info(dataset: MinariDataset) -> dict:
     """How :func:`collect` made ``dataset``: env id and kwargs, seed, attempts, successes, success rate, ..."""
     info = dataset.storage.metadata.get(_METADATA_KEY)
     if info is None:
@@ -355,7 +360,7 @@ def collection_info(dataset) -> dict:
     return info
 
 
-def replay(dataset, episode_index: int, env=None) -> float:
+def replay(dataset: MinariDataset, episode_index: int, env: gym.Env | None = None) -> float:
     """Replay episode ``episode_index`` of ``dataset``: the largest absolute difference between its recorded
     observations and those of the environment reset with its recorded seed and stepped with its recorded actions.
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,10 +35,16 @@ from fm2gym import fm2
 from fm2gym.actions import ActionModel
 from fm2gym.planner import GraspPlanningError, Plan, plan_grasp
 
+if TYPE_CHECKING:
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import VecEnv
+
 __all__ = ["FM2Expert", "run_episode"]
 
 
-def run_episode(env, policy, seed: int, render_every: int = 0):
+def run_episode(
+    env: gym.Env, policy: Any, seed: int, render_every: int = 0
+) -> tuple[dict, int, float, list[np.ndarray]]:
     """One episode of ``policy`` (anything with SB3's ``predict``) in a Gymnasium ``env`` from ``seed``.
 
     Returns ``(last info, steps, summed reward, frames)``; ``frames`` holds ``env.render()`` every
@@ -82,7 +89,7 @@ class FM2Expert:
 
     def __init__(
         self,
-        env,
+        env: gym.Env | VecEnv,
         replan_distance: float = 0.02,
         squeeze: float = 0.004,
         grasp_squeeze: float = 0.0005,
@@ -119,7 +126,13 @@ class FM2Expert:
         return getattr(self.env, "num_envs", 1)
 
     # --- the policy ------------------------------------------------------------------------------------------
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """SB3's policy interface; returns (actions, state). Deterministic whatever ``deterministic`` says."""
         obs = observation["observation"]
         batched = np.ndim(obs) == 2

@@ -7,16 +7,25 @@ PNG into ``out_dir`` and returns its path.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fm2gym import fm2
 from fm2gym.grid import Box, Sphere, VoxelGrid
 
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from matplotlib.axes import Axes
+    from mpl_toolkits.mplot3d import Axes3D
+
+    from fm2gym.hand import HandSpec
+
 __all__ = ["FINGER_COLOURS", "demo_scene_2d", "demo_scene_3d", "draw_box", "draw_sphere", "fm2_2d", "fm2_3d", "pyplot"]
 
 
-def demo_scene_2d():
+def demo_scene_2d() -> tuple[VoxelGrid, np.ndarray, np.ndarray, np.ndarray]:
     """A 10 m x 6 m room at 5 cm: a wall with a doorway, two pillars, walls around.
 
     Returns ``(grid, occupancy, start, goal)`` with start and goal in metres.
@@ -33,7 +42,7 @@ def demo_scene_2d():
     return grid, occupancy, np.array([0.8, 0.8]), np.array([9.2, 5.2])
 
 
-def demo_scene_3d():
+def demo_scene_3d() -> tuple[VoxelGrid, np.ndarray, np.ndarray, np.ndarray, list[Box | Sphere]]:
     """A 1.6 m cube at 2.5 cm with a box, a ball and a slab to fly around.
 
     Returns ``(grid, occupancy, start, goal, primitives)``.
@@ -48,7 +57,7 @@ def demo_scene_3d():
     return grid, occupancy, np.array([0.2, 0.2, 0.25]), np.array([1.4, 1.4, 1.2]), prims
 
 
-def pyplot():
+def pyplot() -> ModuleType:
     """matplotlib's pyplot on the Agg backend (files only, no display): the drawing helpers' one entry."""
     import matplotlib
 
@@ -64,7 +73,7 @@ def _extent(grid: VoxelGrid):
     return (x0 - hx, x1 + hx, y0 - hy, y1 + hy)
 
 
-def fm2_2d(out_dir) -> Path:
+def fm2_2d(out_dir: str | Path) -> Path:
     """FM and FM2 paths over the map, their arrival times and the velocity map (paper Figs. 1-2)."""
     plt = pyplot()
     grid, occ, start, goal = demo_scene_2d()
@@ -78,14 +87,14 @@ def fm2_2d(out_dir) -> Path:
     ext = _extent(grid)
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.6), constrained_layout=True)
 
-    def show(ax, image, title, cmap, label):
+    def show(ax: Axes, image: np.ndarray, title: str, cmap: str, label: str) -> None:
         im = ax.imshow(image.T, origin="lower", extent=ext, cmap=cmap)
         fig.colorbar(im, ax=ax, shrink=0.85, label=label)
         ax.set_title(title)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
 
-    def draw(ax, method):
+    def draw(ax: Axes, method: str) -> None:
         m = paths[method].metrics()
         ax.plot(
             *paths[method].points.T,
@@ -127,7 +136,7 @@ def fm2_2d(out_dir) -> Path:
     return out
 
 
-def draw_box(ax, box: Box, **kw):
+def draw_box(ax: Axes3D, box: Box, **kw) -> None:
     """``box`` (a possibly rotated :class:`~fm2gym.grid.Box`, m) as six faces on 3-D axes (``kw``: their style)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -137,14 +146,14 @@ def draw_box(ax, box: Box, **kw):
     ax.add_collection3d(Poly3DCollection([corners[f] for f in faces], **kw))
 
 
-def draw_sphere(ax, sphere: Sphere, **kw):
+def draw_sphere(ax: Axes3D, sphere: Sphere, **kw) -> None:
     """``sphere`` (m) as a surface on 3-D axes; ``kw`` to ``plot_surface``."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(0, np.pi, 15))
     c, r = np.asarray(sphere.centre), sphere.radius
     ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v), **kw)
 
 
-def fm2_3d(out_dir) -> Path:
+def fm2_3d(out_dir: str | Path) -> Path:
     """A 3-D FM2 path around obstacles, with the FM path for comparison (paper Fig. 3)."""
     plt = pyplot()
     grid, occ, start, goal, prims = demo_scene_3d()
@@ -190,7 +199,7 @@ def fm2_3d(out_dir) -> Path:
 FINGER_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 
-def hand_poses(spec) -> dict[str, np.ndarray]:
+def hand_poses(spec: HandSpec) -> dict[str, np.ndarray]:
     """Open (the paper's), half-closed and closed configurations of ``spec``, (n_fingers, 3) each, radians."""
     from fm2gym.hand import DEG
 
@@ -229,7 +238,7 @@ def _hand_axes(ax, spec, title):
     ax.view_init(elev=18, azim=-35)
 
 
-def hand_stick(out_dir, spec=None) -> Path:
+def hand_stick(out_dir: str | Path, spec: HandSpec | None = None) -> Path:
     """The hand as a stick-figure formation in open, half-closed and closed poses (paper Fig. 4)."""
     from fm2gym.hand import HandSpec
 
@@ -259,7 +268,7 @@ def hand_stick(out_dir, spec=None) -> Path:
     return out
 
 
-def hand_workspaces(out_dir, spec=None, spacing: float = 0.005) -> Path:
+def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: float = 0.005) -> Path:
     """Each finger's workspace mask around the open hand: its surface voxels in 3-D, and its extent seen
     along the palm's x axis (the y-z plane in which the thumb opposes the fingers)."""
     from scipy import ndimage

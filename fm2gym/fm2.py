@@ -19,12 +19,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from itertools import product
+from typing import TYPE_CHECKING
 
 import numpy as np
 import skfmm
 
 from fm2gym.grid import PointSampler, VoxelGrid, as_spacing
 from fm2gym.metrics import path_metrics
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "NoPathError",
@@ -71,7 +75,7 @@ def _check_occupancy(occupancy) -> np.ndarray:
     return occupancy
 
 
-def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.ndarray:
+def distance_map(occupancy: np.ndarray, spacing: ArrayLike = 1.0, method: str = "edt") -> np.ndarray:
     """Distance (m) from every cell centre to the nearest obstacle; 0 on obstacles, ``inf`` with none.
 
     ``method``: ``"edt"`` (the ``edt`` package's exact Euclidean distance transform, the fastest; on grids
@@ -106,7 +110,9 @@ def distance_map(occupancy: np.ndarray, spacing=1.0, method: str = "edt") -> np.
     return dist
 
 
-def velocity_map(occupancy: np.ndarray, spacing=1.0, saturation: float | None = None, method: str = "edt"):
+def velocity_map(
+    occupancy: np.ndarray, spacing: ArrayLike = 1.0, saturation: float | None = None, method: str = "edt"
+) -> np.ndarray:
     """The FM2 velocity map ``W`` in ``[0, 1]``: 0 on obstacles, growing with the distance to them.
 
     ``saturation`` (m): the distance beyond which the speed is 1, ``W = min(d / saturation, 1)``; ``None``
@@ -117,7 +123,7 @@ def velocity_map(occupancy: np.ndarray, spacing=1.0, saturation: float | None = 
     return _normalise(distance_map(occupancy, spacing, method), saturation)
 
 
-def grey_level(distance, saturation: float) -> np.ndarray:
+def grey_level(distance: ArrayLike, saturation: float) -> np.ndarray:
     """The velocity map's grey level at distances (m) from the obstacles: ``min(1, d / saturation)``, and 0
     at or inside them (a negative distance). The one place the formula is written."""
     with np.errstate(over="ignore"):  # a tiny saturation: the quotient overflows to inf, clipped to 1
@@ -133,7 +139,7 @@ def _normalise(dist: np.ndarray, saturation: float | None) -> np.ndarray:
     return grey_level(dist, scale)
 
 
-def fmt_point(values) -> str:
+def fmt_point(values: ArrayLike) -> str:
     """A point or cell for an error message: ``(0.1, 0.25, 0.3)``."""
     return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(values)) + ")"
 
@@ -156,7 +162,7 @@ def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None
     return p
 
 
-def goal_front(grid: VoxelGrid, goal) -> tuple[np.ndarray, float]:
+def goal_front(grid: VoxelGrid, goal: ArrayLike) -> tuple[np.ndarray, float]:
     """The second wave's initial front: each cell centre's distance to ``goal`` (m) and the front's radius (m).
 
     The front is a small sphere around the goal, so the goal need not sit on a cell centre; its radius is
@@ -171,7 +177,9 @@ def goal_front(grid: VoxelGrid, goal) -> tuple[np.ndarray, float]:
     return np.sqrt(dist2), radius
 
 
-def arrival_time(velocity: np.ndarray, goal, spacing=1.0, origin=None) -> np.ma.MaskedArray:
+def arrival_time(
+    velocity: np.ndarray, goal: ArrayLike, spacing: ArrayLike = 1.0, origin: ArrayLike | None = None
+) -> np.ma.MaskedArray:
     """The second wave: arrival time (s) of a wave leaving ``goal`` (world point, m) at speed ``velocity``.
 
     Cells with zero speed (obstacles) and cells the wave cannot reach are masked. ``T`` is 0 at the goal and
@@ -208,8 +216,15 @@ def _neighbour_offsets(ndim: int) -> np.ndarray:
 
 
 def descend(
-    arrival, start, spacing=1.0, origin=None, goal=None, step: float = 0.5, max_steps=None, stats: dict | None = None
-):
+    arrival: np.ndarray,
+    start: ArrayLike,
+    spacing: ArrayLike = 1.0,
+    origin: ArrayLike | None = None,
+    goal: ArrayLike | None = None,
+    step: float = 0.5,
+    max_steps: int | None = None,
+    stats: dict | None = None,
+) -> np.ndarray:
     """The path from ``start`` down the arrival time ``arrival`` to its minimum (the goal), world points (m).
 
     Classic fourth-order Runge-Kutta on the unit descent direction ``-grad T / |grad T|`` (central
@@ -244,12 +259,12 @@ def descend(
     field = PointSampler(grid, filled)
     lower, upper = grid.lower, shape - 1
 
-    def direction(p):
+    def direction(p: np.ndarray) -> np.ndarray:
         g = field.gradient(p)
         n = np.linalg.norm(g)
         return -g / n if n > 0 else np.zeros(ndim)
 
-    def free(p):
+    def free(p: np.ndarray) -> bool:
         idx = (p - lower) / spacing
         inside = bool(np.all((idx >= 0) & (idx <= upper)))
         return inside and not blocked[tuple(np.rint(idx).astype(int))]
@@ -349,7 +364,7 @@ class Waves:
     method: str
     timings: dict[str, float] = field(default_factory=dict)
 
-    def check_start(self, start) -> np.ndarray:
+    def check_start(self, start: ArrayLike) -> np.ndarray:
         """``start`` as an array; :class:`NoPathError` when it is off the grid, in an obstacle or cut off."""
         start = _check_point(self.grid, start, "start", self.occupancy)
         if self.arrival.mask[tuple(self.grid.nearest_index(start))]:
@@ -358,7 +373,7 @@ class Waves:
             )
         return start
 
-    def path(self, start, step: float = 0.5) -> PlannedPath:
+    def path(self, start: ArrayLike, step: float = 0.5) -> PlannedPath:
         """The path from ``start`` down the arrival time to the goal (see :func:`descend`)."""
         start = self.check_start(start)
         grid = self.grid
@@ -386,9 +401,9 @@ def _check_options(method: str, saturation: float | None):
 
 def waves(
     occupancy: np.ndarray,
-    goal,
-    spacing=1.0,
-    origin=None,
+    goal: ArrayLike,
+    spacing: ArrayLike = 1.0,
+    origin: ArrayLike | None = None,
     saturation: float | None = None,
     method: str = "fm2",
     distance: str = "edt",
@@ -413,10 +428,10 @@ def waves(
 
 def plan(
     occupancy: np.ndarray,
-    start,
-    goal,
-    spacing=1.0,
-    origin=None,
+    start: ArrayLike,
+    goal: ArrayLike,
+    spacing: ArrayLike = 1.0,
+    origin: ArrayLike | None = None,
     saturation: float | None = None,
     method: str = "fm2",
     distance: str = "edt",

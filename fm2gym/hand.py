@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from fm2gym.workspace import Workspace
 
 __all__ = ["FingerSpec", "HandSpec", "IKResult", "rotation_matrix"]
@@ -41,7 +43,7 @@ __all__ = ["FingerSpec", "HandSpec", "IKResult", "rotation_matrix"]
 DEG = math.pi / 180
 
 
-def rotation_matrix(rotation) -> np.ndarray:
+def rotation_matrix(rotation: ArrayLike | None) -> np.ndarray:
     """A 3x3 rotation matrix from None (identity), a matrix, or a unit quaternion (x, y, z, w)."""
     if rotation is None:
         return np.eye(3)
@@ -238,18 +240,20 @@ class HandSpec:
     def upper(self) -> np.ndarray:
         return np.array([f.upper() for f in self.fingers])
 
-    def within_limits(self, angles, tol: float = 1e-9) -> np.ndarray:
+    def within_limits(self, angles: ArrayLike, tol: float = 1e-9) -> np.ndarray:
         """Whether each configuration (..., n_fingers, 3) is inside the joint limits."""
         a = np.asarray(angles, dtype=float)
         return np.all((a >= self.lower() - tol) & (a <= self.upper() + tol), axis=(-1, -2))
 
-    def sample_angles(self, rng: np.random.Generator, size=()) -> np.ndarray:
+    def sample_angles(self, rng: np.random.Generator, size: int | tuple[int, ...] = ()) -> np.ndarray:
         """Uniform random configurations within the limits, shape (*size, n_fingers, 3)."""
         size = (size,) if np.isscalar(size) else tuple(size)
         return rng.uniform(self.lower(), self.upper(), size=size + (self.n_fingers, 3))
 
     # --- forward kinematics ------------------------------------------------------------------------
-    def forward(self, angles, palm_position=None, palm_rotation=None) -> Followers:
+    def forward(
+        self, angles: ArrayLike, palm_position: ArrayLike | None = None, palm_rotation: ArrayLike | None = None
+    ) -> Followers:
         """Positions of every follower for configurations ``angles`` (..., n_fingers, 3), in metres.
 
         ``palm_position`` (3,) and ``palm_rotation`` (None, 3x3 or quaternion xyzw) place the palm frame in
@@ -283,7 +287,9 @@ class HandSpec:
         tip_frames = rot @ tip_frames
         return Followers(points=points, tip_frames=tip_frames)
 
-    def fingertips(self, angles, palm_position=None, palm_rotation=None) -> np.ndarray:
+    def fingertips(
+        self, angles: ArrayLike, palm_position: ArrayLike | None = None, palm_rotation: ArrayLike | None = None
+    ) -> np.ndarray:
         """Fingertip positions (..., n_fingers, 3), in metres: :meth:`forward`'s last followers, faster.
 
         The planar chain as a complex number: ``u + i v = exp(i beta) (L1 + L2 exp(-i alpha) +
@@ -312,12 +318,12 @@ class HandSpec:
     def inverse(
         self,
         finger: int | str,
-        target,
-        palm_position=None,
-        palm_rotation=None,
+        target: ArrayLike,
+        palm_position: ArrayLike | None = None,
+        palm_rotation: ArrayLike | None = None,
         tol: float = 1e-6,
-        closest=True,
-        seed=None,
+        closest: bool = True,
+        seed: ArrayLike | None = None,
     ) -> IKResult:
         """Joint angles (gamma, beta, alpha) that put one fingertip at ``target`` (m), within the limits.
 
@@ -339,7 +345,14 @@ class HandSpec:
         local = rot.T @ (t - pos)
         return _finger_ik(self, i).solve(local, tol, closest, seed)
 
-    def reachable(self, finger: int | str, targets, palm_position=None, palm_rotation=None, tol: float = 1e-6):
+    def reachable(
+        self,
+        finger: int | str,
+        targets: ArrayLike,
+        palm_position: ArrayLike | None = None,
+        palm_rotation: ArrayLike | None = None,
+        tol: float = 1e-6,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Whether one finger reaches each of ``targets`` (N, 3; m, world frame given the palm pose, palm
         frame by default), with the angles (N, 3; rad) that reach them: :meth:`inverse` with
         ``closest=False`` for many targets at once (the open angles where no analytic candidate exists).

@@ -7,7 +7,7 @@ kind is a subclass of :class:`ObjectKind` and an entry in :data:`KINDS`.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,6 +16,7 @@ from fm2gym import contacts
 from fm2gym.grid import Box, Cylinder, Sphere
 
 if TYPE_CHECKING:
+    from fm2gym.grid import Primitive
     from fm2gym.hand import HandSpec
 
 __all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "contact_candidates", "kind"]
@@ -34,19 +35,21 @@ class ObjectKind:
         size = tuple(rng.uniform(lo, hi) for lo, hi in self.size_ranges)
         return tuple(round(float(s), 4) for s in size)
 
-    def half_height(self, size) -> float:
+    def half_height(self, size: Sequence[float]) -> float:
         """Half the vertical extent (m)."""
         return float(size[-1])
 
-    def half_extents(self, size) -> np.ndarray:
+    def half_extents(self, size: Sequence[float]) -> np.ndarray:
         """Half extents (m) of the object's own bounding box (its x, y and vertical axes)."""
         raise NotImplementedError
 
-    def primitive(self, position, size, rotation: np.ndarray):
+    def primitive(self, position: Sequence[float], size: Sequence[float], rotation: np.ndarray) -> Primitive:
         """The object as a grid primitive (world frame)."""
         raise NotImplementedError
 
-    def contact_candidates(self, size, rotation: np.ndarray, hand: HandSpec) -> Iterator[contacts.Contacts]:
+    def contact_candidates(
+        self, size: Sequence[float], rotation: np.ndarray, hand: HandSpec
+    ) -> Iterator[contacts.Contacts]:
         """Candidate contact sets for ``hand`` in palm axes, best guess first, made as they are asked for;
         ``rotation`` is the object's in palm axes. Three fingers: the kind's own families
         (:meth:`three_finger_candidates`); more: the spread search through the hand's reach
@@ -66,23 +69,27 @@ class ObjectKind:
             if np.linalg.norm(c.barycentre[:2]) < 1e-9 and self.clear_of_edges(size, rotation, c, max(radii)):
                 yield c
 
-    def three_finger_candidates(self, size, rotation: np.ndarray):
+    def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:
         """A three-finger hand's candidate contact sets (palm axes), best guess first."""
         raise NotImplementedError
 
-    def surface(self, size, rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray):
+    def surface(
+        self, size: Sequence[float], rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Points on the surface (N, 3) and inward normals (N, 3), palm axes about the centre, where a ray
         leaving the approach axis at angle ``theta`` (rad, from the palm's x axis) and height ``dz`` (m)
         meets it."""
         raise NotImplementedError
 
-    def contact_heights(self, size, tip_radius: float) -> np.ndarray:
+    def contact_heights(self, size: Sequence[float], tip_radius: float) -> np.ndarray:
         """The heights (m, along the approach about the centre) a contact may take, every millimetre: a
         fingertip of ``tip_radius`` (m) kept 2 mm inside the object's top and bottom."""
         top = self.half_height(size) - tip_radius - 0.002
         return np.linspace(-top, top, 2 * int(top / 0.001) + 1)
 
-    def clear_of_edges(self, size, rotation: np.ndarray, cand: contacts.Contacts, tip_radius: float) -> bool:
+    def clear_of_edges(
+        self, size: Sequence[float], rotation: np.ndarray, cand: contacts.Contacts, tip_radius: float
+    ) -> bool:
         """Whether every contact of ``cand`` lies clear of the object's edges (a fingertip's pad on one face)."""
         return True
 
@@ -97,18 +104,20 @@ class BoxKind(ObjectKind):
     size_names = ("hx", "hy", "hz")
     size_ranges = ((0.012, 0.0175), (0.014, 0.02), (0.02, 0.035))
 
-    def half_extents(self, size):
+    def half_extents(self, size: Sequence[float]) -> np.ndarray:
         return np.asarray(size)
 
-    def primitive(self, position, size, rotation):
+    def primitive(self, position: Sequence[float], size: Sequence[float], rotation: np.ndarray) -> Box:
         return Box(position, size, rotation=rotation)
 
-    def three_finger_candidates(self, size, rotation):
+    def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:
         # The box's half extents along the palm's axes (the palm may be turned a quarter).
         hx, hy, hz = tuple(np.abs(rotation) @ np.asarray(size))
         return contacts.box_candidates(hx, hy, hz, 3)
 
-    def surface(self, size, rotation, theta, dz):
+    def surface(
+        self, size: Sequence[float], rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         hx, hy, _ = np.abs(rotation) @ np.asarray(size)
         c, s = np.cos(theta), np.sin(theta)
         with np.errstate(divide="ignore"):
@@ -121,7 +130,9 @@ class BoxKind(ObjectKind):
         normals[~on_x, 1] = -np.sign(s[~on_x])
         return points, normals
 
-    def clear_of_edges(self, size, rotation, cand, tip_radius):
+    def clear_of_edges(
+        self, size: Sequence[float], rotation: np.ndarray, cand: contacts.Contacts, tip_radius: float
+    ) -> bool:
         # A contact at least EDGE_MARGIN from the vertical edges of its face.
         hx, hy, _ = np.abs(rotation) @ np.asarray(size)
         along = np.where(cand.normals[:, 0] != 0, np.abs(cand.points[:, 1]) - hy, np.abs(cand.points[:, 0]) - hx)
@@ -133,16 +144,18 @@ class CylinderKind(ObjectKind):
     size_names = ("radius", "half_height")
     size_ranges = ((0.015, 0.022), (0.02, 0.035))
 
-    def half_extents(self, size):
+    def half_extents(self, size: Sequence[float]) -> np.ndarray:
         return np.array([size[0], size[0], size[1]])
 
-    def primitive(self, position, size, rotation):
+    def primitive(self, position: Sequence[float], size: Sequence[float], rotation: np.ndarray) -> Cylinder:
         return Cylinder(position, size[0], size[1], rotation=rotation)
 
-    def three_finger_candidates(self, size, rotation):
+    def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:
         return contacts.round_candidates(size[0], size[1], 3)
 
-    def surface(self, size, rotation, theta, dz):
+    def surface(
+        self, size: Sequence[float], rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         c, s = np.cos(theta), np.sin(theta)
         points = np.stack([size[0] * c, size[0] * s, np.asarray(dz, dtype=float)], axis=-1)
         return points, -np.stack([c, s, np.zeros_like(c)], axis=-1)
@@ -153,27 +166,29 @@ class SphereKind(ObjectKind):
     size_names = ("radius",)
     size_ranges = ((0.018, 0.025),)
 
-    def half_height(self, size):
+    def half_height(self, size: Sequence[float]) -> float:
         return float(size[0])
 
-    def half_extents(self, size):
+    def half_extents(self, size: Sequence[float]) -> np.ndarray:
         return np.full(3, size[0])
 
-    def primitive(self, position, size, rotation):
+    def primitive(self, position: Sequence[float], size: Sequence[float], rotation: np.ndarray) -> Sphere:
         return Sphere(position, size[0])
 
-    def three_finger_candidates(self, size, rotation):
+    def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:
         # Cradled below the equator first, then round the equator (see fm2gym.contacts).
         return list(contacts.cradle_candidates(size[0], 3)) + list(contacts.round_candidates(size[0], size[0], 3))
 
-    def surface(self, size, rotation, theta, dz):
+    def surface(
+        self, size: Sequence[float], rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         r = size[0]
         dz = np.asarray(dz, dtype=float)
         ring = np.sqrt(np.maximum(r**2 - dz**2, 0.0))
         points = np.stack([ring * np.cos(theta), ring * np.sin(theta), dz], axis=-1)
         return points, -points / r
 
-    def contact_heights(self, size, tip_radius):
+    def contact_heights(self, size: Sequence[float], tip_radius: float) -> np.ndarray:
         # Within 0.5 radii of the equator: farther, a fingertip's push has more of the approach in it.
         return np.linspace(-0.5 * size[0], 0.5 * size[0], 2 * int(0.5 * size[0] / 0.001) + 1)
 
@@ -182,7 +197,7 @@ class SphereKind(ObjectKind):
 KINDS: dict[str, ObjectKind] = {k.name: k for k in (BoxKind(), CylinderKind(), SphereKind())}
 
 
-def contact_candidates(name: str, size, hand: HandSpec | None = None) -> list[contacts.Contacts]:
+def contact_candidates(name: str, size: Sequence[float], hand: HandSpec | None = None) -> list[contacts.Contacts]:
     """Candidate contact sets (a list) for ``hand`` (the three-finger hand by default) on an unturned object of kind
     ``name`` and ``size``, in palm axes, best guess first, each with its barycentre at the object's centre
     (a ball's cradle: on the approach axis through it)."""

@@ -11,13 +11,20 @@ normal (its z axis) points down, and the palm's x axis follows the object's yaw.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fm2gym.grid import Box, HalfSpace
 from fm2gym.hand import DEG, HandSpec
 from fm2gym.objects import KINDS, kind
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from fm2gym.grid import Primitive
 
 __all__ = [
     "GraspObject",
@@ -79,7 +86,7 @@ class GraspObject:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
-    def primitive(self):
+    def primitive(self) -> Primitive:
         """The object as a grid primitive (world frame), made once: planning asks for it thousands of times."""
         prim = self.__dict__.get("_primitive")
         if prim is None:
@@ -88,7 +95,7 @@ class GraspObject:
         return prim
 
 
-def palm_rotation_for(obj: GraspObject, approach=(0.0, 0.0, -1.0)) -> np.ndarray:
+def palm_rotation_for(obj: GraspObject, approach: Sequence[float] = (0.0, 0.0, -1.0)) -> np.ndarray:
     """The palm's rotation (columns x, y, z in the world) for approaching ``obj`` along ``approach``.
 
     The palm's z axis is the approach direction; its x axis is the object's x axis made orthogonal to it,
@@ -144,7 +151,7 @@ class Scene:
             object.__setattr__(self, "_rest", rest)
         return ([self.object.primitive()] if include_object else []) + rest
 
-    def signed_distance(self, points, include_object: bool = True) -> np.ndarray:
+    def signed_distance(self, points: ArrayLike, include_object: bool = True) -> np.ndarray:
         """Exact distance (m) from points (N, 3) to the nearest solid; negative inside one."""
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         return np.min([p.signed_distance(pts) for p in self.primitives(include_object)], axis=0)

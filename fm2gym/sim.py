@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from fm2gym.grid import Box, Cylinder, Sphere
 from fm2gym.hand import HandSpec
 from fm2gym.scene import Scene
 from fm2gym.urdf import asset_path, cylinder_hull_path, joint_names
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 def _import_pybullet_quietly():
@@ -187,7 +191,13 @@ class World:
         )
         return body
 
-    def build(self, scene: Scene, palm_rotation: np.ndarray, palm_position=None, angles=None):
+    def build(
+        self,
+        scene: Scene,
+        palm_rotation: np.ndarray,
+        palm_position: ArrayLike | None = None,
+        angles: ArrayLike | None = None,
+    ) -> None:
         """The object, table and clutter of ``scene`` in place of the last episode's, and the hand at rest at
         its start (or at the given palm position and angles). The palm keeps ``palm_rotation`` throughout.
 
@@ -227,7 +237,7 @@ class World:
         self.command(pos, q)
 
     # --- control -------------------------------------------------------------------------------------------
-    def command(self, palm_position, angles):
+    def command(self, palm_position: ArrayLike, angles: ArrayLike) -> None:
         """Set the palm's target position (m) and the joint targets (F, 3; rad), coupling applied."""
         self.palm_target = np.asarray(palm_position, dtype=float)
         self.joint_targets = np.asarray(angles, dtype=float)
@@ -248,7 +258,7 @@ class World:
             positionGains=[FINGER_GAIN] * self.joints.size,
         )
 
-    def step(self):
+    def step(self) -> None:
         """Advance one control step (``substeps`` physics steps)."""
         for _ in range(self.substeps):
             self.client.stepSimulation()
@@ -294,11 +304,20 @@ class World:
         """Save the simulation state; returns an id for :meth:`restore`."""
         return self.client.saveState()
 
-    def restore(self, state: int):
+    def restore(self, state: int) -> None:
         self.client.restoreState(state)
 
     # --- rendering -----------------------------------------------------------------------------------------
-    def render(self, width=480, height=360, target=None, distance=0.45, yaw=45.0, pitch=-30.0, fov=50.0):
+    def render(
+        self,
+        width: int = 480,
+        height: int = 360,
+        target: ArrayLike | None = None,
+        distance: float = 0.45,
+        yaw: float = 45.0,
+        pitch: float = -30.0,
+        fov: float = 50.0,
+    ) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 from PyBullet's TinyRenderer (no display needed)."""
         c = self.client
         if target is None:
@@ -308,7 +327,7 @@ class World:
         _, _, rgba, _, _ = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
         return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[..., :3]
 
-    def close(self):
+    def close(self) -> None:
         """Disconnect the client; safe to call more than once."""
         if self._connected:
             self._connected = False
