@@ -22,8 +22,12 @@ import functools
 import json
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object")
 COMPARED = ("features", "reward_type")
@@ -50,7 +54,7 @@ def iqm(scores: np.ndarray) -> float:
 
 
 @_quiet
-def iqm_interval(scores, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
+def iqm_interval(scores: ArrayLike, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
     """IQM of ``scores`` (one per seed) and its 95% stratified-bootstrap percentile interval."""
     from rliable import library as rly
     from rliable import metrics
@@ -66,7 +70,7 @@ def iqm_interval(scores, reps: int = REPS, seed: int = 0) -> tuple[float, float,
 
 
 @_quiet
-def improvement(a, b, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
     """rliable's probability of improvement of ``a`` over ``b`` (scores per seed) with its 95% interval."""
     from rliable import library as rly
     from rliable import metrics

@@ -194,7 +194,7 @@ def _machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
-def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None):
+def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None) -> Path:
     """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report.
     Returns the sweep's folder."""
     from fm2gym.baselines import config

@@ -30,7 +30,9 @@ import os
 import sys
 import time
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -41,8 +43,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 
 from fm2gym.help_format import HelpFormatter
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-def parse_args(argv=None) -> argparse.Namespace:
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m fm2gym.baselines.train",
         description=__doc__.split("\n\n")[0],
@@ -87,7 +92,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def main(argv=None) -> Path:
+def main(argv: Sequence[str] | None = None) -> Path:
     args = parse_args(argv)
 
     # 1. Everything the run needs is checked first: a typo stops it before an environment is built.
@@ -261,7 +266,7 @@ def _whole_rollouts(cls, kwargs: dict, n_timesteps: int, n_envs: int) -> int:
     return rounded
 
 
-def atomic_write(path: Path, save) -> None:
+def atomic_write(path: Path, save: Callable[[Path], object]) -> None:
     """Write ``path`` by ``save(tmp)`` into a temporary file beside it (same suffix), then ``os.replace`` it
     there: an interrupted or failed save leaves the previous file as it was, and no temporary file."""
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
@@ -297,7 +302,7 @@ def _continue_evaluations(callback: EvalCallback, path: Path, num_timesteps: int
     callback.evaluations_successes = [list(r) for r in data["successes"][keep]]
 
 
-def seed_replay_buffer(model, dataset_dir: Path) -> int:
+def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path) -> int:
     """Add every transition of the Minari datasets in ``dataset_dir`` to ``model``'s replay buffer.
 
     The agent must step one environment (``n_envs: 1``); HER's buffer receives whole episodes, so its

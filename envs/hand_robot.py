@@ -6,12 +6,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from gymnasium import spaces
 
 from fm2gym.actions import ActionModel
 from fm2gym.hand import HandSpec
 from fm2gym.sim import World
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from fm2gym.scene import Scene
 
 __all__ = ["HandRobot"]
 
@@ -30,13 +37,13 @@ class HandRobot:
         self.action_space = spaces.Box(-1.0, 1.0, (self.action_model.size,), np.float32)
         self.palm_target, self.joint_targets = np.zeros(3), hand.open_angles()  # set at each reset
 
-    def reset(self, scene, palm_rotation: np.ndarray, palm_position, angles) -> None:
+    def reset(self, scene: Scene, palm_rotation: np.ndarray, palm_position: ArrayLike, angles: ArrayLike) -> None:
         """Build ``scene`` with the hand at rest at ``palm_position`` (m) and ``angles`` (F, 3; rad)."""
         self.world.build(scene, palm_rotation, palm_position, angles)
         self.palm_target = np.array(palm_position, dtype=float)
         self.joint_targets = np.array(angles, dtype=float)
 
-    def set_action(self, action) -> None:
+    def set_action(self, action: ArrayLike) -> None:
         """Move the targets by ``action`` (clipped to [-1, 1]), command them and run one control step."""
         self.palm_target, self.joint_targets = self.action_model.apply(self.palm_target, self.joint_targets, action)
         self.world.command(self.palm_target, self.joint_targets)

@@ -8,8 +8,12 @@ side may use it without Gymnasium or PyBullet.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["ActionModel"]
 
@@ -32,7 +36,9 @@ class ActionModel:
     def size(self) -> int:
         return (3 if self.moves_palm else 0) + self.lower.size
 
-    def apply(self, palm_target, joint_targets, action) -> tuple[np.ndarray, np.ndarray]:
+    def apply(
+        self, palm_target: np.ndarray, joint_targets: np.ndarray, action: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The targets after ``action`` (clipped to [-1, 1] first): palm (3,; m) and joints (F, 3; rad)."""
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         if self.moves_palm:
@@ -42,7 +48,7 @@ class ActionModel:
         return palm_target, joints
 
     def action_for(
-        self, palm_target, joint_targets, palm_goal, joint_goal
+        self, palm_target: np.ndarray, joint_targets: np.ndarray, palm_goal: np.ndarray, joint_goal: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The action that brings the targets as near ``palm_goal`` and ``joint_goal`` as one step can, with
         the targets it leaves: (action, palm target, joint targets)."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from fm2gym.help_format import HelpFormatter
@@ -133,7 +134,7 @@ def _collect(args, parser) -> list[Path]:
     return [path]
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     fmt = HelpFormatter
     parser = argparse.ArgumentParser(
         prog="fm2gym", description="FM2 precision-grasp benchmark tools", formatter_class=fmt

@@ -20,10 +20,15 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "CLOSURE_EPSILON",
@@ -63,7 +68,7 @@ class Contacts:
         return self.points.mean(axis=0)
 
 
-def box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
+def box_candidates(hx: float, hy: float, hz: float, n_fingers: int) -> Iterator[Contacts]:
     """Thumb on the -y face, index on +x, middle on -x, fingers' y chosen so the barycentre is the centre."""
     if n_fingers != 3:
         return
@@ -78,7 +83,7 @@ def box_candidates(hx: float, hy: float, hz: float, n_fingers: int):
         yield Contacts(pts, normals, f"box y1={y1:.4f} dz={z:.4f}")
 
 
-def cradle_candidates(radius: float, n_fingers: int):
+def cradle_candidates(radius: float, n_fingers: int) -> Iterator[Contacts]:
     """A ball's contacts evenly spaced on circles ``SPHERE_CRADLE`` radii beyond its equator, thumb toward -y."""
     for depth, offset in itertools.product(SPHERE_CRADLE, (0.0, -10.0, 10.0)):
         z = depth * radius
@@ -88,7 +93,7 @@ def cradle_candidates(radius: float, n_fingers: int):
         yield Contacts(pts, -pts / radius, f"ball cradle depth={depth:.2f} offset={offset:.0f}deg")
 
 
-def round_candidates(radius: float, height_span: float, n_fingers: int):
+def round_candidates(radius: float, height_span: float, n_fingers: int) -> Iterator[Contacts]:
     """Equal angular spacing around the vertical axis, the thumb toward -y: the barycentre is on the axis."""
     for offset, dz in itertools.product((0.0, -10.0, 10.0), (0.0, -0.2, 0.2)):
         # Thumb at -90 deg; the fingers spread evenly over the +y side.
@@ -105,7 +110,7 @@ def round_candidates(radius: float, height_span: float, n_fingers: int):
         yield Contacts(pts, normals, f"round offset={offset:.0f}deg dz={z:.4f}")
 
 
-def centred(candidates) -> list[Contacts]:
+def centred(candidates: Iterable[Contacts]) -> list[Contacts]:
     """The candidates whose barycentre lies on the approach axis through the object's centre (palm axes)."""
     return [c for c in candidates if np.linalg.norm(c.barycentre[:2]) < 1e-9]
 
@@ -125,7 +130,14 @@ def _wrenches(points, normals, friction: float, edges: int, torque_scale: float)
     return np.concatenate([f, torque], axis=2).reshape(-1, 6)
 
 
-def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: int = 8, torque_scale=None) -> float:
+def grasp_quality(
+    points: ArrayLike,
+    normals: ArrayLike,
+    centre: ArrayLike | None = None,
+    friction: float = 0.8,
+    edges: int = 8,
+    torque_scale: float | None = None,
+) -> float:
     """The Ferrari-Canny epsilon (L1 metric) of point contacts with friction: the radius of the largest
     ball about the origin inside the convex hull of the contact wrenches; > 0 exactly for force closure.
 
@@ -151,7 +163,9 @@ def grasp_quality(points, normals, centre=None, friction: float = 0.8, edges: in
     return float(max(0.0, (-hull.equations[:, -1]).min()))
 
 
-def force_closure(points, normals, centre=None, friction: float = 0.8, edges: int = 8) -> bool:
+def force_closure(
+    points: ArrayLike, normals: ArrayLike, centre: ArrayLike | None = None, friction: float = 0.8, edges: int = 8
+) -> bool:
     """Whether the contacts hold the object against any wrench (epsilon above ``CLOSURE_EPSILON``)."""
     return grasp_quality(points, normals, centre, friction, edges) > CLOSURE_EPSILON
 
@@ -162,7 +176,15 @@ def force_closure(points, normals, centre=None, friction: float = 0.8, edges: in
 SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in (40.0, 45.0, 50.0, 54.0, 60.0, 65.0, 70.0))
 
 
-def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PATTERNS, per_pattern: int = 3):
+def spread_candidates(
+    surface: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    reach: Callable[[int, np.ndarray], np.ndarray],
+    radii: ArrayLike,
+    heights: ArrayLike,
+    spans: ArrayLike,
+    patterns: Iterable[tuple[float, float, float]] = SPREAD_PATTERNS,
+    per_pattern: int = 3,
+) -> Iterator[Contacts]:
     """Contact sets for a thumb opposing any number of fingers, found through the hand's reach.
 
     One finger per contact, ordered as the hand's (thumb first; the index at the +x side and the last
@@ -186,8 +208,10 @@ def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PAT
     heights = np.asarray(heights, dtype=float)
     spans = np.asarray(spans, dtype=float)
 
-    def balanced(theta, dz):  # the index's and the last finger's angles that centre the barycentre
-        def residual(v):
+    def balanced(
+        theta: np.ndarray, dz: np.ndarray
+    ) -> tuple[np.ndarray, float]:  # the index's and the last finger's angles that centre the barycentre
+        def residual(v: np.ndarray) -> np.ndarray:
             t = theta.copy()
             t[1], t[-1] = v
             return surface(t, dz)[0][:, :2].sum(axis=0)
@@ -197,7 +221,9 @@ def spread_candidates(surface, reach, radii, heights, spans, patterns=SPREAD_PAT
         t[1], t[-1] = sol.x
         return t, float(np.abs(residual(sol.x)).max())
 
-    def tips_at(theta, dz, h, r):  # fingertip centres (radii r; palm frame) for contacts at (theta, dz), stand-off h
+    def tips_at(
+        theta: np.ndarray, dz: np.ndarray, h: ArrayLike, r: ArrayLike
+    ) -> np.ndarray:  # fingertip centres (radii r; palm frame) for contacts at (theta, dz), stand-off h
         pts, nrm = surface(theta, dz)
         return pts - np.asarray(r, dtype=float).reshape(-1, 1) * nrm + np.outer(h, (0.0, 0.0, 1.0))
 

@@ -17,6 +17,7 @@ Every field comes with its gradient, stacked as channels so one interpolation sa
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -27,6 +28,8 @@ from fm2gym import fm2
 from fm2gym.grid import FieldSampler, VoxelGrid, _cell, _nlinear
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from fm2gym.hand import HandSpec
     from fm2gym.planner import PlannerConfig, Pregrasp
     from fm2gym.scene import Scene
@@ -59,13 +62,13 @@ class FingerWave:
         self._sampler = FieldSampler(self.waves.grid, with_gradients(self.waves.grid, [filled]))
         self._lower, self._upper = self.waves.grid.lower, self.waves.grid.upper
 
-    def path(self, start) -> np.ndarray:
+    def path(self, start: ArrayLike) -> np.ndarray:
         """The FM2 path (world points, m) from fingertip position ``start`` (world) to the contact.
         Raises :class:`fm2gym.fm2.NoPathError` where the wave does not reach the start."""
         local = self.waves.path(self.rotation.T @ (np.asarray(start, dtype=float) - self.palm)).points
         return local @ self.rotation.T + self.palm
 
-    def arrival(self, points) -> np.ndarray:
+    def arrival(self, points: ArrayLike) -> np.ndarray:
         """Arrival time (s at unit speed) and its gradient (world, s/m) at world points (N, 3): (N, 4)."""
         local = (np.asarray(points, dtype=float).reshape(-1, 3) - self.palm) @ self.rotation
         inside = np.clip(local, self._lower, self._upper)
@@ -81,7 +84,14 @@ class FingerWave:
 
 
 def finger_wave(
-    scene: Scene, spec: HandSpec, f: int, palm, rot, start_world, target_world, cfg: PlannerConfig
+    scene: Scene,
+    spec: HandSpec,
+    f: int,
+    palm: ArrayLike,
+    rot: ArrayLike,
+    start_world: ArrayLike,
+    target_world: ArrayLike,
+    cfg: PlannerConfig,
 ) -> FingerWave:
     """The paper's grasp phase for finger ``f`` (section III-C): the palm fixed at ``palm`` (world, m) turned
     by ``rot``, the cells of the finger's workspace grid (``cfg.grasp_spacing``) outside its workspace, in
@@ -155,7 +165,7 @@ class EpisodeFields:
         self._wspacing = np.stack([s._spacing for s in samplers])
         self._palm, self._rot = self.fingers[0].palm, self.fingers[0].rotation
 
-    def tip_arrivals(self, tips) -> np.ndarray:
+    def tip_arrivals(self, tips: ArrayLike) -> np.ndarray:
         """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4), as
         :meth:`FingerWave.arrival` gives them."""
         rel = np.asarray(tips, dtype=float).reshape(-1, 3) - self._palm
@@ -198,7 +208,7 @@ def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = Tr
     return EpisodeFields(FieldSampler(grid, palm_stack), FieldSampler(tip_grid, tip_stack), fingers)
 
 
-def with_gradients(grid: VoxelGrid, fields) -> np.ndarray:
+def with_gradients(grid: VoxelGrid, fields: Sequence[ArrayLike]) -> np.ndarray:
     """Fields on ``grid`` stacked with their gradients (per metre) as channels: (*shape, 4 * len(fields)).
 
     In float32, as the observations are: half the memory to fill at each reset. Features differ from float64

@@ -58,18 +58,20 @@ from fm2gym import fm2
 from fm2gym.hand import HandSpec
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from fm2gym.scene import Scene
 
 __all__ = ["laws_map", "tip_map", "opening_step", "closing_step", "tip_past_maximum"]
 
 
-def laws_map(scene: Scene, lower, upper, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
+def laws_map(scene: Scene, lower: ArrayLike, upper: ArrayLike, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
     """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids and to the walls of
     the box ``lower``-``upper`` (m; its floor and four sides, not its top), over ``saturation`` (m), in
     [0, 1]."""
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
-    def w(points):
+    def w(points: ArrayLike) -> np.ndarray:
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
         # The floor and the four sides; the environment has no ceiling (the space above the hand is open).
@@ -80,14 +82,16 @@ def laws_map(scene: Scene, lower, upper, saturation: float) -> Callable[[np.ndar
     return w
 
 
-def tip_map(scene: Scene, palm, rot, radii, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
+def tip_map(
+    scene: Scene, palm: ArrayLike, rot: ArrayLike, radii: ArrayLike, saturation: float
+) -> Callable[[np.ndarray], np.ndarray]:
     """``W`` at fingertips (..., F, 3; world) on the fingertips' map: the distance (m) from each fingertip's
     surface (``radii`` (F,), m) to the scene's solids and to the palm plane of a palm at ``palm`` with
     rotation ``rot``, over ``saturation`` (m), in [0, 1]. ``palm`` may be a stack that broadcasts against the
     fingertips (e.g. (S, 1, 3) for fingertips (S, F, 3): one palm pose per row)."""
     radii = np.asarray(radii, dtype=float)
 
-    def w(tips):
+    def w(tips: ArrayLike) -> np.ndarray:
         t = np.asarray(tips, dtype=float)
         d = scene.signed_distance(t.reshape(-1, 3)).reshape(t.shape[:-1])
         plane = (t - np.asarray(palm, dtype=float)) @ np.asarray(rot)[:, 2]

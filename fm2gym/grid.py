@@ -15,13 +15,17 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from itertools import product
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["VoxelGrid", "FieldSampler", "PointSampler", "Box", "Sphere", "Cylinder", "HalfSpace", "as_spacing"]
 
 
-def as_spacing(spacing, ndim: int, name: str = "spacing") -> np.ndarray:
+def as_spacing(spacing: ArrayLike, ndim: int, name: str = "spacing") -> np.ndarray:
     """Return ``spacing`` (a scalar or one value per axis, metres) as a float64 array of length ``ndim``."""
     arr = np.asarray(spacing, dtype=float)
     if arr.ndim == 0:
@@ -87,7 +91,7 @@ class VoxelGrid:
         object.__setattr__(self, "origin", tuple(float(o) for o in origin))
 
     @classmethod
-    def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], spacing) -> VoxelGrid:
+    def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], spacing: ArrayLike) -> VoxelGrid:
         """The grid whose cell centres cover the box ``[lower, upper]`` (m) at the given spacing (m)."""
         lower = np.asarray(lower, dtype=float)
         upper = np.asarray(upper, dtype=float)
@@ -113,30 +117,30 @@ class VoxelGrid:
         """World position of the last cell centre (m)."""
         return self.lower + (np.asarray(self.shape) - 1) * np.asarray(self.spacing)
 
-    def world_to_index(self, points) -> np.ndarray:
+    def world_to_index(self, points: ArrayLike) -> np.ndarray:
         """Continuous grid coordinates (cell units) of world points; integers fall on cell centres."""
         pts, single = _as_points(points, self.ndim)
         idx = (pts - self.lower) / np.asarray(self.spacing)
         return idx[0] if single else idx
 
-    def index_to_world(self, index) -> np.ndarray:
+    def index_to_world(self, index: ArrayLike) -> np.ndarray:
         """World positions (m) of continuous grid coordinates."""
         idx, single = _as_points(index, self.ndim, "index")
         pts = self.lower + idx * np.asarray(self.spacing)
         return pts[0] if single else pts
 
-    def nearest_index(self, points) -> np.ndarray:
+    def nearest_index(self, points: ArrayLike) -> np.ndarray:
         """Integer index of the cell whose centre is nearest to each point, clamped into the grid."""
         idx = np.rint(self.world_to_index(points)).astype(int)
         return np.clip(idx, 0, np.asarray(self.shape) - 1)
 
-    def contains(self, points) -> np.ndarray | bool:
+    def contains(self, points: ArrayLike) -> np.ndarray | bool:
         """Whether each point lies within the span of the cell centres (where sampling needs no clamping)."""
         idx = np.atleast_2d(self.world_to_index(points))
         inside = np.all((idx >= -1e-9) & (idx <= np.asarray(self.shape) - 1 + 1e-9), axis=1)
         return bool(inside[0]) if np.ndim(points) == 1 else inside
 
-    def window(self, lower, upper) -> tuple[VoxelGrid, tuple[slice, ...]]:
+    def window(self, lower: ArrayLike, upper: ArrayLike) -> tuple[VoxelGrid, tuple[slice, ...]]:
         """The cells from index ``lower`` to ``upper`` (both included) as a grid of their own, with the slices
         that cut a field of this grid down to it."""
         lo, hi = np.asarray(lower, dtype=int), np.asarray(upper, dtype=int)
@@ -165,7 +169,7 @@ class VoxelGrid:
         if shape != self.shape:
             raise ValueError(f"field must have the grid's shape {self.shape}, got {np.shape(values)}")
 
-    def sample(self, values: np.ndarray, points) -> np.ndarray | float:
+    def sample(self, values: np.ndarray, points: ArrayLike) -> np.ndarray | float:
         """n-linear interpolation of a field at world points; points outside are clamped to the border.
 
         ``values`` has the grid's shape, or the grid's shape followed by channel axes (several fields stacked,
@@ -179,7 +183,7 @@ class VoxelGrid:
             return float(out[0]) if out.ndim == 1 else out[0]
         return out
 
-    def sample_point(self, values: np.ndarray, point) -> np.ndarray:
+    def sample_point(self, values: np.ndarray, point: ArrayLike) -> np.ndarray:
         """:meth:`sample` at one world point (channels allowed), by slicing the 2^D cell block around it:
         the same result at a fraction of the cost, for per-step loops."""
         hi = np.asarray(self.shape) - 1.0
@@ -191,7 +195,7 @@ class VoxelGrid:
             block = block[0] * (1.0 - f) + block[1] * f
         return block
 
-    def sample_gradient(self, values: np.ndarray, points) -> np.ndarray:
+    def sample_gradient(self, values: np.ndarray, points: ArrayLike) -> np.ndarray:
         """Gradient of a field (field units per metre) at world points.
 
         Central differences at the cell centres (one-sided on the border), n-linearly interpolated, so the
@@ -438,11 +442,11 @@ class PointSampler:
             weights = np.multiply.outer(weights, np.array([1.0 - f, f]))
         return block, weights.reshape(block[self._inner].shape)
 
-    def value(self, point) -> float:
+    def value(self, point: ArrayLike) -> float:
         block, w = self._block(point)
         return float((block[self._inner] * w).sum())
 
-    def gradient(self, point) -> np.ndarray:
+    def gradient(self, point: ArrayLike) -> np.ndarray:
         block, w = self._block(point)
         return np.array(
             [

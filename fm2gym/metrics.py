@@ -6,18 +6,23 @@ through :func:`path_metrics`, so the numbers in figures, benchmarks and evaluati
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["arc_lengths", "turning_angles", "path_metrics"]
 
 
-def arc_lengths(points) -> np.ndarray:
+def arc_lengths(points: ArrayLike) -> np.ndarray:
     """The length (m) of a polyline (N, D) from its first point to each of its points, (N,), 0 first."""
     pts = np.asarray(points, dtype=float)
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
 
 
-def turning_angles(points) -> tuple[np.ndarray, np.ndarray]:
+def turning_angles(points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Turning angle (rad) at each interior vertex of a polyline, and the arc length (m) it is spread over.
 
     The arc length of a vertex is the mean of its two adjacent segments, so ``angle / arc`` is the discrete
@@ -35,7 +40,9 @@ def turning_angles(points) -> tuple[np.ndarray, np.ndarray]:
     return np.arccos(cos), 0.5 * (lengths[:-1] + lengths[1:])
 
 
-def path_metrics(points, clearance=None, timings: dict[str, float] | None = None) -> dict[str, float]:
+def path_metrics(
+    points: ArrayLike, clearance: ArrayLike | None = None, timings: dict[str, float] | None = None
+) -> dict[str, float]:
     """Quality of a path given as (N, D) points in metres.
 
     - ``length`` (m);

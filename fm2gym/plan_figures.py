@@ -252,7 +252,7 @@ def fig9_10_grasp(plan: Plan, out: Path) -> Path:
     return _save(fig, out, "fig9_10_grasp.png")
 
 
-def write_plan_figures(plan: Plan, out_dir) -> list[Path]:
+def write_plan_figures(plan: Plan, out_dir: str | Path) -> list[Path]:
     """Write Figs. 5-10, the grey levels' figure and ``metrics.json`` for ``plan`` into ``out_dir``; returns
     the paths."""
     out = Path(out_dir)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -41,6 +42,9 @@ from fm2gym.objects import kind
 from fm2gym.scene import Scene
 from fm2gym.urdf import DISTAL_COLLISION_RADIUS
 from fm2gym.workspace import standoff_range
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "PlannerConfig",
@@ -189,7 +193,13 @@ def _points_per_link(spec: HandSpec, link_step: float = 0.005) -> int:
     return max(2, int(np.ceil(max(max(f.lengths) for f in spec.fingers) / link_step)) + 1)
 
 
-def hand_points(spec: HandSpec, followers: np.ndarray, palm_position, palm_rotation, link_step: float = 0.005):
+def hand_points(
+    spec: HandSpec,
+    followers: np.ndarray,
+    palm_position: ArrayLike,
+    palm_rotation: ArrayLike,
+    link_step: float = 0.005,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points on the hand's centre lines, for one plan step or a batch of them.
 
     ``followers`` is (..., F, 4, 3) and ``palm_position`` (..., 3). Points run along every phalanx every
@@ -695,7 +705,9 @@ def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Preg
     # that they arrive together, until the grey level at the fingertip says its contact is reached.
     t0 = time.perf_counter()
 
-    def contact_grey(tips):  # each fingertip's grey level on its contact's map: distance to it, normalised
+    def contact_grey(
+        tips: np.ndarray,
+    ) -> np.ndarray:  # each fingertip's grey level on its contact's map: distance to it, normalised
         return fm2.grey_level(np.linalg.norm(tips - tip_targets, axis=1), cfg.tip_saturation)
 
     reached_grey = cfg.contact_tol / cfg.tip_saturation

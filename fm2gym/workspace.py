@@ -26,6 +26,10 @@ from scipy import ndimage
 from fm2gym.grid import VoxelGrid
 
 if TYPE_CHECKING:  # the hand's module imports this one; at run time a spec is only called
+    from importlib.resources.abc import Traversable
+
+    from numpy.typing import ArrayLike
+
     from fm2gym.hand import HandSpec
 
 __all__ = ["Workspace", "cache_dir", "finger_workspace", "standoff_range", "file_name", "shipped_dir", "save"]
@@ -41,7 +45,7 @@ class Workspace:
     mask: np.ndarray
     finger: str
 
-    def contains(self, points_palm) -> np.ndarray:
+    def contains(self, points_palm: ArrayLike) -> np.ndarray:
         """Whether palm-frame points fall in voxels of the mask (False outside the grid)."""
         pts = np.atleast_2d(np.asarray(points_palm, dtype=float))
         idx = self.grid.world_to_index(pts)
@@ -109,7 +113,7 @@ def file_name(spec: HandSpec, index: int, spacing: float) -> str:
     return f"{spec.key()}_{spec.fingers[index].name}_{spacing:.6f}.npz"
 
 
-def shipped_dir():
+def shipped_dir() -> Traversable:
     """Where the package ships precomputed masks (the three-finger hand's at the planner's grasp spacing, made by
     ``scripts/make_workspaces.py``), so that no first reset spends up to a minute computing them."""
     from importlib.resources import files
@@ -126,7 +130,7 @@ def _load(path, finger: str) -> Workspace | None:
         return None  # missing or broken: computed (and a broken cache file overwritten)
 
 
-def save(ws: Workspace, path) -> None:
+def save(ws: Workspace, path: Path) -> None:
     """Write a workspace mask where :func:`finger_workspace` finds it (atomically)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
@@ -159,7 +163,7 @@ def finger_workspace(spec: HandSpec, index: int, spacing: float = 0.005, cache: 
     return _cached(spec, index, float(spacing), bool(cache))
 
 
-def standoff_range(spec: HandSpec, contacts, step: float = 0.001) -> tuple[float, float] | None:
+def standoff_range(spec: HandSpec, contacts: ArrayLike, step: float = 0.001) -> tuple[float, float] | None:
     """The palm stand-offs (m) from which every contact point is reachable by its finger.
 
     ``contacts`` is (n_fingers, 3): contact ``i`` for finger ``i``, relative to the object's centre in axes
