@@ -120,7 +120,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
           evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
           fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
           100 solver iterations per physics step; the fingertips' arrival times and descent directions
-          those of the planner's own grasp-phase waves (before: a second wave on the 8 mm feature grid).
+          those of the planner's own grasp-phase waves (before: a second wave on the 8 mm feature grid); the
+          ``hand`` option and the ``fm2gym/FiveFinger...`` ids.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
