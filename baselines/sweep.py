@@ -86,8 +86,9 @@ def read_sweep(path: str | Path) -> dict:
 
 
 def trials(spec: dict) -> list[dict]:
-    """Every trial of the grid: one value of each grid key, the scalars, and its folder name."""
-    keys = [k for k in GRID_KEYS if k in spec]
+    """Every trial of the grid: one value of each grid key, the scalars, and its folder name; seed by seed
+    (every configuration's seed 0 first), so that a sweep stopped part way has as many seeds of each."""
+    keys = ["seed"] + [k for k in GRID_KEYS if k in spec and k != "seed"]
     lists = [spec[k] if isinstance(spec[k], list) else [spec[k]] for k in keys]
     out = []
     for values in itertools.product(*lists):

@@ -92,3 +92,14 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
     assert "2 trials, 2 done, 0 to run" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in done] == stamps
+
+
+def test_the_grid_runs_seed_by_seed(tmp_path):
+    f = tmp_path / "s.yml"
+    f.write_text(
+        "name: x\nalgo: ppo\nenv: fm2gym/Grasp-v0\nfeatures: [fm2, none]\nreward_type: [dense, fm2]\nseed: [0, 1]\n"
+        "n_timesteps: 10\neval_episodes: 2\n"
+    )
+    grid = sweep.trials(sweep.read_sweep(f))
+    assert [t["seed"] for t in grid] == [0, 0, 0, 0, 1, 1, 1, 1]  # a sweep stopped part way: equal seeds each
+    assert len({t["trial"] for t in grid}) == 8 and grid[0]["trial"] == "ppo_Grasp-v0_fm2_dense_random_s0"
