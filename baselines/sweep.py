@@ -211,10 +211,11 @@ def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = No
     (sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))
     todo = [t for t in grid if not (sweep_dir / t["trial"] / "results.json").is_file()]
     print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
-    if todo:
-        _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address)
+    # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
     for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
         expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
+    if todo:
+        _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address)
     from fm2gym.baselines import report
 
     report.write_report(sweep_dir)
