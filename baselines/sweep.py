@@ -154,9 +154,8 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "eval_wall_s": time.perf_counter() - start,
         "machine": _machine(),
     }
-    tmp = folder / ".results.json.tmp"
-    tmp.write_text(json.dumps(results, indent=2))
-    os.replace(tmp, folder / "results.json")  # written last: its presence says the trial is done
+    # Written last, beside its place and moved there: its presence says the trial is done.
+    train.atomic_write(folder / "results.json", lambda p: p.write_text(json.dumps(results, indent=2)))
     return results
 
 

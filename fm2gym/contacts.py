@@ -33,11 +33,13 @@ if TYPE_CHECKING:
 __all__ = [
     "CLOSURE_EPSILON",
     "SPREAD_PATTERNS",
+    "TIP_GAP",
     "Contacts",
     "SPHERE_CRADLE",
     "box_candidates",
     "centred",
     "cradle_candidates",
+    "fingertips_apart",
     "force_closure",
     "grasp_quality",
     "round_candidates",
@@ -55,8 +57,8 @@ class Contacts:
     """Contact ``points`` (F, 3) and inward surface ``normals`` (F, 3), in palm axes about the object centre.
     ``ranked``: the set comes from a family whose order is its preference (the three-finger families, their
     order set in physics), so a planner takes the first feasible one; a set of the spread search
-    (:func:`spread_candidates`, ordered by stagger alone) is taken only clear of the scene by a millimetre
-    while another may be."""
+    (:func:`spread_candidates`, ordered by stagger alone) is taken only clear of the scene by 2 mm while
+    another may be."""
 
     points: np.ndarray
     normals: np.ndarray
@@ -110,9 +112,20 @@ def round_candidates(radius: float, height_span: float, n_fingers: int) -> Itera
         yield Contacts(pts, normals, f"round offset={offset:.0f}deg dz={z:.4f}")
 
 
-def centred(candidates: Iterable[Contacts]) -> list[Contacts]:
-    """The candidates whose barycentre lies on the approach axis through the object's centre (palm axes)."""
-    return [c for c in candidates if np.linalg.norm(c.barycentre[:2]) < 1e-9]
+def centred(candidates: Iterable[Contacts]) -> Iterator[Contacts]:
+    """The candidates whose barycentre lies on the approach axis through the object's centre (palm axes),
+    as they are asked for."""
+    return (c for c in candidates if np.linalg.norm(c.barycentre[:2]) < 1e-9)
+
+
+#: The least surface gap (m) between two fingertips at their contacts.
+TIP_GAP = 0.001
+
+
+def fingertips_apart(tips: np.ndarray, radii: np.ndarray, gap: float = TIP_GAP) -> bool:
+    """Whether every two fingertip spheres (centres ``tips`` (F, 3), ``radii`` (F,)) keep ``gap`` (m) apart."""
+    gaps = np.linalg.norm(tips[:, None] - tips[None], axis=-1) - (radii[:, None] + radii[None])
+    return bool(gaps[np.triu_indices(len(tips), 1)].min() >= gap) if len(tips) > 1 else True
 
 
 def _wrenches(points, normals, friction: float, edges: int, torque_scale: float) -> np.ndarray:
@@ -252,8 +265,7 @@ def spread_candidates(
             tips = tips_at(th, choice, np.full(n, h), radii)
             if err > 1e-9 or not all(reach(f, tips[f : f + 1])[0] for f in range(n)):
                 continue
-            gaps = np.linalg.norm(tips[:, None] - tips[None], axis=-1) - (radii[:, None] + radii[None])
-            if gaps[np.triu_indices(n, 1)].min() < 0.001:  # the fingertips would touch each other
+            if not fingertips_apart(tips, radii):
                 continue
             pts, nrm = surface(th, choice)
             label = f"spread {pattern[1]:.0f}/{pattern[2]:.0f}deg h={h:.3f} stagger={spread:.4f}"

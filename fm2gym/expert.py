@@ -76,7 +76,8 @@ class _Track:
     actions: ActionModel  # the environment's action scaling, inverted to reach the plan's targets
     layout: dict[str, slice]  # the environment's observation layout (``obs_layout``)
     depth: float = 0.0  # how far (m) the fingertips are pressed into their contacts
-    squeeze: tuple[float, np.ndarray] | None = None  # (depth, joint targets) last computed
+    squeeze: tuple[np.ndarray, np.ndarray] | None = None  # (depths, joint targets) last computed
+    presses: tuple[Plan, list] | None = None  # (plan, FM2Expert._presses of it): the squeeze's directions
     lifted: float = 0.0  # how far (m) the palm target has been raised above the pre-grasp pose
     object_start: np.ndarray | None = None  # the object's position (m) when the squeeze began
     lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
@@ -208,8 +209,10 @@ class FM2Expert:
                 tr.reach = np.zeros(n)
             tr.reach = np.where(off, np.minimum(tr.reach + self.squeeze_step, self.max_squeeze), tr.reach)
             depth = tr.depth + tr.reach
+            if tr.presses is None or tr.presses[0] is not plan:
+                tr.presses = (plan, self._presses(plan))
             if tr.squeeze is None or not np.array_equal(tr.squeeze[0], depth):
-                tr.squeeze = (depth, self._squeezed(plan, depth))
+                tr.squeeze = (depth, self._squeezed(plan, depth, tr.presses[1]))
             q_goal = tr.squeeze[1]
             palm_goal = plan.pregrasp - plan.palm_rotation[:, 2] * tr.lifted
         action, tr.palm_target, tr.joint_targets = tr.actions.action_for(
@@ -230,9 +233,9 @@ class FM2Expert:
             tr.lag = lag
         tr.lifted = min(tr.lifted + self.lift_step, self.lift)
 
-    def _squeezed(self, plan: Plan, depth) -> np.ndarray:
+    def _squeezed(self, plan: Plan, depth, presses: list | None = None) -> np.ndarray:
         """Joint targets that press each fingertip ``depth`` metres (one value, or one per finger) into its
-        contact along the contact normal.
+        contact along the contact normal; ``presses`` are :meth:`_presses` of ``plan``, made here if not given.
 
         The position-controlled joints act as springs (torque ~ target - angle), so the offset is taken along
         the Jacobian's transpose, ``dq ~ J^T n``: the spring torques then make a fingertip force along the
@@ -242,10 +245,22 @@ class FM2Expert:
         16 N, and balls slipped out of the lifting hand.)"""
         spec = plan.scene.hand
         q0 = plan.angles[-1]
-        h = 1e-6
-        tips = spec.fingertips(q0, plan.pregrasp, plan.palm_rotation)
         out = q0.copy()
         depth = np.broadcast_to(np.asarray(depth, dtype=float), (spec.n_fingers,))
+        for f, (push, moved) in enumerate(presses if presses is not None else self._presses(plan)):
+            if moved > 1e-12:
+                out[f] = q0[f] + depth[f] * push / moved
+        return np.clip(out, spec.lower(), spec.upper())
+
+    @staticmethod
+    def _presses(plan: Plan) -> list[tuple[np.ndarray, float]]:
+        """Per finger, at the plan's last pose, the joint offset ``J^T n`` along which its fingertip presses on
+        its contact normal ``n`` and how far (m) that offset moves the free fingertip: made once a plan."""
+        spec = plan.scene.hand
+        q0 = plan.angles[-1]
+        h = 1e-6
+        tips = spec.fingertips(q0, plan.pregrasp, plan.palm_rotation)
+        out = []
         for f in range(spec.n_fingers):
             jac = np.empty((3, 3))
             for j in range(3):
@@ -253,10 +268,8 @@ class FM2Expert:
                 q[f, j] += h
                 jac[:, j] = (spec.fingertips(q, plan.pregrasp, plan.palm_rotation)[f] - tips[f]) / h
             push = jac.T @ plan.normals[f]
-            moved = np.linalg.norm(jac @ push)
-            if moved > 1e-12:
-                out[f] = q0[f] + depth[f] * push / moved
-        return np.clip(out, spec.lower(), spec.upper())
+            out.append((push, np.linalg.norm(jac @ push)))
+        return out
 
     def _replan(self, tr: _Track, palm_now, q_now, step_count: int) -> _Track:
         spec = tr.plan.scene.hand

@@ -70,17 +70,9 @@ class FingerWave:
 
     def arrival(self, points: ArrayLike) -> np.ndarray:
         """Arrival time (s at unit speed) and its gradient (world, s/m) at world points (N, 3): (N, 4)."""
-        local = (np.asarray(points, dtype=float).reshape(-1, 3) - self.palm) @ self.rotation
+        local = _to_palm(points, self.palm, self.rotation)
         inside = np.clip(local, self._lower, self._upper)
-        s = self._sampler(inside)[:, :4].astype(float)  # T, grad T (palm frame)
-        out = local - inside
-        gap = np.linalg.norm(out, axis=1)
-        far = gap > 0
-        s[far, 0] += gap[far]
-        # Beyond the window T grows with the distance: along the clamped axes its gradient is the distance's.
-        s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
-        s[:, 1:] = s[:, 1:] @ self.rotation.T
-        return s
+        return _beyond_window(self._sampler(inside)[:, :4].astype(float), local, inside, self.rotation)
 
 
 def finger_wave(
@@ -168,21 +160,31 @@ class EpisodeFields:
     def tip_arrivals(self, tips: ArrayLike) -> np.ndarray:
         """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4), as
         :meth:`FingerWave.arrival` gives them."""
-        rel = np.asarray(tips, dtype=float).reshape(-1, 3) - self._palm
-        # Row by row, as FingerWave.arrival multiplies one point: a batched product may round otherwise.
-        local = np.vstack([r[None] @ self._rot for r in rel])
+        local = _to_palm(tips, self._palm, self._rot)
         inside = np.clip(local, self._wlower, self._wupper)
         base, frac = _cell((inside - self._wlower) / self._wspacing, self._shape)
         index = self._start[:, None] + (base * self._strides).sum(axis=1)[:, None] + self._corners
-        s = _nlinear(frac, self._flat[index]).astype(float)
-        out = local - inside
-        gap = np.linalg.norm(out, axis=1)
-        far = gap > 0
-        s[far, 0] += gap[far]
-        s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
-        for k in range(len(s)):
-            s[k, 1:] = s[k : k + 1, 1:] @ self._rot.T
-        return s
+        return _beyond_window(_nlinear(frac, self._flat[index]).astype(float), local, inside, self._rot)
+
+
+def _to_palm(points: ArrayLike, palm: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """World points (N, 3) in the palm frame, row by row: a batched product may round otherwise, and the
+    fingertip features must not depend on how many points are sampled at once."""
+    return np.vstack([r[None] @ rot for r in np.asarray(points, dtype=float).reshape(-1, 3) - palm])
+
+
+def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Sampled (T, grad T) rows (N, 4; palm frame) at ``inside``, the window point nearest each ``local``,
+    extended to ``local``: T plus the distance, and along the clamped axes the distance's gradient; the
+    gradient then turned into the world (row by row, as :func:`_to_palm`)."""
+    out = local - inside
+    gap = np.linalg.norm(out, axis=1)
+    far = gap > 0
+    s[far, 0] += gap[far]
+    s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
+    for k in range(len(s)):
+        s[k, 1:] = s[k : k + 1, 1:] @ rot.T
+    return s
 
 
 def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = True) -> EpisodeFields:

@@ -65,8 +65,8 @@ class ObjectKind:
             heights=np.arange(0.05, 0.11, 0.001),
             spans=self.contact_heights(size, max(radii)),
         )
-        for c in found:
-            if np.linalg.norm(c.barycentre[:2]) < 1e-9 and self.clear_of_edges(size, rotation, c, max(radii)):
+        for c in contacts.centred(found):
+            if self.clear_of_edges(size, rotation, c, max(radii)):
                 yield c
 
     def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fm2gym import fm2, formation
-from fm2gym.contacts import Contacts, grasp_quality
+from fm2gym.contacts import Contacts, fingertips_apart, grasp_quality
 from fm2gym.fields import grasp_waves
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
@@ -280,7 +280,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     """The first candidate contact set (best guess first) with force closure and a stand-off from which the
     contacts are reachable (the offline workspace analysis), the closed hand touches nothing else, and the
     open hand touches nothing; of the spread search's candidates (not ``ranked``), the first clear of
-    everything by a millimetre, or else the clearest. Returns (contacts world, tip targets world, stand-off,
+    everything by 2 mm, or else the clearest. Returns (contacts world, tip targets world, stand-off,
     final angles,
     epsilon)."""
     t0 = time.perf_counter()
@@ -290,13 +290,14 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
     extent = float(np.abs(rot.T @ obj.rotation @ np.diag(_half_extents(obj))).sum(axis=1)[2])
     radii = np.array([f.radius for f in spec.fingers])
     reasons = []
-    fallback = None  # the clearest feasible candidate not clear by a millimetre: (clearance, result)
+    fallback = None  # the clearest feasible spread-search candidate not clear by 2 mm: (clearance, result)
     for cand in kind(obj.kind).contact_candidates(obj.size, rot.T @ obj.rotation, spec):
         targets_axes = cand.points - radii[:, None] * cand.normals  # fingertip centres, palm axes
-        gaps = np.linalg.norm(targets_axes[:, None] - targets_axes[None], axis=-1) - (radii[:, None] + radii[None])
-        if np.any(gaps[np.triu_indices(spec.n_fingers, 1)] < 0.001):
+        if not fingertips_apart(targets_axes, radii):
             reasons.append(f"{cand.label}: the fingertips would touch each other")
             continue
+        # Clear by a millimetre first; a spread-search set (not ranked) is passed over under 2 mm.
+        wanted = 0.001 if cand.ranked else 0.002
         rng_h = standoff_range(spec, targets_axes, step=cfg.standoff_step)
         if rng_h is None:
             reasons.append(f"{cand.label}: no stand-off reaches every contact")
@@ -335,14 +336,10 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             if open_clear < 0.0002:
                 open_touching += 1
             else:
-                # Clear by a millimetre first, then the farthest from the joint limits: a grip that can
+                # Clear by `wanted` first, then the farthest from the joint limits: a grip that can
                 # still squeeze (a finger at its limit cannot press on).
                 margin = float(np.min(np.minimum(angles - spec.lower(), spec.upper() - angles)))
-                key = (
-                    min(clearance, open_clear) >= (0.001 if cand.ranked else 0.002),
-                    margin,
-                    min(clearance, open_clear),
-                )
+                key = (min(clearance, open_clear) >= wanted, margin, min(clearance, open_clear))
                 if best is None or key > best[0]:
                     best = (key, h, angles, targets_world)
         if best is None:
@@ -366,10 +363,10 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         if key[0] or cand.ranked:  # clear by a millimetre, or its family's preference: taken
             timings["contacts"] = time.perf_counter() - t0
             return chosen
-        # Feasible but closer: kept while a later candidate may be clear by a millimetre.
+        # Feasible but closer: kept while a later candidate may be clear by 2 mm.
         if fallback is None or key[2] > fallback[0]:
             fallback = (key[2], chosen)
-        reasons.append(f"{cand.label}: the hand closes within 1 mm of the object or the table")
+        reasons.append(f"{cand.label}: the hand comes within {wanted * 1000:.0f} mm of the object or the table")
     if fallback is not None:
         timings["contacts"] = time.perf_counter() - t0
         return fallback[1]
