@@ -32,6 +32,7 @@ REWARD_TYPES = ("sparse", "dense", "fm2")
 #: The hands by name (the ``hand`` option): a thumb opposing two fingers, or four (the paper's future work).
 HANDS = {"three_finger": HandSpec.three_finger, "five_finger": HandSpec.five_finger}
 FEATURES = ("fm2", "none")
+VERSIONS = (0, 1)  # the reward's versions (the class docstring's Versions)
 
 
 class FM2GraspEnv(gym.Env, EzPickle):
@@ -83,9 +84,12 @@ class FM2GraspEnv(gym.Env, EzPickle):
     Rewards (``reward_type``), all from the batched :meth:`compute_reward`
         - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal,
           else -1.
-        - ``"dense"``: minus the summed goal distances (m), plus 0.1 per fingertip touching the object,
-          minus 0.5 when another link touches the object (no longer a precision grasp) and minus 0.5 when
-          the hand touches the table or an obstacle.
+        - ``"dense"``: minus the summed goal distances (m), minus 0.5 when another link touches the object
+          (no longer a precision grasp) and minus 0.5 when the hand touches the table or an obstacle; and
+          the contact term of the reward's ``version``: in version 1 (the ``...Dense-v1`` ids), minus 0.1
+          per fingertip not touching the object (in ``approach``, per fingertip touching it), so that no
+          step's reward is above 0 and ending an episode by success is worth more than any other way on;
+          in version 0 (the ``-v0`` ids), plus 0.1 per fingertip touching the object, whichever task.
         - ``"fm2"``: the sparse reward plus potential-based shaping ``gamma * Phi(s') - Phi(s)`` with the
           potential ``Phi = -sum of FM2 arrival times`` of the achieved goals to the desired ones (the
           Euclidean distance for goals other than the episode's own, as HER relabels them); it leaves the
@@ -115,7 +119,13 @@ class FM2GraspEnv(gym.Env, EzPickle):
         is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
         clutter).
 
-    Versions
+    Versions (``version``: 1, the latest, unless a registered ``-v0`` id passes 0)
+        - v1 (``fm2gym/GraspDense-v1``, ``fm2gym/ApproachDense-v1``, ``fm2gym/ApproachGraspDense-v1`` and
+          their five-finger twins): the dense reward's contact term made a penalty (see Rewards). In v0 a
+          step with every fingertip on the object earned about +0.3 (+0.296 on average over the FM2
+          expert's 30 Grasp episodes of seeds 1000-1029), so that touching the object without the precision
+          grasp for the rest of the episode returned about +19, and the grasp itself, which ends the
+          episode, at most the expert's -0.6 (docs/results/learnability.md). The sparse ids are unchanged.
         - v0: initial release (not yet published; changed in place). Since the agents in the README were
           evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
           fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
@@ -149,6 +159,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         camera_yaw: float = 45.0,
         camera_pitch: float = -30.0,
         camera_target: Sequence[float] | None = None,
+        version: int = 1,
     ):
         # A pickled env carries its options and unpickles fresh, to be reset (PyBullet's client cannot be
         # pickled), as SB3's vectorised environments and multiprocessing do with environment factories.
@@ -187,6 +198,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
                 raise ValueError(f"{name} must be a finite angle (deg), got {v!r}")
         if camera_target is not None and not (np.shape(camera_target) == (3,) and all(map(_real, camera_target))):
             raise ValueError(f"camera_target must be None or three finite coordinates (m), got {camera_target!r}")
+        if version not in VERSIONS or isinstance(version, bool):
+            raise ValueError(f"version must be one of {VERSIONS} (the reward's version), got {version!r}")
         if not (_real(gamma) and 0 <= gamma <= 1):
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {gamma!r}")
         if (
@@ -211,7 +224,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.palm_speed, self.joint_step = float(palm_speed), float(joint_step)
         self.distance_threshold = float(distance_threshold)
         self.palm_tolerance, self.contact_tolerance = float(palm_tolerance), float(contact_tolerance)
-        self.gamma = float(gamma)
+        self.gamma, self.version = float(gamma), int(version)
         self.render_mode = render_mode
         self.camera = dict(
             width=int(render_width),
@@ -421,7 +434,13 @@ class FM2GraspEnv(gym.Env, EzPickle):
             touch = np.array([i["tip_contacts"] for i in infos], dtype=float)
             other = np.array([i["other_contact"] for i in infos], dtype=float)
             hit = np.array([i["collision"] for i in infos], dtype=float)
-            reward = -d.sum(axis=1) + 0.1 * touch - 0.5 * other - 0.5 * hit
+            if self.version == 0:
+                contact = 0.1 * touch
+            elif self._task.tip_goals:
+                contact = -0.1 * (self.hand.n_fingers - touch)
+            else:  # approaching, a fingertip on the object is a contact the task forbids
+                contact = -0.1 * touch
+            reward = -d.sum(axis=1) + contact - 0.5 * other - 0.5 * hit
         else:
             prev = np.array([i["prev_achieved_goal"] for i in infos], dtype=float)
             reward = sparse + self.gamma * self._potential(ag, dg) - self._potential(prev, dg)

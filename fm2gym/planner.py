@@ -60,6 +60,11 @@ __all__ = [
 ]
 
 PHASES = ("open", "close", "grasp")
+#: The clearance (m) of the closed and the open hand from everything but the contacts that a contact set is
+#: first asked for: a ranked family's set (three fingers), and a spread-search set (five fingers), which is
+#: passed over for a later one while it is closer (the clearest is taken if none is clear by this much).
+RANKED_CLEARANCE = 0.001
+SPREAD_CLEARANCE = 0.002
 
 
 class GraspPlanningError(ValueError):
@@ -297,7 +302,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
             reasons.append(f"{cand.label}: the fingertips would touch each other")
             continue
         # Clear by a millimetre first; a spread-search set (not ranked) is passed over under 2 mm.
-        wanted = 0.001 if cand.ranked else 0.002
+        wanted = RANKED_CLEARANCE if cand.ranked else SPREAD_CLEARANCE
         rng_h = standoff_range(spec, targets_axes, step=cfg.standoff_step)
         if rng_h is None:
             reasons.append(f"{cand.label}: no stand-off reaches every contact")

@@ -5,7 +5,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS
+from fm2gym.envs import DENSE_V1_IDS, ENV_IDS, FIVE_FINGER_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
@@ -33,6 +33,9 @@ def test_every_id_is_registered():
     assert FIVE_FINGER_IDS == [i.replace("fm2gym/", "fm2gym/FiveFinger") for i in ENV_IDS]
     assert all(env_id in gym.registry for env_id in ENV_IDS + FIVE_FINGER_IDS)
     assert all(gym.spec(i).kwargs["hand"] == "five_finger" for i in FIVE_FINGER_IDS)
+    assert DENSE_V1_IDS == [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS if "Dense" in i]
+    assert all(gym.spec(i).kwargs["version"] == 1 for i in DENSE_V1_IDS)
+    assert all(gym.spec(i).kwargs["version"] == 0 for i in ENV_IDS + FIVE_FINGER_IDS)
 
 
 def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
@@ -57,7 +60,9 @@ FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDe
 @pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
 @pytest.mark.parametrize(
     "env_id",
-    ENV_IDS + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS],
+    ENV_IDS
+    + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS]
+    + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in DENSE_V1_IDS],
 )
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -383,6 +388,51 @@ def test_compute_reward_is_batched_and_matches_step(envs, reward_type):
     assert batch.shape == (4,) and np.allclose(batch, reward)
     if reward_type == "sparse":
         assert u.compute_reward(obs["desired_goal"], obs["desired_goal"], info) == 0.0
+
+
+def _expert_episode(env, seed):
+    """The FM2 expert's episode of ``seed``: its rewards and infos, step by step."""
+    from fm2gym.expert import FM2Expert
+
+    obs, _ = env.reset(seed=seed)
+    expert, rewards, infos, done = FM2Expert(env), [], [], False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(expert.predict(obs)[0])
+        rewards.append(reward)
+        infos.append(info)
+        done = terminated or truncated
+    return np.array(rewards), infos
+
+
+def test_dense_v1_pays_nothing_above_zero_while_v0_paid_for_touching_without_the_grasp():
+    old, new = gym.make("fm2gym/GraspDense-v0"), gym.make("fm2gym/GraspDense-v1")
+    try:
+        r_old, i_old = _expert_episode(old, 1000)
+        r_new, i_new = _expert_episode(new, 1000)
+        assert i_new[-1]["is_success"] and len(r_new) == len(r_old)  # the same episode, other rewards
+        touching = np.array([i["tip_contacts"] == 3 for i in i_new])
+        assert touching.any() and np.all(r_old[touching] > 0.2)  # v0: about +0.3 a step on the object
+        assert np.all(r_new <= 0.0) and np.all(r_new[touching] > -0.05)
+        # v1's contact term, -0.1 per fingertip off the object, less v0's +0.1 per one on it: 0.3 on every step.
+        np.testing.assert_allclose(r_new - r_old, -0.3)
+    finally:
+        old.close()
+        new.close()
+
+
+def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):
+    env = _env(envs, "fm2gym/ApproachDense-v1")
+    obs, info = env.reset(seed=0)
+    u = env.unwrapped
+    ag, dg = obs["achieved_goal"], obs["desired_goal"]
+    clear = dict(info, tip_contacts=0, other_contact=False, collision=False)
+    touching = dict(clear, tip_contacts=2)
+    assert u.compute_reward(ag, dg, touching) == pytest.approx(u.compute_reward(ag, dg, clear) - 0.2)
+
+
+def test_the_version_option_names_a_bad_value():
+    with pytest.raises(ValueError, match=r"version must be one of \(0, 1\).*got 2"):
+        gym.make("fm2gym/GraspDense-v1", version=2)
 
 
 def _object_at_reset(env, seed=None) -> np.ndarray:

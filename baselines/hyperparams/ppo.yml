@@ -30,3 +30,14 @@ fm2gym/ApproachGrasp-v0:
 fm2gym/ApproachGraspDense-v0:
   <<: *ppo
   n_timesteps: !!float 3e5
+
+# The dense ids' v1 (the dense reward's contact term a penalty): the same settings.
+fm2gym/ApproachDense-v1:
+  <<: *ppo
+
+fm2gym/GraspDense-v1:
+  <<: *ppo
+
+fm2gym/ApproachGraspDense-v1:
+  <<: *ppo
+  n_timesteps: !!float 3e5

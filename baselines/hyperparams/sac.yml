@@ -31,3 +31,15 @@ fm2gym/ApproachGrasp-v0:
 fm2gym/ApproachGraspDense-v0:
   <<: *her
   n_timesteps: !!float 1e5
+
+# The dense ids' v1 (the dense reward's contact term a penalty): the same settings.
+fm2gym/GraspDense-v1:
+  <<: *her
+
+fm2gym/ApproachDense-v1:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/ApproachGraspDense-v1:
+  <<: *her
+  n_timesteps: !!float 1e5
