@@ -6,8 +6,8 @@ points are strings, so PyBullet loads only on ``gym.make``): ``fm2gym/Approach-v
 ``fm2gym/ApproachGrasp-v0`` with sparse rewards, and ``fm2gym/ApproachDense-v0``, ``fm2gym/GraspDense-v0``,
 ``fm2gym/ApproachGraspDense-v0`` with dense ones, and each of the six with the five-finger hand
 (``hand="five_finger"``) as ``fm2gym/FiveFinger<name>-v0`` (``fm2gym/FiveFingerGrasp-v0``,
-``fm2gym/FiveFingerGraspDense-v0``, ...). The dense ids have a v1 too (:data:`DENSE_V1_IDS`, the reward's
-version 1: see the env's Versions), which is what ``FM2GraspEnv`` builds by default. Every option of
+``fm2gym/FiveFingerGraspDense-v0``, ...). Each id has a v1 (:data:`V1_IDS`: the rewards' version 1, see the
+env's Versions), which is what ``FM2GraspEnv`` builds by default. Every option of
 :class:`fm2gym.envs.grasp_env.FM2GraspEnv` passes through ``gym.make(id, **options)``.
 """
 
@@ -19,8 +19,8 @@ REWARDS = (("", "sparse"), ("Dense", "dense"))
 HAND_PREFIXES = (("", "three_finger"), ("FiveFinger", "five_finger"))
 ENV_IDS = [f"fm2gym/{name}{suffix}-v0" for name in TASK_IDS for suffix, _ in REWARDS]
 FIVE_FINGER_IDS = [f"fm2gym/FiveFinger{name}{suffix}-v0" for name in TASK_IDS for suffix, _ in REWARDS]
-#: The dense ids' version 1, both hands (the dense reward's contact term a penalty).
-DENSE_V1_IDS = [f"fm2gym/{prefix}{name}Dense-v1" for prefix in ("", "FiveFinger") for name in TASK_IDS]
+#: Every id's version 1, both hands (rewards that agree with success): the latest.
+V1_IDS = [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
 
 
 def register_envs() -> list[str]:
@@ -30,10 +30,10 @@ def register_envs() -> list[str]:
     for prefix, hand in HAND_PREFIXES:
         for name, (task, steps) in TASK_IDS.items():
             for suffix, reward in REWARDS:
-                for version in (0, 1) if reward == "dense" else (0,):
+                for version in (0, 1):
                     env_id = f"fm2gym/{prefix}{name}{suffix}-v{version}"
                     if env_id not in registry:
                         kwargs = {"task": task, "reward_type": reward, "version": version}
                         kwargs |= {"hand": hand} if prefix else {}
                         register(env_id, entry_point=ENTRY_POINT, max_episode_steps=steps, kwargs=kwargs)
-    return ENV_IDS + FIVE_FINGER_IDS + DENSE_V1_IDS
+    return ENV_IDS + FIVE_FINGER_IDS + V1_IDS

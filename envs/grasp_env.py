@@ -82,14 +82,17 @@ class FM2GraspEnv(gym.Env, EzPickle):
         slice of ``observation``.
 
     Rewards (``reward_type``), all from the batched :meth:`compute_reward`
-        - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal,
-          else -1.
+        The reward's ``version`` (1, the ``-v1`` ids; 0, the ``-v0`` ids) decides two terms, marked below.
+
+        - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal and,
+          in version 1, the hand touches as the task's success asks (every fingertip on the object and no
+          other link on it; in ``approach``, nothing at all); else -1.
         - ``"dense"``: minus the summed goal distances (m), minus 0.5 when another link touches the object
           (no longer a precision grasp) and minus 0.5 when the hand touches the table or an obstacle; and
-          the contact term of the reward's ``version``: in version 1 (the ``...Dense-v1`` ids), minus 0.1
-          per fingertip not touching the object (in ``approach``, per fingertip touching it), so that no
-          step's reward is above 0 and ending an episode by success is worth more than any other way on;
-          in version 0 (the ``-v0`` ids), plus 0.1 per fingertip touching the object, whichever task.
+          a contact term: in version 1, minus 0.1 per fingertip not touching the object (in ``approach``,
+          per fingertip touching it), so that no step's reward is above 0 and ending an episode by success
+          is worth more than any other way on; in version 0, plus 0.1 per fingertip touching the object,
+          whichever task.
         - ``"fm2"``: the sparse reward plus potential-based shaping ``gamma * Phi(s') - Phi(s)`` with the
           potential ``Phi = -sum of FM2 arrival times`` of the achieved goals to the desired ones (the
           Euclidean distance for goals other than the episode's own, as HER relabels them); it leaves the
@@ -120,12 +123,15 @@ class FM2GraspEnv(gym.Env, EzPickle):
         clutter).
 
     Versions (``version``: 1, the latest, unless a registered ``-v0`` id passes 0)
-        - v1 (``fm2gym/GraspDense-v1``, ``fm2gym/ApproachDense-v1``, ``fm2gym/ApproachGraspDense-v1`` and
-          their five-finger twins): the dense reward's contact term made a penalty (see Rewards). In v0 a
-          step with every fingertip on the object earned about +0.3 (+0.296 on average over the FM2
-          expert's 30 Grasp episodes of seeds 1000-1029), so that touching the object without the precision
-          grasp for the rest of the episode returned about +19, and the grasp itself, which ends the
-          episode, at most the expert's -0.6 (docs/results/learnability.md). The sparse ids are unchanged.
+        - v1 (every id, ``fm2gym/Grasp-v1``, ``fm2gym/GraspDense-v1``, ...): rewards that agree with success
+          (docs/results/learnability.md; the tasks, their success tests and the observations are v0's).
+          The dense reward's contact term is a penalty: in v0 a step with every fingertip on the object
+          earned about +0.3 (+0.296 on average over the FM2 expert's 30 Grasp episodes of seeds 1000-1029),
+          so that touching the object without the precision grasp for the rest of the episode returned
+          about +19, and the grasp itself, which ends the episode, at most the expert's -0.6. The sparse
+          (and so the "fm2") reward's goal is reached only with the contacts success asks for: in v0, 370
+          of the 400 expert steps with every fingertip within 1 cm of its goal were no grasp (the
+          fingertips short of the object), and a policy holding them there earned what the grasp earns.
         - v0: initial release (not yet published; changed in place). Since the agents in the README were
           evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
           fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
@@ -418,8 +424,10 @@ class FM2GraspEnv(gym.Env, EzPickle):
         single = ag.ndim == 1
         ag, dg = np.atleast_2d(ag), np.atleast_2d(dg)
         infos = [info] * len(ag) if isinstance(info, dict) else list(info)
-        needed = {"dense": ("tip_contacts", "other_contact", "collision"), "fm2": ("prev_achieved_goal",)}
-        missing = [k for k in needed.get(self.reward_type, ()) if any(k not in i for i in infos)]
+        contact_keys = ("tip_contacts", "other_contact", "collision")
+        needed = {"dense": contact_keys, "fm2": ("prev_achieved_goal",) + (contact_keys if self.version else ())}
+        needed["sparse"] = contact_keys if self.version else ()
+        missing = [k for k in needed[self.reward_type] if any(k not in i for i in infos)]
         if missing:  # e.g. SB3's HerReplayBuffer without copy_info_dict=True passes empty infos
             raise ValueError(
                 f"reward_type={self.reward_type!r} needs {missing} in every info passed to compute_reward (with "
@@ -427,13 +435,19 @@ class FM2GraspEnv(gym.Env, EzPickle):
             )
         d = np.linalg.norm((ag - dg).reshape(len(ag), -1, 3), axis=-1)  # (B, goals)
         reached = np.all(d <= self.distance_threshold, axis=1)
+        if self.reward_type == "dense" or self.version:
+            touch = np.array([i["tip_contacts"] for i in infos], dtype=float)
+            other = np.array([i["other_contact"] for i in infos], dtype=bool)
+            hit = np.array([i["collision"] for i in infos], dtype=bool)
+        if self.version:  # reached only touching as success asks
+            if self._task.tip_goals:
+                reached &= (touch == self.hand.n_fingers) & ~other
+            else:
+                reached &= (touch == 0) & ~other & ~hit
         sparse = reached.astype(float) - 1.0
         if self.reward_type == "sparse":
             reward = sparse
         elif self.reward_type == "dense":
-            touch = np.array([i["tip_contacts"] for i in infos], dtype=float)
-            other = np.array([i["other_contact"] for i in infos], dtype=float)
-            hit = np.array([i["collision"] for i in infos], dtype=float)
             if self.version == 0:
                 contact = 0.1 * touch
             elif self._task.tip_goals:

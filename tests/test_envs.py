@@ -5,7 +5,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from fm2gym.envs import DENSE_V1_IDS, ENV_IDS, FIVE_FINGER_IDS
+from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
@@ -33,8 +33,8 @@ def test_every_id_is_registered():
     assert FIVE_FINGER_IDS == [i.replace("fm2gym/", "fm2gym/FiveFinger") for i in ENV_IDS]
     assert all(env_id in gym.registry for env_id in ENV_IDS + FIVE_FINGER_IDS)
     assert all(gym.spec(i).kwargs["hand"] == "five_finger" for i in FIVE_FINGER_IDS)
-    assert DENSE_V1_IDS == [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS if "Dense" in i]
-    assert all(gym.spec(i).kwargs["version"] == 1 for i in DENSE_V1_IDS)
+    assert V1_IDS == [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
+    assert all(gym.spec(i).kwargs["version"] == 1 for i in V1_IDS)
     assert all(gym.spec(i).kwargs["version"] == 0 for i in ENV_IDS + FIVE_FINGER_IDS)
 
 
@@ -62,7 +62,7 @@ FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDe
     "env_id",
     ENV_IDS
     + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS]
-    + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in DENSE_V1_IDS],
+    + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in V1_IDS],
 )
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -418,6 +418,38 @@ def test_dense_v1_pays_nothing_above_zero_while_v0_paid_for_touching_without_the
     finally:
         old.close()
         new.close()
+
+
+def test_sparse_v1_reaches_the_goal_only_with_the_grasp_s_contacts():
+    old, new = gym.make("fm2gym/Grasp-v0"), gym.make("fm2gym/Grasp-v1")
+    try:
+        r_old, _ = _expert_episode(old, 1000)
+        r_new, i_new = _expert_episode(new, 1000)
+        assert i_new[-1]["is_success"] and len(r_new) == len(r_old)
+        assert np.sum(r_old == 0) > 3  # v0: "reached" with the fingertips short of the object, steps before
+        assert np.all(r_new[:-1] == -1.0) and r_new[-1] == 0.0  # v1: only the grasp
+        u = new.unwrapped
+        g = u.goal.astype(np.float32)
+        on = dict(i_new[-1], tip_contacts=3, other_contact=False)
+        assert u.compute_reward(g, g, on) == 0.0
+        assert u.compute_reward(g, g, dict(on, tip_contacts=2)) == -1.0
+        assert u.compute_reward(g, g, dict(on, other_contact=True)) == -1.0
+        with pytest.raises(ValueError, match="copy_info_dict"):
+            u.compute_reward(g, g, {})  # HER without infos: a clear error, not a silent reward
+    finally:
+        old.close()
+        new.close()
+
+
+def test_sparse_v1_approach_is_reached_only_touching_nothing(envs):
+    env = _env(envs, "fm2gym/Approach-v1")
+    env.reset(seed=0)
+    u = env.unwrapped
+    g = u.goal.astype(np.float32)
+    clear = dict(tip_contacts=0, other_contact=False, collision=False)
+    assert u.compute_reward(g, g, clear) == 0.0
+    for touching in (dict(tip_contacts=1), dict(other_contact=True), dict(collision=True)):
+        assert u.compute_reward(g, g, clear | touching) == -1.0
 
 
 def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):

@@ -31,12 +31,22 @@ fm2gym/ApproachGraspDense-v0:
   <<: *ppo
   n_timesteps: !!float 3e5
 
-# The dense ids' v1 (the dense reward's contact term a penalty): the same settings.
+# The v1 ids (rewards that agree with success, envs/grasp_env.py's Versions): the same settings.
+fm2gym/Approach-v1:
+  <<: *ppo
+
 fm2gym/ApproachDense-v1:
+  <<: *ppo
+
+fm2gym/Grasp-v1:
   <<: *ppo
 
 fm2gym/GraspDense-v1:
   <<: *ppo
+
+fm2gym/ApproachGrasp-v1:
+  <<: *ppo
+  n_timesteps: !!float 3e5
 
 fm2gym/ApproachGraspDense-v1:
   <<: *ppo

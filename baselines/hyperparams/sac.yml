@@ -32,13 +32,24 @@ fm2gym/ApproachGraspDense-v0:
   <<: *her
   n_timesteps: !!float 1e5
 
-# The dense ids' v1 (the dense reward's contact term a penalty): the same settings.
+# The v1 ids (rewards that agree with success, envs/grasp_env.py's Versions): the same settings.
+fm2gym/Grasp-v1:
+  <<: *her
+
 fm2gym/GraspDense-v1:
   <<: *her
+
+fm2gym/Approach-v1:
+  <<: *her
+  n_timesteps: !!float 5e4
 
 fm2gym/ApproachDense-v1:
   <<: *her
   n_timesteps: !!float 5e4
+
+fm2gym/ApproachGrasp-v1:
+  <<: *her
+  n_timesteps: !!float 1e5
 
 fm2gym/ApproachGraspDense-v1:
   <<: *her
