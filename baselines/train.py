@@ -34,6 +34,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import gymnasium as gym
 import numpy as np
 import torch
 from fm2gym.baselines import config
@@ -109,6 +110,10 @@ def main(argv: Sequence[str] | None = None) -> Path:
     env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
     chosen = (("features", args.features), ("object", args.object), ("reward_type", args.reward_type))
     env_kwargs.update({k: v for k, v in chosen if v is not None})
+    reward_type = env_kwargs.get("reward_type", gym.spec(args.env).kwargs.get("reward_type"))
+    if reward_type == "fm2" and "gamma" not in env_kwargs:
+        # Potential-based shaping leaves the optimal policy unchanged only at the agent's own discount.
+        env_kwargs["gamma"] = float(kwargs.get("gamma", 0.99))
     for name in ("n_timesteps", "n_envs", "eval_episodes"):
         value = getattr(args, name)
         if value is not None and value < 1:

@@ -95,7 +95,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
           whichever task.
         - ``"fm2"``: the sparse reward plus potential-based shaping ``gamma * Phi(s') - Phi(s)`` with the
           potential ``Phi = -sum of FM2 arrival times`` of the achieved goals to the desired ones (the
-          Euclidean distance for goals other than the episode's own, as HER relabels them); it leaves the
+          Euclidean distance for goals other than the episode's own, as HER relabels them); at the agent's
+          own discount (``gamma``, which ``fm2gym.baselines.train`` sets to the algorithm's) it leaves the
           optimal policy unchanged and, FM2 having no local minima, adds none.
 
     Success (``info["is_success"]``, on reset and every step; ``terminated`` on success)

@@ -265,6 +265,17 @@ def test_the_zoos_normalize_dict_reaches_vecnormalize(tmp_path):
     assert saved.norm_obs and not saved.norm_reward
 
 
+def test_the_fm2_reward_is_shaped_at_the_agent_s_discount(tmp_path):
+    conf = _conf(tmp_path, "ppo", "fm2gym/Grasp-v1", gamma=0.9)
+    base = ["--algo", "ppo", "--env", "fm2gym/Grasp-v1", "--conf-file", str(conf), "--log-dir", str(tmp_path)]
+    base += ["--n-timesteps", "64", "--eval-freq", "0", "--checkpoint-freq", "0", "--no-progress-bar", "--overwrite"]
+    run = train.main(base + ["--reward-type", "fm2"])
+    kwargs = json.loads((run / "run.json").read_text())["env_kwargs"]
+    assert kwargs["reward_type"] == "fm2" and kwargs["gamma"] == 0.9
+    run = train.main(base + ["--reward-type", "dense"])  # the other rewards have no discount of their own
+    assert "gamma" not in json.loads((run / "run.json").read_text())["env_kwargs"]
+
+
 def test_an_interrupted_save_keeps_the_last_good_file(tmp_path):
     good = tmp_path / "model.zip"
     good.write_bytes(b"the last good model")
