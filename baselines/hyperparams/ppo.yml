@@ -41,8 +41,9 @@ fm2gym/ApproachDense-v1:
 fm2gym/Grasp-v1:
   <<: *ppo
 
-fm2gym/GraspDense-v1:
+fm2gym/GraspDense-v1:  # the grasp sweeps' budget (docs/results/sweeps/grasp-features)
   <<: *ppo
+  n_timesteps: !!float 5e5
 
 fm2gym/ApproachGrasp-v1:
   <<: *ppo
