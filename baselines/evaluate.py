@@ -332,6 +332,7 @@ def plot_curves(run_dirs: list[Path], out: Path, title: str = "", expert: float 
     ax_r.set_ylabel("mean return")
     for a in (ax, ax_r):
         a.set_xlabel("timesteps")
+        a.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter())  # 100k, 1M: labels that do not run together
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(f"{title} (evaluation episodes during training)", fontsize=10)

@@ -234,6 +234,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
             title="Sample efficiency",
             ylim=(-0.02, 1.02),
         )
+        ax.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter())
         ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(sweep_dir / "sample_efficiency.png")
