@@ -1,10 +1,11 @@
 """A sweep's statistics with rliable (Agarwal et al., 2021): IQM with stratified-bootstrap confidence intervals.
 
     fm2gym report docs/results/sweeps/grasp-features
+    fm2gym report docs/results/sweeps/grasp-features docs/results/sweeps/grasp-rewards --out docs/results/sweeps/grasp
 
 Reads every trial's ``results.json`` (held-out success) and ``evaluations.npz`` (the learning curve) under
-the sweep's folder and groups the trials into configurations (algo, env, features, reward_type, object), one
-score per training seed. Writes into the folder:
+the sweep's folder (or several sweeps' folders, pooled) and groups the trials into configurations (algo, env,
+features, reward_type, object), one score per training seed. Writes into the folder (``--out`` for pooled sweeps):
 
 - ``aggregate.json``: ``{"rows": [...], "improvement": [...]}``; a row per configuration with ``n_seeds``,
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
@@ -27,6 +28,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from numpy.typing import ArrayLike
 
 CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object")
@@ -141,14 +144,25 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
     return {"rows": rows, "improvement": pairs}
 
 
-def write_report(sweep_dir: str | Path, reps: int = REPS) -> Path:
-    """Aggregate the sweep in ``sweep_dir`` (see the module docstring); returns ``report.md``."""
-    sweep_dir = Path(sweep_dir)
-    trials = load_trials(sweep_dir)
+def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS, out: str | Path | None = None) -> Path:
+    """Aggregate the sweep in ``sweep_dir`` (see the module docstring) into it; returns ``report.md``.
+    Several sweep folders are pooled, as one sweep whose trials are all theirs (so that configurations of two
+    sweeps are compared), into ``out``, which several folders need."""
+    dirs = [Path(sweep_dir)] if isinstance(sweep_dir, (str, Path)) else [Path(d) for d in sweep_dir]
+    if not dirs:
+        raise ValueError("no sweep folder given")
+    if out is None and len(dirs) > 1:
+        raise ValueError(f"{len(dirs)} sweep folders are pooled into a folder of their own: give out")
+    for d in dirs:
+        if not d.is_dir():
+            raise ValueError(f"sweep folder {str(d)!r} does not exist")
+    sweep_dir = Path(out) if out is not None else dirs[0]
+    trials = [t for d in dirs for t in load_trials(d)]
     if not trials:
-        raise ValueError(f"{sweep_dir} holds no finished trial (no */results.json)")
+        raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
+    sweep_dir.mkdir(parents=True, exist_ok=True)
     experts = {}
-    for path in sweep_dir.glob("expert_*.json"):
+    for path in (p for d in dirs for p in d.glob("expert_*.json")):
         e = json.loads(path.read_text())
         experts[(e["env"], e["object"])] = e["success"]
     agg = aggregate(trials, experts, reps)
@@ -156,9 +170,10 @@ def write_report(sweep_dir: str | Path, reps: int = REPS) -> Path:
     figures = _figures(sweep_dir, trials, agg["rows"])
     machine = trials[0].get("machine", "")
     lines = [
-        f"# Sweep `{sweep_dir.name}`",
+        f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
-        f"Made by `fm2gym report {sweep_dir}` from {len(trials)} trials; {machine}. Success is the final agent's on "
+        f"Made by `fm2gym report {' '.join(map(str, dirs))}{'' if len(dirs) == 1 else f' --out {sweep_dir}'}` "
+        f"from {len(trials)} trials; {machine}. Success is the final agent's on "
         f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
         "with 95% stratified-bootstrap intervals (rliable).",
         "",

@@ -161,14 +161,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     sw.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: the cores)")
     sw.add_argument("--address", default=None, help="an existing Ray cluster's address (default: a local Ray)")
     rep = sub.add_parser("report", help="aggregate a sweep's trials with rliable", formatter_class=fmt)
-    rep.add_argument("sweep_dir", type=Path, help="the sweep's folder (OUT/<name>)")
+    rep.add_argument("sweep_dir", type=Path, nargs="+", help="the sweep's folder (OUT/<name>), or several to pool")
+    rep.add_argument("--out", type=Path, default=None, help="where pooled sweeps' report goes (default: the folder)")
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
-    exp.add_argument("--env", default="fm2gym/ApproachGrasp-v0", help="a registered fm2gym id")
+    exp.add_argument("--env", default="fm2gym/ApproachGrasp-v1", help="a registered fm2gym id")
     exp.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
     exp.add_argument("--episodes", type=int, default=20, help="episodes, seeds 0 to N-1")
     exp.add_argument("--out", type=Path, default=Path("runs/expert"), help="folder for the first episode's GIF")
     col = sub.add_parser("collect", help="record FM2-expert episodes as a local Minari dataset", formatter_class=fmt)
-    col.add_argument("--env", default="fm2gym/ApproachGrasp-v0", help="a registered fm2gym id")
+    col.add_argument("--env", default="fm2gym/ApproachGrasp-v1", help="a registered fm2gym id")
     col.add_argument("--episodes", type=int, default=100, help="episodes to keep")
     col.add_argument("--out", type=Path, default=Path("runs/datasets"), help="Minari storage root to write into")
     col.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
@@ -207,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from fm2gym.baselines import report
 
         try:
-            paths = [report.write_report(args.sweep_dir)]
+            paths = [report.write_report(args.sweep_dir, out=args.out)]
         except ValueError as err:
             parser.error(str(err))
     elif args.command == "plan":

@@ -103,3 +103,49 @@ def test_the_grid_runs_seed_by_seed(tmp_path):
     grid = sweep.trials(sweep.read_sweep(f))
     assert [t["seed"] for t in grid] == [0, 0, 0, 0, 1, 1, 1, 1]  # a sweep stopped part way: equal seeds each
     assert len({t["trial"] for t in grid}) == 8 and grid[0]["trial"] == "ppo_Grasp-v0_fm2_dense_random_s0"
+
+
+def _fake_trial(folder, reward_type, seed, success):
+    """A finished trial's results.json, as run_trial writes it (no learning curve)."""
+    trial = folder / f"ppo_GraspDense-v1_fm2_{reward_type}_random_s{seed}"
+    trial.mkdir(parents=True)
+    results = {
+        "algo": "ppo",
+        "env": "fm2gym/GraspDense-v1",
+        "features": "fm2",
+        "reward_type": reward_type,
+        "object": "random",
+        "seed": seed,
+        "n_timesteps": 1000,
+        "eval_seeds": [sweep.HELD_OUT_SEED, sweep.HELD_OUT_SEED + 1],
+        "success": success,
+        "successes": [success >= 0.5, success >= 1.0],
+        "train_wall_s": 60.0,
+        "eval_wall_s": 6.0,
+        "machine": "test",
+    }
+    (trial / "results.json").write_text(json.dumps(results))
+
+
+def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
+    a, b, out = tmp_path / "grasp-features", tmp_path / "grasp-rewards", tmp_path / "grasp"
+    for seed, v in enumerate([1.0, 1.0, 0.5]):
+        _fake_trial(a, "dense", seed, v)
+    for seed, v in enumerate([0.0, 0.5, 0.0]):
+        _fake_trial(b, "sparse", seed, v)
+    (a / "expert_GraspDense-v1_random.json").write_text(
+        json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "success": 1.0})
+    )
+    assert main(["report", str(a), str(b), "--out", str(out)]) == 0
+    agg = json.loads((out / "aggregate.json").read_text())
+    assert [(r["reward_type"], r["n_seeds"], r["expert"]) for r in agg["rows"]] == [
+        ("dense", 3, 1.0),
+        ("sparse", 3, 1.0),
+    ]
+    (pair,) = agg["improvement"]
+    assert pair["key"] == "reward_type" and pair["probability"] == pytest.approx((8 + 0.5) / 9)
+    text = (out / "report.md").read_text()
+    assert text.startswith("# Sweeps `grasp-features`, `grasp-rewards`") and f"--out {out}" in text
+    assert not (a / "aggregate.json").exists()  # the sweeps' own folders are left as they were
+    with pytest.raises(SystemExit):  # several folders and nowhere to pool them
+        main(["report", str(a), str(b)])
