@@ -62,7 +62,7 @@ def test_expert_rejects_an_unknown_env_in_one_line(capsys):
     import pytest
 
     with pytest.raises(SystemExit) as exc:
-        main(["expert", "--env", "fm2gym/Grasp-v1", "--episodes", "1"])
+        main(["expert", "--env", "fm2gym/Grasp-v9", "--episodes", "1"])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "--env must be a registered environment id" in err and "Traceback" not in err
 
