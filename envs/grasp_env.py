@@ -125,7 +125,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     Versions (``version``: 1, the latest, unless a registered ``-v0`` id passes 0)
         - v1 (every id, ``fm2gym/Grasp-v1``, ``fm2gym/GraspDense-v1``, ...): rewards that agree with success
-          (docs/results/learnability.md; the tasks, their success tests and the observations are v0's).
+          in ``approach`` and ``grasp`` (docs/results/learnability.md; the tasks, their success tests and
+          the observations are v0's).
           The dense reward's contact term is a penalty: in v0 a step with every fingertip on the object
           earned about +0.3 (+0.296 on average over the FM2 expert's 30 Grasp episodes of seeds 1000-1029),
           so that touching the object without the precision grasp for the rest of the episode returned
@@ -133,6 +134,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
           (and so the "fm2") reward's goal is reached only with the contacts success asks for: in v0, 370
           of the 400 expert steps with every fingertip within 1 cm of its goal were no grasp (the
           fingertips short of the object), and a policy holding them there earned what the grasp earns.
+          Not yet in v1: ``approach_grasp``'s goal stays the contacts where the object started, so that
+          its rewards do not pay for the lift its success asks for (the lift takes every fingertip about
+          5 cm from its goal, while success only asks that the object be held up, by whichever links).
+          A goal that follows the object is not enough: the FM2 expert's successful lifts turn the object
+          in the hand, 8-18 mm from such targets, with two fingertips on it (seed 1001).
         - v0: initial release (not yet published; changed in place). Since the agents in the README were
           evaluated: the hand within the paper's limits (beta <= 90 deg, |gamma| <= 10 deg; the thumb's and
           fingers' bases moved), the approach by the paper's laws (so Grasp-v0 starts from their pre-shape),
@@ -205,8 +211,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
                 raise ValueError(f"{name} must be a finite angle (deg), got {v!r}")
         if camera_target is not None and not (np.shape(camera_target) == (3,) and all(map(_real, camera_target))):
             raise ValueError(f"camera_target must be None or three finite coordinates (m), got {camera_target!r}")
-        if version not in VERSIONS or isinstance(version, bool):
-            raise ValueError(f"version must be one of {VERSIONS} (the reward's version), got {version!r}")
+        if not (_whole(version) and version in VERSIONS):
+            raise ValueError(f"version must be one of {VERSIONS} (the rewards' version), got {version!r}")
         if not (_real(gamma) and 0 <= gamma <= 1):
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {gamma!r}")
         if (

@@ -463,8 +463,9 @@ def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):
 
 
 def test_the_version_option_names_a_bad_value():
-    with pytest.raises(ValueError, match=r"version must be one of \(0, 1\).*got 2"):
-        gym.make("fm2gym/GraspDense-v1", version=2)
+    for bad in (2, 1.0, True, np.array([1, 0])):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1\).*got"):
+            gym.make("fm2gym/GraspDense-v1", version=bad)
 
 
 def _object_at_reset(env, seed=None) -> np.ndarray:
