@@ -181,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
     else:
         model = cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=str(run_dir / "tb"), **kwargs)
     if args.demos is not None:
-        added = seed_replay_buffer(model, args.demos)
+        added = seed_replay_buffer(model, args.demos, args.env)
         print(f"seeded the replay buffer with {added} expert transitions from {args.demos}", file=sys.stderr)
 
     # 4. Callbacks: periodic evaluation (the learning curve) and checkpoints (for --resume).
@@ -307,8 +307,9 @@ def _continue_evaluations(callback: EvalCallback, path: Path, num_timesteps: int
     callback.evaluations_successes = [list(r) for r in data["successes"][keep]]
 
 
-def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path) -> int:
-    """Add every transition of the Minari datasets in ``dataset_dir`` to ``model``'s replay buffer.
+def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str | None = None) -> int:
+    """Add every transition of the Minari datasets in ``dataset_dir`` to ``model``'s replay buffer, with the
+    infos its rewards read; a dataset collected on another id than ``env_id`` is refused.
 
     The agent must step one environment (``n_envs: 1``); HER's buffer receives whole episodes, so its
     relabelling works on the demonstrations too. Returns the number of transitions added.
@@ -325,17 +326,30 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path) -> int:
                 f"--demos: dataset {dataset.spec.dataset_id!r} has observation/action spaces {spaces}, "
                 f"the agent {(model.observation_space, model.action_space)} (another task or features setting?)"
             )
+        made_by = dataset.spec.env_spec.id if dataset.spec.env_spec is not None else None
+        if env_id is not None and made_by is not None and made_by != env_id.removeprefix("fm2gym:"):
+            raise ValueError(
+                f"--demos: dataset {dataset.spec.dataset_id!r} was collected on {made_by}, the agent trains on "
+                f"{env_id} (their rewards may differ: collect on the agent's id)"
+            )
         for episode in dataset.iterate_episodes():
             obs = episode.observations
+            missing = [k for k in demos.REWARD_INFO_KEYS if k not in episode.infos]
+            if missing:
+                raise ValueError(
+                    f"--demos: dataset {dataset.spec.dataset_id!r} lacks the infos {missing} that the rewards read "
+                    "(collected before they were kept): collect it again"
+                )
             for t in range(len(episode.actions)):
                 terminated, truncated = bool(episode.terminations[t]), bool(episode.truncations[t])
+                info = {k: episode.infos[k][t + 1] for k in demos.REWARD_INFO_KEYS}  # what step t returned
                 model.replay_buffer.add(
                     {k: v[t][None] for k, v in obs.items()},
                     {k: v[t + 1][None] for k, v in obs.items()},
                     np.asarray(episode.actions[t])[None],
                     np.array([episode.rewards[t]]),
                     np.array([terminated or truncated]),
-                    [{"TimeLimit.truncated": truncated and not terminated}],
+                    [info | {"TimeLimit.truncated": truncated and not terminated}],
                 )
                 added += 1
     return added

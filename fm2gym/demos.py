@@ -3,7 +3,8 @@
 ``collect(env_id, episodes, out_dir)`` runs :class:`fm2gym.expert.FM2Expert` on episodes reset with seeds
 ``seed, seed + 1, ...`` and writes a Minari dataset under ``out_dir`` (never the hub). Each episode holds
 ``observations`` (a Dict of float32 arrays, one row per step plus the reset one), ``actions``, ``rewards``,
-``terminations``, ``truncations`` and ``infos["is_success"]`` (reset plus every step); its reset seed is in its
+``terminations``, ``truncations`` and ``infos`` (reset plus every step): ``is_success`` and what the rewards
+read (:data:`REWARD_INFO_KEYS`, so that HER can recompute them on relabelled goals); its reset seed is in its
 episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env spec, keyword arguments
 included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not even needed: the spec
 names the entry point). How the data was collected is in the dataset metadata (:func:`collection_info`).
@@ -41,6 +42,7 @@ __all__ = [
     "collection_info",
     "dataset_path",
     "default_dataset_id",
+    "REWARD_INFO_KEYS",
     "episode_seeds",
     "load",
     "load_all",
@@ -53,14 +55,19 @@ MAX_ATTEMPTS_PER_EPISODE = 5  # successful_only gives up after this many attempt
 _METADATA_KEY = "fm2gym"  # the dataset metadata entry that collect writes
 _TMP_PREFIX = ".collect-"  # the hidden folders that collections write in (Minari does not list them)
 _LOCK = ".lock"  # held (flock) by the collecting process for as long as its folder lives
+#: The infos a step's reward reads (``FM2GraspEnv.compute_reward``), kept per step in every episode.
+REWARD_INFO_KEYS = ("tip_contacts", "other_contact", "collision", "prev_achieved_goal")
 _UNLOCKED_GRACE_S = 60.0  # a folder without a lock file is a dead collection's once it is this old
 
 
 def default_dataset_id(env_id: str) -> str:
-    """The dataset id that :func:`collect` uses for ``env_id``: ``fm2gym/Grasp-v0`` -> ``fm2gym/grasp/expert-v0``."""
+    """The dataset id that :func:`collect` uses for ``env_id``, its version the env's:
+    ``fm2gym/Grasp-v0`` -> ``fm2gym/grasp/expert-v0``, ``fm2gym/Grasp-v1`` -> ``fm2gym/grasp/expert-v1``."""
     namespace, _, name = env_id.rpartition("/")
-    name = name.rsplit("-v", 1)[0].lower()
-    return f"{namespace or 'fm2gym'}/{name}/expert-v0"
+    name, _, version = name.rpartition("-v")
+    if not (name and version.isdigit()):
+        name, version = env_id.rpartition("/")[2], "0"
+    return f"{namespace or 'fm2gym'}/{name.lower()}/expert-v{version}"
 
 
 def dataset_path(dataset_id: str, out_dir: str | Path) -> Path:
@@ -100,6 +107,7 @@ def _episode(env, expert, seed: int):
     observations = {key: [np.array(value)] for key, value in obs.items()}
     actions, rewards, terminations, truncations = [], [], [], []
     success = [bool(info["is_success"])]
+    reward_infos = {key: [np.array(info[key])] for key in REWARD_INFO_KEYS}
     done = False
     while not done:
         action, _ = expert.predict(obs, deterministic=True)
@@ -112,6 +120,8 @@ def _episode(env, expert, seed: int):
         terminations.append(bool(terminated))
         truncations.append(bool(truncated))
         success.append(bool(info["is_success"]))
+        for key in REWARD_INFO_KEYS:
+            reward_infos[key].append(np.array(info[key]))
         done = terminated or truncated
     buffer = EpisodeBuffer(
         seed=seed,
@@ -120,7 +130,7 @@ def _episode(env, expert, seed: int):
         rewards=rewards,
         terminations=terminations,
         truncations=truncations,
-        infos={"is_success": np.array(success)},
+        infos={"is_success": np.array(success)} | {k: np.stack(v) for k, v in reward_infos.items()},
     )
     return buffer, success[-1]
 

@@ -21,7 +21,7 @@ SMALL = {
         "batch_size": 64,
         "buffer_size": 5000,
         "replay_buffer_class": "HerReplayBuffer",
-        "replay_buffer_kwargs": "dict(goal_selection_strategy='future', n_sampled_goal=2)",
+        "replay_buffer_kwargs": "dict(goal_selection_strategy='future', n_sampled_goal=2, copy_info_dict=True)",
         "policy_kwargs": "dict(net_arch=[32, 32], n_critics=2)",
     },
 }
@@ -189,11 +189,11 @@ def test_evaluate_rejects_a_missing_agent(tmp_path):
 
 @pytest.fixture(scope="module")
 def grasp_demos(tmp_path_factory):
-    """Two expert episodes of Grasp-v0 (box) as a Minari dataset; the folder it lies under."""
+    """Two expert episodes of Grasp-v1 (box) as a Minari dataset; the folder it lies under."""
     from fm2gym import demos
 
     data = tmp_path_factory.mktemp("demos")
-    demos.collect("fm2gym/Grasp-v0", 2, data, env_kwargs={"object": "box"}, progress=False)
+    demos.collect("fm2gym/Grasp-v1", 2, data, env_kwargs={"object": "box"}, progress=False)
     return data
 
 
@@ -201,12 +201,12 @@ def test_expert_demonstrations_seed_the_replay_buffer(tmp_path, grasp_demos):
     from fm2gym import demos
 
     data = grasp_demos
-    steps = sum(len(e.actions) for e in demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
-    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--demos", str(data), "--n-timesteps", "300", "--eval-freq", "0")
+    steps = sum(len(e.actions) for e in demos.load("fm2gym/grasp/expert-v1", data).iterate_episodes())
+    run = _train(tmp_path, "tqc", "fm2gym/Grasp-v1", "--demos", str(data), "--n-timesteps", "300", "--eval-freq", "0")
     info = json.loads((run / "run.json").read_text())
     assert info["demos"] == str(data) and info["num_timesteps"] == 300
     with pytest.raises(ValueError, match="needs an off-policy algorithm"):
-        _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--demos", str(data))
+        _train(tmp_path, "ppo", "fm2gym/ApproachDense-v1", "--demos", str(data))
     assert steps > 0
 
 
@@ -217,14 +217,24 @@ def test_seeded_transitions_are_the_demonstrations(tmp_path, grasp_demos):
     from fm2gym import demos
 
     data = grasp_demos
-    episodes = list(demos.load("fm2gym/grasp/expert-v0", data).iterate_episodes())
-    env = make_vec_env("fm2gym/Grasp-v0", n_envs=1, env_kwargs={"object": "box"})
-    params = config.read_hyperparams("tqc", "fm2gym/Grasp-v0", _conf(tmp_path, "tqc", "fm2gym/Grasp-v0"))
+    episodes = list(demos.load("fm2gym/grasp/expert-v1", data).iterate_episodes())
+    env = make_vec_env("fm2gym/Grasp-v1", n_envs=1, env_kwargs={"object": "box"})
+    params = config.read_hyperparams("tqc", "fm2gym/Grasp-v1", _conf(tmp_path, "tqc", "fm2gym/Grasp-v1"))
     model = TQC(env=env, **config.model_kwargs(params))
     added = train.seed_replay_buffer(model, data)
     env.close()
     assert added == sum(len(e.actions) for e in episodes) == model.replay_buffer.size()
     np.testing.assert_array_equal(model.replay_buffer.actions[: len(episodes[0].actions), 0], episodes[0].actions)
+    # The infos that v1's rewards read came with them: HER relabels the demonstrations and recomputes.
+    last = model.replay_buffer.infos[len(episodes[0].actions) - 1, 0]
+    assert last["tip_contacts"] == 3 and not last["other_contact"]  # the expert's grasp, its last step
+    batch = model.replay_buffer.sample(64, env=None)
+    assert batch.rewards.shape == (64, 1) and set(np.unique(batch.rewards)) <= {-1.0, 0.0}
+
+
+def test_demonstrations_of_another_id_are_refused(tmp_path, grasp_demos):
+    with pytest.raises(ValueError, match="collected on fm2gym/Grasp-v1, the agent trains on fm2gym/GraspDense-v1"):
+        _train(tmp_path, "tqc", "fm2gym/GraspDense-v1", "--demos", str(grasp_demos))
 
 
 def test_a_behaviour_clone_is_evaluated_like_any_agent(tmp_path, grasp_demos):
@@ -232,10 +242,10 @@ def test_a_behaviour_clone_is_evaluated_like_any_agent(tmp_path, grasp_demos):
 
     from fm2gym import demos
 
-    policy, _ = bc.train_bc(demos.load("fm2gym/grasp/expert-v0", grasp_demos), epochs=2)
+    policy, _ = bc.train_bc(demos.load("fm2gym/grasp/expert-v1", grasp_demos), epochs=2)
     path = policy.save(tmp_path / "bc.pt")
     report = evaluate.main(
-        ["--env", "fm2gym/Grasp-v0", "--object", "box", "--episodes", "1", "--agent", f"clone={path}"]
+        ["--env", "fm2gym/Grasp-v1", "--object", "box", "--episodes", "1", "--agent", f"clone={path}"]
         + ["--out", str(tmp_path / "eval")]
     )
     assert report["agents"]["clone"]["summary"]["episodes"] == 1
@@ -243,8 +253,8 @@ def test_a_behaviour_clone_is_evaluated_like_any_agent(tmp_path, grasp_demos):
 
 
 def test_demonstrations_of_other_observations_are_refused(tmp_path, grasp_demos):
-    with pytest.raises(ValueError, match="--demos: dataset 'fm2gym/grasp/expert-v0' has observation/action spaces"):
-        _train(tmp_path, "tqc", "fm2gym/Grasp-v0", "--demos", str(grasp_demos), "--features", "none")
+    with pytest.raises(ValueError, match="--demos: dataset 'fm2gym/grasp/expert-v1' has observation/action spaces"):
+        _train(tmp_path, "tqc", "fm2gym/Grasp-v1", "--demos", str(grasp_demos), "--features", "none")
 
 
 def test_evaluate_refuses_two_agents_of_one_label(tmp_path):

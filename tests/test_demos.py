@@ -199,3 +199,8 @@ def test_stale_folders_spare_a_living_collection(tmp_path):
     finally:
         lock.close()
     assert demos.remove_stale_folders(tmp_path) == [living]
+
+
+def test_the_default_dataset_id_carries_the_env_s_version():
+    assert demos.default_dataset_id("fm2gym/Grasp-v0") == "fm2gym/grasp/expert-v0"
+    assert demos.default_dataset_id("fm2gym/ApproachGraspDense-v1") == "fm2gym/approachgraspdense/expert-v1"
