@@ -1,7 +1,7 @@
 """Behaviour cloning of the FM2 expert from a Minari dataset, in plain PyTorch, top to bottom.
 
-    fm2gym collect --env fm2gym/Grasp-v0 --object box --episodes 50 --out runs/datasets
-    python -m fm2gym.baselines.bc --dataset-dir runs/datasets --dataset-id fm2gym/grasp/expert-v0 \\
+    fm2gym collect --env fm2gym/Grasp-v1 --object box --episodes 50 --out runs/datasets
+    python -m fm2gym.baselines.bc --dataset-dir runs/datasets --dataset-id fm2gym/grasp/expert-v1 \\
         --epochs 50 --out runs/bc/model.pt
 
 The policy is an MLP (256-256, ReLU, tanh output) regressed on the expert's actions with a mean squared error.
@@ -221,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m fm2gym.baselines.bc", description=__doc__.splitlines()[0])
     parser.add_argument("--dataset-dir", type=Path, required=True, help="the Minari storage root of the dataset")
-    parser.add_argument("--dataset-id", required=True, help="e.g. fm2gym/grasp/expert-v0")
+    parser.add_argument("--dataset-id", required=True, help="e.g. fm2gym/grasp/expert-v1")
     parser.add_argument("--epochs", type=int, default=50)
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--lr", type=float, default=1e-3)

@@ -1,7 +1,7 @@
 """Hyperparameter files in rl-baselines3-zoo's format, read and checked before any training starts.
 
 A file ``baselines/hyperparams/<algo>.yml`` maps an env id to its settings, exactly as rl-baselines3-zoo
-reads them (so ``rl_zoo3 train --algo tqc --env fm2gym/Grasp-v0 --gym-packages fm2gym --conf-file
+reads them (so ``rl_zoo3 train --algo tqc --env fm2gym/Grasp-v1 --gym-packages fm2gym --conf-file
 baselines/hyperparams/tqc.yml`` uses the same file). Two kinds of key:
 
 - the zoo's own: ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``, ``env_kwargs``, ``monitor_kwargs``,

@@ -1,8 +1,8 @@
 """Evaluate saved agents and the FM2 expert side by side on the same seeded episodes of one fm2gym id.
 
-    python -m fm2gym.baselines.evaluate --env fm2gym/Grasp-v0 --episodes 50 \\
-        --agent expert --agent random --agent runs/train/tqc_Grasp-v0_fm2_s0/model.zip \\
-        --curves runs/train/tqc_Grasp-v0_fm2_s0 runs/train/tqc_Grasp-v0_none_s0 --out runs/eval/grasp
+    python -m fm2gym.baselines.evaluate --env fm2gym/Grasp-v1 --episodes 50 \\
+        --agent expert --agent random --agent runs/train/tqc_Grasp-v1_fm2_s0/model.zip \\
+        --curves runs/train/tqc_Grasp-v1_fm2_s0 runs/train/tqc_Grasp-v1_none_s0 --out runs/eval/grasp
 
 An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform actions, seeded), an SB3
 ``model.zip`` written by ``train.py`` (its ``run.json`` beside it names the algorithm and the env options;

@@ -151,6 +151,8 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     dirs = [Path(sweep_dir)] if isinstance(sweep_dir, (str, Path)) else [Path(d) for d in sweep_dir]
     if not dirs:
         raise ValueError("no sweep folder given")
+    if len({d.resolve() for d in dirs}) < len(dirs):
+        raise ValueError(f"a sweep folder is given twice: {', '.join(map(str, dirs))}")
     if out is None and len(dirs) > 1:
         raise ValueError(f"{len(dirs)} sweep folders are pooled into a folder of their own: give out")
     for d in dirs:
@@ -160,6 +162,17 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     trials = [t for d in dirs for t in load_trials(d)]
     if not trials:
         raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
+    seen = {}
+    for t in trials:  # pooled sweeps must not count a seed twice, nor mix evaluations
+        key = tuple(t[k] for k in CONFIG_KEYS) + (t["seed"],)
+        if key in seen:
+            raise ValueError(f"two trials of {_label(t)} seed {t['seed']}: pool sweeps of different configurations")
+        seen[key] = t
+        if t["eval_seeds"] != trials[0]["eval_seeds"]:
+            raise ValueError(
+                f"trials evaluated on different seeds ({t['eval_seeds']} against {trials[0]['eval_seeds']}): "
+                "their successes cannot be compared"
+            )
     sweep_dir.mkdir(parents=True, exist_ok=True)
     experts = {}
     for path in (p for d in dirs for p in d.glob("expert_*.json")):
@@ -172,7 +185,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
-        f"Made by `fm2gym report {' '.join(map(str, dirs))}{'' if len(dirs) == 1 else f' --out {sweep_dir}'}` "
+        f"Made by `fm2gym report {' '.join(map(str, dirs))}{'' if out is None else f' --out {sweep_dir}'}` "
         f"from {len(trials)} trials; {machine}. Success is the final agent's on "
         f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
         "with 95% stratified-bootstrap intervals (rliable).",

@@ -7,7 +7,7 @@ combination of the lists::
 
     name: grasp-features
     algo: [tqc]
-    env: [fm2gym/Grasp-v0]
+    env: [fm2gym/Grasp-v1]
     features: [fm2, none]
     reward_type: [sparse]      # optional: the id's own reward by default
     object: random             # optional

@@ -1,6 +1,6 @@
 """Train an SB3 agent (PPO, SAC, TQC; HER for the goal-conditioned ids) on an fm2gym environment.
 
-    python -m fm2gym.baselines.train --algo tqc --env fm2gym/Grasp-v0 --features fm2 --seed 0
+    python -m fm2gym.baselines.train --algo tqc --env fm2gym/Grasp-v1 --features fm2 --seed 0
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-baselines3-zoo's format; see
 ``baselines/config.py``), checked before anything is built. A run writes into ``--log-dir``/``<run name>``:
@@ -55,7 +55,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         formatter_class=HelpFormatter,
     )
     p.add_argument("--algo", required=True, help="ppo, sac or tqc")
-    p.add_argument("--env", required=True, help="an fm2gym id, e.g. fm2gym/Grasp-v0")
+    p.add_argument("--env", required=True, help="an fm2gym id, e.g. fm2gym/Grasp-v1")
     p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
     p.add_argument("--features", choices=["fm2", "none"], default=None, help="the FM2 features (default: fm2)")
     p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
@@ -136,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
     torch.set_num_threads(args.torch_threads)
 
     # 2. Vectorised training environments with Monitor (success logged), and one evaluation environment.
-    # SubprocVecEnv workers import the id's package from its prefix: "fm2gym:fm2gym/Grasp-v0".
+    # SubprocVecEnv workers import the id's package from its prefix: "fm2gym:fm2gym/Grasp-v1".
     env_id = f"fm2gym:{args.env}" if args.vec_env == "subproc" else args.env
     vec_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
     monitor = config.monitor_kwargs(params)

@@ -97,7 +97,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
           potential ``Phi = -sum of FM2 arrival times`` of the achieved goals to the desired ones (the
           Euclidean distance for goals other than the episode's own, as HER relabels them); at the agent's
           own discount (``gamma``, which ``fm2gym.baselines.train`` sets to the algorithm's) it leaves the
-          optimal policy unchanged and, FM2 having no local minima, adds none.
+          optimal policy unchanged and, FM2 having no local minima, adds none (up to the episode's last
+          step, whose shaping counts the potential of the state the episode ends in; near the goal, small).
 
     Success (``info["is_success"]``, on reset and every step; ``terminated`` on success)
         - approach: the palm within ``palm_tolerance`` of the pre-grasp pose, every contact target

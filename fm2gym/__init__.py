@@ -8,8 +8,8 @@ The planning core is importable on its own, without PyBullet::
 and the environments through Gymnasium::
 
     import gymnasium as gym
-    import fm2gym  # noqa: F401 - registers fm2gym/Approach-v0, Grasp-v0, ApproachGrasp-v0 and Dense variants
-    env = gym.make("fm2gym/Grasp-v0", object="box", render_mode="rgb_array")
+    import fm2gym  # noqa: F401 - registers the ids: fm2gym/Grasp-v1, GraspDense-v1, ... and their v0
+    env = gym.make("fm2gym/Grasp-v1", object="box", render_mode="rgb_array")
 """
 
 import importlib.abc

@@ -4,17 +4,17 @@
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
 - ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--hand three_finger] [--out DIR]``: plan one grasp,
   draw the paper's Figs. 5-10 and write its metrics as JSON.
-- ``fm2gym expert [--env fm2gym/ApproachGrasp-v0] [--object random] [--episodes 20] [--out DIR]``: run the
+- ``fm2gym expert [--env fm2gym/ApproachGrasp-v1] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
-- ``fm2gym collect [--env fm2gym/ApproachGrasp-v0] [--episodes 100] [--out DIR] [--object random]
+- ``fm2gym collect [--env fm2gym/ApproachGrasp-v1] [--episodes 100] [--out DIR] [--object random]
   [--features fm2] [--seed 0] [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local
   Minari dataset (needs the ``demos`` extra), print its folder and the expert's success rate.
 - ``fm2gym sweep FILE [--out DIR] [--max-concurrent N] [--address ADDR]``: a grid of training runs as Ray Tune
   trials, each evaluated on held-out seeds, finished trials skipped (needs the ``sweep`` extra;
   :mod:`fm2gym.baselines.sweep`), then its report.
-- ``fm2gym report DIR``: a sweep's IQM and intervals, performance profile and learning curves with rliable
-  (:mod:`fm2gym.baselines.report`).
+- ``fm2gym report DIR [DIR ...] [--out OUT]``: a sweep's (or several pooled sweeps') IQM and intervals,
+  performance profile and learning curves with rliable (:mod:`fm2gym.baselines.report`).
 """
 
 from __future__ import annotations
@@ -177,7 +177,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     col.add_argument("--seed", type=int, default=0, help="episode i is reset with seed + i")
     col.add_argument("--successful-only", action="store_true", help="keep only the successful episodes")
     col.add_argument(
-        "--dataset-id", default=None, help="namespace/name-vN (default from --env, e.g. fm2gym/grasp/expert-v0)"
+        "--dataset-id", default=None, help="namespace/name-vN (default from --env, e.g. fm2gym/grasp/expert-v1)"
     )
     args = parser.parse_args(argv)
 
@@ -221,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         paths = (
             _figures(sorted(FIGURES), args.out)
             + _plan("box", 3, 0, args.out / "plan")
-            + _expert("fm2gym/ApproachGrasp-v0", "random", 20, args.out / "expert")
+            + _expert("fm2gym/ApproachGrasp-v1", "random", 20, args.out / "expert")
         )
     else:
         paths = _figures([args.which], args.out)

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The runs behind the README's baseline results, exactly as they were made (2 CPU cores; the training runs
-# went side by side in the background, about an hour and a half in all). Usage: bash scripts/baselines.sh
+# The single-seed v0 runs of docs/results/{approach,grasp,approachgrasp}.md, exactly as they were made (2 CPU
+# cores; the training runs went side by side in the background, about an hour and a half in all), kept as the
+# record of what did not learn; the README's results now come from the sweeps (baselines/sweeps/).
+# Usage: bash scripts/baselines.sh
 set -euo pipefail
 PY=${PY:-.venv/bin/python}
 mkdir -p runs/logs

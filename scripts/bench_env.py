@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-from fm2gym.envs import ENV_IDS
+from fm2gym.envs import V1_IDS
 
 from fm2gym.sim import SOLVER_ITERATIONS
 
@@ -114,7 +114,7 @@ def solver_cost(steps: int, rounds: int = 2, iterations=(50, 100)) -> list[tuple
         for _ in range(rounds):
             for n in iterations:
                 fm2gym.sim.SOLVER_ITERATIONS = n  # read when the simulation is made, in gym.make
-                env = Stepper("fm2gym/Grasp-v0")
+                env = Stepper("fm2gym/Grasp-v1")
                 rates[n].append(steps / env.block(steps)[0])
                 env.env.close()
     finally:
@@ -137,7 +137,7 @@ def main():
         panda = None
     per_block = max(1, args.steps // args.blocks)
     results, panda_rates = [], []
-    for env_id in ENV_IDS:
+    for env_id in V1_IDS[: len(V1_IDS) // 2]:  # the three-finger ids
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
             reset = env.resets(args.resets)
@@ -174,7 +174,7 @@ def main():
         rows.append(
             "| PandaPickAndPlace-v3 | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
         )
-    split = ("fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
+    split = ("fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v1")
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
     solver = solver_cost(per_block * args.blocks)

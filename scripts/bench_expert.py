@@ -69,7 +69,7 @@ def main():
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
     prefix = HAND_PREFIX[args.hand]
-    tasks = [f"fm2gym/{prefix}{name}-v0" for name in TASK_NAMES]
+    tasks = [f"fm2gym/{prefix}{name}-v1" for name in TASK_NAMES]
     tag = "bench_expert" + ("" if args.hand == "three_finger" else f"_{args.hand}")
     begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
     lines = [

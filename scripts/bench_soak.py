@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_soak:begin -->", "<!-- bench_soak:end -->"
-TASKS = ("fm2gym/Approach-v0", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v0")
+TASKS = ("fm2gym/Approach-v1", "fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v1")
 OBJECTS = ("box", "cylinder", "sphere")
 TARGET_MIB = 5.0
 

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_train:begin -->", "<!-- bench_train:end -->"
-TASKS = ("fm2gym/ApproachDense-v0", "fm2gym/GraspDense-v0", "fm2gym/ApproachGraspDense-v0")
+TASKS = ("fm2gym/ApproachDense-v1", "fm2gym/GraspDense-v1", "fm2gym/ApproachGraspDense-v1")
 RUNS = (("ppo", 1), ("ppo", 2), ("sac", 1), ("tqc", 1))  # (algo, worker processes; 1: in the main process)
 
 

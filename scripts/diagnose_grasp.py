@@ -83,9 +83,10 @@ def episode(env, seed: int, policy: str, rng: np.random.Generator) -> dict:
 
 
 def her_future(episodes: list[dict], threshold: float, rng: np.random.Generator) -> dict:
-    """HER's "future" relabelling: of HER_GOALS goals a transition, how many the sparse reward calls reached,
-    and of those how many transitions are precision grasps."""
-    n = reached = grasps = 0
+    """HER's "future" relabelling: of HER_GOALS goals a transition, how many v0's sparse reward calls reached,
+    how many of those transitions are precision grasps, and how many v1's calls reached (the contacts of the
+    transition as success asks them)."""
+    n = reached = grasps = reached_v1 = 0
     for e in episodes:
         steps = len(e["rows"])
         for t in range(steps):
@@ -93,9 +94,11 @@ def her_future(episodes: list[dict], threshold: float, rng: np.random.Generator)
                 n += 1
                 d = np.linalg.norm((e["goals"][t] - e["goals"][later]).reshape(-1, 3), axis=1)
                 if np.all(d <= threshold):
+                    row = e["rows"][t]
                     reached += 1
-                    grasps += e["rows"][t]["success"]
-    return dict(relabelled=n, reached=reached, reached_and_grasp=grasps)
+                    grasps += row["success"]
+                    reached_v1 += row["touch"] == len(d) and not row["other"]
+    return dict(relabelled=n, reached=reached, reached_and_grasp=grasps, reached_v1=reached_v1)
 
 
 def summary(env, episodes: list[dict]) -> dict:

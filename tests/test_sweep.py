@@ -149,3 +149,8 @@ def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
     assert not (a / "aggregate.json").exists()  # the sweeps' own folders are left as they were
     with pytest.raises(SystemExit):  # several folders and nowhere to pool them
         main(["report", str(a), str(b)])
+    with pytest.raises(ValueError, match="given twice"):
+        report.write_report([a, a], out=out)
+    _fake_trial(b, "dense", 0, 1.0)  # a seed that grasp-features has already
+    with pytest.raises(ValueError, match="two trials of .*reward=dense seed 0"):
+        report.write_report([a, b], out=out)
