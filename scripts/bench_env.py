@@ -137,7 +137,7 @@ def main():
         panda = None
     per_block = max(1, args.steps // args.blocks)
     results, panda_rates = [], []
-    for env_id in V1_IDS[: len(V1_IDS) // 2]:  # the three-finger ids
+    for env_id in [i for i in V1_IDS if "FiveFinger" not in i]:
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
             reset = env.resets(args.resets)
