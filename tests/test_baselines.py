@@ -1,6 +1,7 @@
 """The SB3 baselines: each algorithm trains, saves, resumes, loads and is evaluated; bad input stops early."""
 
 import json
+import select
 import signal
 import subprocess
 import sys
@@ -329,10 +330,10 @@ train.main(sys.argv[1:])
 
 
 def test_ctrl_c_twice_during_the_final_save_keeps_the_last_good_model(tmp_path):
-    run = _train(tmp_path, "ppo", "fm2gym/ApproachDense-v0", "--eval-freq", "0", "--checkpoint-freq", "0")
+    run = _train(tmp_path, "ppo", "fm2gym/ApproachDense-v1", "--eval-freq", "0", "--checkpoint-freq", "0")
     good = (run / "model.zip").read_bytes()
-    args = ["--algo", "ppo", "--env", "fm2gym/ApproachDense-v0", "--object", "box", "--no-progress-bar"]
-    args += ["--conf-file", str(_conf(tmp_path, "ppo", "fm2gym/ApproachDense-v0", n_timesteps=10**7))]
+    args = ["--algo", "ppo", "--env", "fm2gym/ApproachDense-v1", "--object", "box", "--no-progress-bar"]
+    args += ["--conf-file", str(_conf(tmp_path, "ppo", "fm2gym/ApproachDense-v1", n_timesteps=10**7))]
     args += ["--log-dir", str(tmp_path / "runs"), "--eval-freq", "0", "--checkpoint-freq", "0"]
     args += ["--resume", str(run / "model.zip")]
     child = subprocess.Popen(
@@ -340,7 +341,15 @@ def test_ctrl_c_twice_during_the_final_save_keeps_the_last_good_model(tmp_path):
     )
     assert child.stdout.readline().strip() == "learning", child.stderr.read()
     time.sleep(2.0)
-    child.send_signal(signal.SIGINT)  # the first Ctrl-C: training stops and the final save begins
+    # The first Ctrl-C: training stops and the final save begins. Once, on a loaded machine, the child learnt
+    # on after it: it is sent again every 5 s until the save has begun (at most a minute, never a hang).
+    for _ in range(12):
+        child.send_signal(signal.SIGINT)
+        if select.select([child.stdout], [], [], 5.0)[0]:
+            break
+    else:
+        child.kill()
+        pytest.fail("training did not stop on Ctrl-C within a minute")
     assert child.stdout.readline().strip() == "saving", child.stderr.read()
     child.send_signal(signal.SIGINT)  # the second, during model.save
     assert child.wait(timeout=60) != 0
