@@ -162,12 +162,12 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     trials = [t for d in dirs for t in load_trials(d)]
     if not trials:
         raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
-    seen = {}
+    seen = set()
     for t in trials:  # pooled sweeps must not count a seed twice, nor mix evaluations
         key = tuple(t[k] for k in CONFIG_KEYS) + (t["seed"],)
         if key in seen:
             raise ValueError(f"two trials of {_label(t)} seed {t['seed']}: pool sweeps of different configurations")
-        seen[key] = t
+        seen.add(key)
         if t["eval_seeds"] != trials[0]["eval_seeds"]:
             raise ValueError(
                 f"trials evaluated on different seeds ({t['eval_seeds']} against {trials[0]['eval_seeds']}): "

@@ -317,6 +317,8 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
     if model.n_envs != 1:
         raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
     added = 0
+    from fm2gym.envs.grasp_env import REWARD_INFO_KEYS
+
     from fm2gym import demos
 
     for dataset in demos.load_all(dataset_dir):
@@ -327,14 +329,14 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
                 f"the agent {(model.observation_space, model.action_space)} (another task or features setting?)"
             )
         made_by = dataset.spec.env_spec.id if dataset.spec.env_spec is not None else None
-        if env_id is not None and made_by is not None and made_by != env_id.removeprefix("fm2gym:"):
+        if env_id is not None and made_by is not None and made_by != env_id:
             raise ValueError(
                 f"--demos: dataset {dataset.spec.dataset_id!r} was collected on {made_by}, the agent trains on "
                 f"{env_id} (their rewards may differ: collect on the agent's id)"
             )
         for episode in dataset.iterate_episodes():
             obs = episode.observations
-            missing = [k for k in demos.REWARD_INFO_KEYS if k not in episode.infos]
+            missing = [k for k in REWARD_INFO_KEYS if k not in episode.infos]
             if missing:
                 raise ValueError(
                     f"--demos: dataset {dataset.spec.dataset_id!r} lacks the infos {missing} that the rewards read "
@@ -342,7 +344,7 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
                 )
             for t in range(len(episode.actions)):
                 terminated, truncated = bool(episode.terminations[t]), bool(episode.truncations[t])
-                info = {k: episode.infos[k][t + 1] for k in demos.REWARD_INFO_KEYS}  # what step t returned
+                info = {k: episode.infos[k][t + 1] for k in REWARD_INFO_KEYS}  # what step t returned
                 model.replay_buffer.add(
                     {k: v[t][None] for k, v in obs.items()},
                     {k: v[t + 1][None] for k, v in obs.items()},

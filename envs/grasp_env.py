@@ -33,6 +33,10 @@ REWARD_TYPES = ("sparse", "dense", "fm2")
 HANDS = {"three_finger": HandSpec.three_finger, "five_finger": HandSpec.five_finger}
 FEATURES = ("fm2", "none")
 VERSIONS = (0, 1)  # the reward's versions (the class docstring's Versions)
+#: What the rewards read of a step's ``info`` besides the goals: the contacts (dense; sparse and fm2 from v1)
+#: and, for fm2, the previous achieved goal. HER's buffer and the demonstrations keep them.
+CONTACT_INFO_KEYS = ("tip_contacts", "other_contact", "collision")
+REWARD_INFO_KEYS = CONTACT_INFO_KEYS + ("prev_achieved_goal",)
 
 
 class FM2GraspEnv(gym.Env, EzPickle):
@@ -432,9 +436,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         single = ag.ndim == 1
         ag, dg = np.atleast_2d(ag), np.atleast_2d(dg)
         infos = [info] * len(ag) if isinstance(info, dict) else list(info)
-        contact_keys = ("tip_contacts", "other_contact", "collision")
-        needed = {"dense": contact_keys, "fm2": ("prev_achieved_goal",) + (contact_keys if self.version else ())}
-        needed["sparse"] = contact_keys if self.version else ()
+        contacts = CONTACT_INFO_KEYS if self.version else ()
+        needed = {"dense": CONTACT_INFO_KEYS, "sparse": contacts, "fm2": ("prev_achieved_goal",) + contacts}
         missing = [k for k in needed[self.reward_type] if any(k not in i for i in infos)]
         if missing:  # e.g. SB3's HerReplayBuffer without copy_info_dict=True passes empty infos
             raise ValueError(

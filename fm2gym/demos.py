@@ -4,10 +4,11 @@
 ``seed, seed + 1, ...`` and writes a Minari dataset under ``out_dir`` (never the hub). Each episode holds
 ``observations`` (a Dict of float32 arrays, one row per step plus the reset one), ``actions``, ``rewards``,
 ``terminations``, ``truncations`` and ``infos`` (reset plus every step): ``is_success`` and what the rewards
-read (:data:`REWARD_INFO_KEYS`, so that HER can recompute them on relabelled goals); its reset seed is in its
-episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env spec, keyword arguments
-included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not even needed: the spec
-names the entry point). How the data was collected is in the dataset metadata (:func:`collection_info`).
+read (``fm2gym.envs.grasp_env.REWARD_INFO_KEYS``, so that HER can recompute them on relabelled goals); its
+reset seed is in its episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env
+spec, keyword arguments included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not
+even needed: the spec names the entry point). How the data was collected is in the dataset metadata
+(:func:`collection_info`).
 
 The episodes are assembled here and written with ``minari.create_dataset_from_buffers`` rather than through
 ``minari.DataCollector``: in Minari 0.5.4 the collector needs JAX (``minari[create]``) for its step buffers, and it
@@ -42,7 +43,6 @@ __all__ = [
     "collection_info",
     "dataset_path",
     "default_dataset_id",
-    "REWARD_INFO_KEYS",
     "episode_seeds",
     "load",
     "load_all",
@@ -55,8 +55,6 @@ MAX_ATTEMPTS_PER_EPISODE = 5  # successful_only gives up after this many attempt
 _METADATA_KEY = "fm2gym"  # the dataset metadata entry that collect writes
 _TMP_PREFIX = ".collect-"  # the hidden folders that collections write in (Minari does not list them)
 _LOCK = ".lock"  # held (flock) by the collecting process for as long as its folder lives
-#: The infos a step's reward reads (``FM2GraspEnv.compute_reward``), kept per step in every episode.
-REWARD_INFO_KEYS = ("tip_contacts", "other_contact", "collision", "prev_achieved_goal")
 _UNLOCKED_GRACE_S = 60.0  # a folder without a lock file is a dead collection's once it is this old
 
 
@@ -107,6 +105,8 @@ def _episode(env, expert, seed: int):
     observations = {key: [np.array(value)] for key, value in obs.items()}
     actions, rewards, terminations, truncations = [], [], [], []
     success = [bool(info["is_success"])]
+    from fm2gym.envs.grasp_env import REWARD_INFO_KEYS
+
     reward_infos = {key: [np.array(info[key])] for key in REWARD_INFO_KEYS}
     done = False
     while not done:
