@@ -34,6 +34,7 @@ __all__ = [
     "CLOSURE_EPSILON",
     "SPREAD_PATTERNS",
     "TIP_GAP",
+    "WIDE_SPREAD_PATTERNS",
     "Contacts",
     "SPHERE_CRADLE",
     "box_candidates",
@@ -187,6 +188,10 @@ def force_closure(
 #: :func:`spread_candidates`: the thumb's angle and the middle and ring fingers'; the index's and the little
 #: finger's angles are solved for so that the barycentre lies on the approach axis.
 SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in (40.0, 45.0, 50.0, 54.0, 60.0, 65.0, 70.0))
+
+#: A wider search, every 4 deg from 36 to 72 deg, for objects whose flat faces leave a spread few sets
+#: clear of the phalanges (boxes: see :class:`fm2gym.objects.BoxKind`).
+WIDE_SPREAD_PATTERNS = tuple((-90.0, a, 180.0 - a) for a in np.arange(36.0, 72.01, 4.0))
 
 
 def spread_candidates(

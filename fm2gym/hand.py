@@ -144,7 +144,12 @@ def _finger(name, base, closing_angle, lengths, gamma, open_gamma, radius):
 class HandSpec:
     """The whole hand: fingers and the palm, a box with ``palm_half_extents`` (m) whose top face is z = 0.
 
-    ``palm_mass`` and ``link_density`` (kg, kg/m^3) give the URDF's masses.
+    ``palm_mass`` and ``link_density`` (kg, kg/m^3) give the URDF's masses. ``link_hulls`` says how the
+    physics (:mod:`fm2gym.sim`) simulates the phalanges: as PyBullet loads a URDF's cylinders by default,
+    convex hulls with Bullet's collision margin around them, about 1 mm (True), or as exact cylinders
+    (False). The three-finger hand keeps the hulls its episodes were made with. The five-finger hand's are
+    exact: with hulls its distal phalanges touched cylinders beside the fingertips, 2.0 mm clear of them at
+    the plan's last pose by the planner's model and 0.09 mm in Bullet (FiveFingerGrasp-v1, seed 6).
     """
 
     fingers: tuple[FingerSpec, ...]
@@ -152,6 +157,7 @@ class HandSpec:
     palm_mass: float = 0.4
     link_density: float = 1100.0
     name: str = "hand"
+    link_hulls: bool = True
 
     def __post_init__(self):
         if len(self.fingers) < 1:
@@ -163,6 +169,8 @@ class HandSpec:
             raise ValueError(f"palm_half_extents must be 3 positive values (m), got {self.palm_half_extents!r}")
         if not (self.palm_mass > 0 and self.link_density > 0):
             raise ValueError(f"palm_mass and link_density must be positive, got {self.palm_mass}, {self.link_density}")
+        if not isinstance(self.link_hulls, bool):
+            raise ValueError(f"link_hulls must be True or False, got {self.link_hulls!r}")
 
     @classmethod
     def three_finger(cls) -> HandSpec:
@@ -209,7 +217,9 @@ class HandSpec:
             spread = (10 - 20 * i / 3) * DEG
             lengths = (0.045, 0.025, 0.020)
             fingers.append(_finger(name, (x, 0.045, 0.0), -math.pi / 2, lengths, 10 * DEG, spread, 0.008))
-        return cls(fingers=tuple(fingers), palm_half_extents=(0.05, 0.055, 0.01), name="five_finger_hand")
+        return cls(
+            fingers=tuple(fingers), palm_half_extents=(0.05, 0.055, 0.01), name="five_finger_hand", link_hulls=False
+        )
 
     # --- identity ----------------------------------------------------------------------------------
     @property
@@ -217,8 +227,10 @@ class HandSpec:
         return len(self.fingers)
 
     def key(self) -> str:
-        """A short hash of the spec, used to cache workspaces on disk."""
-        return hashlib.sha1(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+        """A short hash of the spec, used to cache workspaces on disk (how the physics simulates the links,
+        ``link_hulls``, leaves the kinematics and so the key as they are)."""
+        fields = {k: v for k, v in asdict(self).items() if k != "link_hulls"}
+        return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
 
     def finger_index(self, finger: int | str) -> int:
         if isinstance(finger, str):

@@ -24,11 +24,15 @@ __all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "cont
 
 class ObjectKind:
     """What the code needs of a kind: ``name``, ``size_names`` (its size's values, m), the ranges sizes are
-    drawn from in a random scene, and the methods below. Objects stand upright, turned by a yaw."""
+    drawn from in a random scene, and the methods below. Objects stand upright, turned by a yaw.
+    ``spread_patterns`` and ``spread_per_pattern`` are the spread search's angle patterns and sets per
+    pattern (:func:`fm2gym.contacts.spread_candidates`) for hands of more than three fingers."""
 
     name = "object"
     size_names: tuple[str, ...] = ()
     size_ranges: tuple[tuple[float, float], ...] = ()
+    spread_patterns: tuple[tuple[float, float, float], ...] = contacts.SPREAD_PATTERNS
+    spread_per_pattern: int = 3
 
     def sample_size(self, rng: np.random.Generator) -> tuple[float, ...]:
         """A random size, rounded to 0.1 mm, each value drawn in turn from its range."""
@@ -64,6 +68,8 @@ class ObjectKind:
             radii,
             heights=np.arange(0.05, 0.11, 0.001),
             spans=self.contact_heights(size, max(radii)),
+            patterns=self.spread_patterns,
+            per_pattern=self.spread_per_pattern,
         )
         for c in contacts.centred(found):
             if self.clear_of_edges(size, rotation, c, max(radii)):
@@ -100,9 +106,15 @@ EDGE_MARGIN = 0.002
 
 
 class BoxKind(ObjectKind):
+    """A box. Its spread search (hands of more than three fingers) is the wider one: on its flat faces the
+    default found no set 2 mm clear of the phalanges for 5 of 30 five-finger boxes, and the expert
+    succeeded on 25 of 30 (FiveFingerGrasp-v1, seeds 0-29), against 28 of 30 with the wider search."""
+
     name = "box"
     size_names = ("hx", "hy", "hz")
     size_ranges = ((0.012, 0.0175), (0.014, 0.02), (0.02, 0.035))
+    spread_patterns = contacts.WIDE_SPREAD_PATTERNS
+    spread_per_pattern = 10
 
     def half_extents(self, size: Sequence[float]) -> np.ndarray:
         return np.asarray(size)

@@ -234,28 +234,32 @@ def _closed_hand(spec, palms, rot, angles):
     return hand_points(spec, fol, palms, rot)
 
 
-def _final_clearance(spec, scene, hand, targets_world) -> np.ndarray:
+def _final_clearance(spec, scene, hand) -> np.ndarray:
     """Smallest surface clearance (m) of the hand closed on its contacts, per palm position (H,): to the
     object, leaving out the fingertips (they touch it), and to the table and the obstacles, fingertips
-    included. ``hand`` is :func:`_closed_hand`'s points, radii and fingertip flags; ``targets_world`` (F, 3)."""
+    included. ``hand`` is :func:`_closed_hand`'s points, radii and fingertip flags."""
     pts, radii, tips = hand
     # The distal phalanx as the URDF's collision shape has it (fm2gym.urdf): thinner than the fingertip
-    # (DISTAL_COLLISION_RADIUS of its radius) and stopping a fingertip radius short of the tip, whose
-    # sphere is the contact, so that the planner checks the hand that the physics simulates. (In physics,
-    # Grasp-v0 boxes of seeds 0-19: 19 of 20 with this check and without it.)
+    # (DISTAL_COLLISION_RADIUS of its radius) and ending a fingertip radius short of the tip, whose sphere
+    # is the contact. For the object its points run from the distal joint to that end (the fingertip's
+    # point among them moves there), so that the part nearest the contact is checked: points up to the tip,
+    # less those inside the fingertip's sphere, left up to a point spacing of it unchecked, where the
+    # physics touched (FiveFingerGrasp cylinders).
     radii = np.broadcast_to(radii, pts.shape[:2]).copy()
     n = _points_per_link(spec)
-    for f in range(spec.n_fingers):
-        radii[:, (3 * f + 2) * n : (3 * f + 3) * n] *= DISTAL_COLLISION_RADIUS
-    near_tip = np.zeros(pts.shape[:2], bool)
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    near = pts.copy()
     for f, finger in enumerate(spec.fingers):
-        near_tip |= np.linalg.norm(pts - targets_world[f], axis=-1) < finger.radius
-    keep = ~(tips | near_tip)
-    flat = pts.reshape(-1, 3)
-    to_object = scene.object.primitive().signed_distance(flat).reshape(pts.shape[:2]) - radii
-    out = np.where(keep, to_object, np.inf).min(axis=1)
+        distal = slice((3 * f + 2) * n, (3 * f + 3) * n)
+        joint, tip = pts[:, distal.start], pts[:, distal.stop - 1]  # (H, 3)
+        axis = tip - joint
+        end = tip - finger.radius * axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        near[:, distal] = joint[:, None] + s[None] * (end - joint)[:, None]
+        radii[:, distal] *= DISTAL_COLLISION_RADIUS
+    to_object = scene.object.primitive().signed_distance(near.reshape(-1, 3)).reshape(pts.shape[:2]) - radii
+    out = to_object.min(axis=1)
     if scene.primitives(include_object=False):
-        to_rest = scene.signed_distance(flat, include_object=False).reshape(pts.shape[:2]) - radii
+        to_rest = scene.signed_distance(pts.reshape(-1, 3), include_object=False).reshape(pts.shape[:2]) - radii
         out = np.minimum(out, to_rest.min(axis=1))
     return out
 
@@ -319,7 +323,7 @@ def _choose_grasp(scene: Scene, spec: HandSpec, rot: np.ndarray, cfg: PlannerCon
         closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
         # The closed hand's points once, for its clearance to the scene and between its fingers.
         hand = _closed_hand(spec, palms, rot, closed) if len(palms) else None
-        finals = _final_clearance(spec, scene, hand, targets_world) if len(palms) else []
+        finals = _final_clearance(spec, scene, hand) if len(palms) else []
         finger_gaps = _finger_gaps(spec, hand) if len(palms) else []
         clear = []  # (height, palm, angles, clearance) where the closed hand touches nothing else
         for h, palm, angles, clearance, gap in zip(heights[reach], palms, closed, finals, finger_gaps, strict=True):

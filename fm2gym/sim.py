@@ -135,7 +135,8 @@ class World:
         c.setTimeStep(self.time_step)
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
-        self.body = c.loadURDF(str(asset_path(self.hand)), [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+        flags = 0 if self.hand.link_hulls else pybullet.URDF_USE_IMPLICIT_CYLINDER  # see HandSpec.link_hulls
+        self.body = c.loadURDF(str(asset_path(self.hand)), [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False, flags=flags)
         index = {c.getJointInfo(self.body, j)[1].decode(): j for j in range(c.getNumJoints(self.body))}
         self.link_names = {-1: "palm"} | {
             j: c.getJointInfo(self.body, j)[12].decode() for j in range(c.getNumJoints(self.body))

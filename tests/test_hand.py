@@ -273,3 +273,12 @@ def test_reachable_for_many_targets_agrees_with_one_inverse_per_target():
         spec.reachable(0, [[np.nan, 0.0, 0.1]])
     with pytest.raises(ValueError, match="palm_position"):
         spec.reachable(0, [[0.0, 0.0, 0.1]], palm_position=(0.0, 0.0))
+
+
+def test_link_hulls_is_physics_only_and_checked():
+    three, five = HandSpec.three_finger(), HandSpec.five_finger()
+    assert three.link_hulls and not five.link_hulls
+    # The workspaces' cache key is the kinematics': how the physics simulates the links leaves it.
+    assert dataclasses.replace(five, link_hulls=True).key() == five.key()
+    with pytest.raises(ValueError, match="link_hulls must be True or False, got 'yes'"):
+        dataclasses.replace(three, link_hulls="yes")

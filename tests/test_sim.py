@@ -77,3 +77,46 @@ def test_close_twice_is_safe():
     w = sim.World()
     w.close()
     w.close()
+
+
+def test_the_links_are_hulls_or_exact_cylinders_as_the_hand_says():
+    import pybullet
+
+    from fm2gym.hand import HandSpec
+
+    for hand, geometry in (
+        (HandSpec.three_finger(), pybullet.GEOM_MESH),
+        (HandSpec.five_finger(), pybullet.GEOM_CYLINDER),
+    ):
+        w = sim.World(hand)
+        try:
+            distal = next(j for j, name in w.link_names.items() if name == "index_distal")
+            assert w.client.getCollisionShapeData(w.body, distal)[0][2] == geometry, hand.name
+        finally:
+            w.close()
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder"])
+def test_the_planners_closed_hand_is_no_nearer_the_object_than_bullets(kind):
+    """The clearance the planner picks a five-finger grasp by (its model of the links: fm2gym.planner) is a
+    lower bound of Bullet's at the plan's last pose: the physics touches no sooner than the planner thinks.
+    Bullet's hull of a cylinder carries its collision margin (about 1 mm) around it, allowed for."""
+    from fm2gym import planner
+    from fm2gym.hand import HandSpec
+
+    hand = HandSpec.five_finger()
+    margin = 0.0011 if kind == "cylinder" else 0.0
+    w = sim.World(hand)
+    try:
+        for seed in (0, 6):
+            plan = planner.plan_grasp(sample_scene(seed, kind, hand=hand))
+            q = plan.angles[-1]
+            w.build(plan.scene, plan.palm_rotation, plan.pregrasp, q)
+            closed = planner._closed_hand(hand, plan.pregrasp[None], plan.palm_rotation, q[None])
+            planned = float(planner._final_clearance(hand, plan.scene, closed)[0])
+            links = [j for j, name in w.link_names.items() if j >= 0 and not name.endswith("_tip")]
+            bullet = min(p[8] for j in links for p in w.client.getClosestPoints(w.body, w.object, 0.02, linkIndexA=j))
+            assert planned > 0.0005  # the plan keeps the links clear
+            assert bullet >= planned - margin - 1e-4, (seed, planned, bullet)
+    finally:
+        w.close()
