@@ -154,3 +154,19 @@ def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
     _fake_trial(b, "dense", 0, 1.0)  # a seed that grasp-features has already
     with pytest.raises(ValueError, match="two trials of .*reward=dense seed 0"):
         report.write_report([a, b], out=out)
+
+
+def test_every_shipped_sweep_file_reads_and_names_known_settings():
+    from pathlib import Path
+
+    from fm2gym.baselines import config
+
+    files = sorted((Path(__file__).parents[1] / "baselines" / "sweeps").glob("*.yml"))
+    assert files
+    for path in files:
+        spec = sweep.read_sweep(path)
+        assert spec["name"] == path.stem, path
+        for t in sweep.trials(spec):
+            config.algorithm(t["algo"])
+            config.check_env_id(t["env"])
+            assert t["n_timesteps"] <= 1_000_000  # issue 15's budget per trial
