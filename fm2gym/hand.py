@@ -149,7 +149,10 @@ class HandSpec:
     convex hulls with Bullet's collision margin around them, about 1 mm (True), or as exact cylinders
     (False). The three-finger hand keeps the hulls its episodes were made with. The five-finger hand's are
     exact: with hulls its distal phalanges touched cylinders beside the fingertips, 2.0 mm clear of them at
-    the plan's last pose by the planner's model and 0.09 mm in Bullet (FiveFingerGrasp-v1, seed 6).
+    the plan's last pose by the planner's model and 0.09 mm in Bullet (FiveFingerGrasp-v1, seed 6). Either
+    way the links have the inertia Bullet gives the hulls, to which the joints' gains are tuned (with the
+    exact cylinders' own, 1.4-1.8 times smaller, two fingers shook by 3 mm a step and knocked balls away:
+    seeds 44, 53 and 73).
     """
 
     fingers: tuple[FingerSpec, ...]

@@ -135,8 +135,15 @@ class World:
         c.setTimeStep(self.time_step)
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
-        flags = 0 if self.hand.link_hulls else pybullet.URDF_USE_IMPLICIT_CYLINDER  # see HandSpec.link_hulls
-        self.body = c.loadURDF(str(asset_path(self.hand)), [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False, flags=flags)
+        path = str(asset_path(self.hand))
+        self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+        if not self.hand.link_hulls:  # exact cylinders, with the hulls' inertia: see HandSpec.link_hulls
+            inertia = [c.getDynamicsInfo(self.body, j)[2] for j in range(c.getNumJoints(self.body))]
+            c.removeBody(self.body)
+            flags = pybullet.URDF_USE_IMPLICIT_CYLINDER
+            self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False, flags=flags)
+            for j, diagonal in enumerate(inertia):
+                c.changeDynamics(self.body, j, localInertiaDiagonal=diagonal)
         index = {c.getJointInfo(self.body, j)[1].decode(): j for j in range(c.getNumJoints(self.body))}
         self.link_names = {-1: "palm"} | {
             j: c.getJointInfo(self.body, j)[12].decode() for j in range(c.getNumJoints(self.body))
