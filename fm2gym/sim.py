@@ -3,8 +3,9 @@
 A :class:`World` owns one ``BulletClient`` (DIRECT, or GUI for ``render_mode="human"``). It loads the hand
 from the URDF generated from its :class:`~fm2gym.hand.HandSpec`, moves the palm with a fixed constraint
 whose pivot follows a commanded pose, and position-controls the joints, commanding each distal joint to
-``coupling * alpha`` (PyBullet ignores URDF mimic joints). The object, table and clutter are built from the
-planner's :class:`~fm2gym.scene.Scene`, so planning and physics share one geometry.
+``coupling * alpha`` (PyBullet ignores URDF mimic joints); the phalanges are convex hulls or exact
+cylinders as ``HandSpec.link_hulls`` says. The object, table and clutter are built from the planner's
+:class:`~fm2gym.scene.Scene`, so planning and physics share one geometry.
 
 Units: metres, seconds, radians, newtons. Control runs at ``dt = substeps * time_step`` seconds a step.
 """
