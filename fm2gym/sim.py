@@ -3,8 +3,9 @@
 A :class:`World` owns one ``BulletClient`` (DIRECT, or GUI for ``render_mode="human"``). It loads the hand
 from the URDF generated from its :class:`~fm2gym.hand.HandSpec`, moves the palm with a fixed constraint
 whose pivot follows a commanded pose, and position-controls the joints, commanding each distal joint to
-``coupling * alpha`` (PyBullet ignores URDF mimic joints). The object, table and clutter are built from the
-planner's :class:`~fm2gym.scene.Scene`, so planning and physics share one geometry.
+``coupling * alpha`` (PyBullet ignores URDF mimic joints); the phalanges are convex hulls or exact
+cylinders as ``HandSpec.link_hulls`` says. The object, table and clutter are built from the planner's
+:class:`~fm2gym.scene.Scene`, so planning and physics share one geometry.
 
 Units: metres, seconds, radians, newtons. Control runs at ``dt = substeps * time_step`` seconds a step.
 """
@@ -135,7 +136,15 @@ class World:
         c.setTimeStep(self.time_step)
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
-        self.body = c.loadURDF(str(asset_path(self.hand)), [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+        path = str(asset_path(self.hand))
+        self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+        if not self.hand.link_hulls:  # exact cylinders, with the hulls' inertia: see HandSpec.link_hulls
+            inertia = [c.getDynamicsInfo(self.body, j)[2] for j in range(c.getNumJoints(self.body))]
+            c.removeBody(self.body)
+            flags = pybullet.URDF_USE_IMPLICIT_CYLINDER
+            self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False, flags=flags)
+            for j, diagonal in enumerate(inertia):
+                c.changeDynamics(self.body, j, localInertiaDiagonal=diagonal)
         index = {c.getJointInfo(self.body, j)[1].decode(): j for j in range(c.getNumJoints(self.body))}
         self.link_names = {-1: "palm"} | {
             j: c.getJointInfo(self.body, j)[12].decode() for j in range(c.getNumJoints(self.body))
