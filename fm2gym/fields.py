@@ -168,9 +168,10 @@ class EpisodeFields:
 
 
 def _to_palm(points: ArrayLike, palm: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """World points (N, 3) in the palm frame, row by row: a batched product may round otherwise, and the
-    fingertip features must not depend on how many points are sampled at once."""
-    return np.vstack([r[None] @ rot for r in np.asarray(points, dtype=float).reshape(-1, 3) - palm])
+    """World points (N, 3) in the palm frame, row by row (one (1, 3) product per row, stacked): a batched
+    (N, 3) product may round otherwise, and the fingertip features must not depend on how many points are
+    sampled at once."""
+    return ((np.asarray(points, dtype=float).reshape(-1, 3) - palm)[:, None, :] @ rot)[:, 0]
 
 
 def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -182,8 +183,7 @@ def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np
     far = gap > 0
     s[far, 0] += gap[far]
     s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
-    for k in range(len(s)):
-        s[k, 1:] = s[k : k + 1, 1:] @ rot.T
+    s[:, 1:] = (s[:, None, 1:] @ rot.T)[:, 0]
     return s
 
 
