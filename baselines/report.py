@@ -5,13 +5,14 @@
 
 Reads every trial's ``results.json`` (held-out success) and ``evaluations.npz`` (the learning curve) under
 the sweep's folder (or several sweeps' folders, pooled) and groups the trials into configurations (algo, env,
-features, reward_type, object), one score per training seed. Writes into the folder (``--out`` for pooled sweeps):
+features, reward_type, object, and the sweep's named ``setting`` if any), one score per training seed. Writes
+into the folder (``--out`` for pooled sweeps):
 
 - ``aggregate.json``: ``{"rows": [...], "improvement": [...]}``; a row per configuration with ``n_seeds``,
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
   stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
-  success on the same held-out seeds; a pair per two configurations that differ in one key (features, or
-  reward_type), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
+  success on the same held-out seeds; a pair per two configurations that differ in one key (features,
+  reward_type or setting), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
 - ``report.md``: the tables and the figures.
@@ -32,8 +33,8 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object")
-COMPARED = ("features", "reward_type")
+CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting")
+COMPARED = ("features", "reward_type", "setting")
 REPS = 50_000  # bootstrap resamples, as rliable's default
 
 
@@ -90,8 +91,10 @@ def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> 
 
 
 def _label(cfg: dict) -> str:
-    return f"{cfg['algo']} {cfg['env'].split('/')[-1]} features={cfg['features']} reward={cfg['reward_type']}" + (
-        f" object={cfg['object']}" if cfg["object"] != "random" else ""
+    return (
+        f"{cfg['algo']} {cfg['env'].split('/')[-1]} features={cfg['features']} reward={cfg['reward_type']}"
+        + (f" object={cfg['object']}" if cfg["object"] != "random" else "")
+        + (f" setting={cfg['setting']}" if cfg.get("setting") else "")
     )
 
 
@@ -100,6 +103,7 @@ def load_trials(sweep_dir: Path) -> list[dict]:
     out = []
     for path in sorted(Path(sweep_dir).glob("*/results.json")):
         r = json.loads(path.read_text())
+        r.setdefault("setting", None)  # trials of sweeps without named settings
         curve = path.parent / "evaluations.npz"
         if curve.is_file():
             data = np.load(curve)
@@ -113,7 +117,7 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
     """The rows and improvement pairs of :func:`write_report`'s ``aggregate.json``."""
     groups: dict[tuple, list[dict]] = {}
     for t in trials:
-        groups.setdefault(tuple(t[k] for k in CONFIG_KEYS), []).append(t)
+        groups.setdefault(tuple(t.get(k) for k in CONFIG_KEYS), []).append(t)
     rows = []
     for key, ts in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
         scores = [t["success"] for t in sorted(ts, key=lambda t: t["seed"])]
@@ -164,7 +168,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
     seen = set()
     for t in trials:  # pooled sweeps must not count a seed twice, nor mix evaluations
-        key = tuple(t[k] for k in CONFIG_KEYS) + (t["seed"],)
+        key = tuple(t.get(k) for k in CONFIG_KEYS) + (t["seed"],)
         if key in seen:
             raise ValueError(f"two trials of {_label(t)} seed {t['seed']}: pool sweeps of different configurations")
         seen.add(key)
@@ -182,6 +186,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
     figures = _figures(sweep_dir, trials, agg["rows"])
     machine = trials[0].get("machine", "")
+    named = any(r["setting"] for r in agg["rows"])  # a column for named settings, where a sweep has them
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
@@ -190,16 +195,18 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
         "with 95% stratified-bootstrap intervals (rliable).",
         "",
-        "| algo | env | features | reward | object | seeds | steps per run | IQM success | 95% CI | wall / run (min) "
-        "| expert (same seeds) |",
-        "|---|---|---|---|---|---:|---:|---:|---|---:|---:|",
+        "| algo | env | features | reward | object | "
+        + ("setting | " if named else "")
+        + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | expert (same seeds) |",
+        "|---|---|---|---|---|" + ("---|" if named else "") + "---:|---:|---:|---|---:|---:|",
     ]
     for r in agg["rows"]:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
+        setting = f"{r['setting'] or '-'} | " if named else ""
         lines.append(
-            f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {r['n_seeds']} | "
-            f"{r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | {r['wall_s'] / 60:.1f} "
-            f"| {expert} |"
+            f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
+            f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
+            f"{r['wall_s'] / 60:.1f} | {expert} |"
         )
     if agg["improvement"]:
         lines += ["", "| a | b | differs in | P(a > b) | 95% CI |", "|---|---|---|---:|---|"]
@@ -241,7 +248,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
     curves: dict[str, list] = {}
     for t in trials:
         if "curve" in t:
-            curves.setdefault(labels[tuple(t[k] for k in CONFIG_KEYS)], []).append(t["curve"])
+            curves.setdefault(labels[tuple(t.get(k) for k in CONFIG_KEYS)], []).append(t["curve"])
     if curves:
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for name, cs in curves.items():

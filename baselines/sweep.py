@@ -17,6 +17,9 @@ combination of the lists::
     eval_freq: 10000           # optional: the learning curve's spacing (steps; default a tenth of the run)
     curve_episodes: 10         # optional: episodes per point of the learning curve
     hyperparams: {}            # optional overrides of baselines/hyperparams/<algo>.yml
+    settings:                  # optional: named sets of overrides on top of those, a grid key like the others
+      shipped: {}
+      batch512: {batch_size: 512}
 
 Each trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
 evaluates the final agent on the held-out seeds ``HELD_OUT_SEED + i`` (``i < eval_episodes``), which no
@@ -48,6 +51,8 @@ HELD_OUT_SEED = 200_000
 GRID_KEYS = ("algo", "env", "features", "reward_type", "object", "seed")
 REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
+#: Named sets of hyperparameter overrides: a grid key whose trials' folders end in ``_<setting>``.
+SETTINGS = "settings"
 
 
 def read_sweep(path: str | Path) -> dict:
@@ -61,9 +66,10 @@ def read_sweep(path: str | Path) -> dict:
         raise ValueError(f"{str(path)!r} is not valid YAML: {err}") from None
     if not isinstance(spec, dict):
         raise ValueError(f"{str(path)!r} must be a mapping of the sweep's keys, got {type(spec).__name__}")
-    unknown = set(spec) - set(GRID_KEYS) - set(SCALARS) - {"name"}
+    unknown = set(spec) - set(GRID_KEYS) - set(SCALARS) - {"name", SETTINGS}
     if unknown:
-        raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {sorted(GRID_KEYS + SCALARS)}")
+        expected = sorted((*GRID_KEYS, *SCALARS, SETTINGS))
+        raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {expected}")
     missing = [k for k in REQUIRED if k not in spec]
     if missing:
         raise ValueError(f"{str(path)!r}: missing keys {missing}")
@@ -75,6 +81,15 @@ def read_sweep(path: str | Path) -> dict:
             raise ValueError(f"{key} must be a whole number of at least 1, got {spec[key]!r}")
     if not isinstance(spec.get("hyperparams", {}), dict):
         raise ValueError(f"hyperparams must be a mapping of settings, got {spec['hyperparams']!r}")
+    if SETTINGS in spec:
+        named = spec[SETTINGS]
+        if not (isinstance(named, dict) and named):
+            raise ValueError(f"settings must be a non-empty mapping of names to overrides, got {named!r}")
+        for label, overrides in named.items():
+            if not (isinstance(label, str) and label and all(c.isalnum() for c in label)):
+                raise ValueError(f"a setting's name must be letters and digits, got {label!r}")
+            if not isinstance(overrides, dict):
+                raise ValueError(f"setting {label!r} must be a mapping of overrides, got {overrides!r}")
     for key in GRID_KEYS:
         if key in spec:
             values = spec[key] if isinstance(spec[key], list) else [spec[key]]
@@ -90,13 +105,17 @@ def trials(spec: dict) -> list[dict]:
     (every configuration's seed 0 first), so that a sweep stopped part way has as many seeds of each."""
     keys = ["seed"] + [k for k in GRID_KEYS if k in spec and k != "seed"]
     lists = [spec[k] if isinstance(spec[k], list) else [spec[k]] for k in keys]
+    named = spec.get(SETTINGS) or {None: {}}
     out = []
-    for values in itertools.product(*lists):
+    for *values, setting in itertools.product(*lists, list(named)):
         t = dict(zip(keys, values, strict=True))
         t.setdefault("features", "fm2")
         t.setdefault("object", "random")
         t.setdefault("reward_type", None)
         t.update({k: spec[k] for k in SCALARS if k in spec})
+        t["setting"] = setting
+        if named[setting]:
+            t["hyperparams"] = {**spec.get("hyperparams", {}), **named[setting]}
         t["trial"] = trial_name(t)
         out.append(t)
     names = [t["trial"] for t in out]
@@ -106,10 +125,11 @@ def trials(spec: dict) -> list[dict]:
 
 
 def trial_name(t: dict) -> str:
-    """The trial's folder name: algo, env, features, reward, object and seed."""
+    """The trial's folder name: algo, env, features, reward, object, seed and (if named) setting."""
     env = t["env"].split("/")[-1]
     reward = t["reward_type"] or "id"
-    return f"{t['algo']}_{env}_{t['features']}_{reward}_{t['object']}_s{t['seed']}"
+    setting = f"_{t['setting']}" if t.get("setting") else ""
+    return f"{t['algo']}_{env}_{t['features']}_{reward}_{t['object']}_s{t['seed']}{setting}"
 
 
 def run_trial(t: dict, sweep_dir: str) -> dict:
@@ -144,6 +164,8 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         shutil.copy(model_dir / "evaluations.npz", folder / "evaluations.npz")
     results = {
         **{k: t.get(k) for k in GRID_KEYS},
+        "setting": t.get("setting"),
+        "hyperparams": t.get("hyperparams") or {},
         "reward_type": run["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
         "n_timesteps": int(run.get("num_timesteps", t["n_timesteps"])),
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],

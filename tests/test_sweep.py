@@ -170,3 +170,49 @@ def test_every_shipped_sweep_file_reads_and_names_known_settings():
             config.algorithm(t["algo"])
             config.check_env_id(t["env"])
             assert t["n_timesteps"] <= 1_000_000  # issue 15's budget per trial
+
+
+def test_named_settings_are_a_grid_key_with_their_own_folders_and_comparison(tmp_path):
+    f = tmp_path / "hp.yml"
+    f.write_text(
+        "name: hp\nalgo: ppo\nenv: fm2gym/GraspDense-v1\nseed: [0, 1]\nn_timesteps: 10\neval_episodes: 2\n"
+        "hyperparams: {n_envs: 2}\nsettings: {shipped: {}, big: {batch_size: 512, n_envs: 8}}\n"
+    )
+    grid = sweep.trials(sweep.read_sweep(f))
+    assert [t["trial"] for t in grid] == [
+        "ppo_GraspDense-v1_fm2_id_random_s0_shipped",
+        "ppo_GraspDense-v1_fm2_id_random_s0_big",
+        "ppo_GraspDense-v1_fm2_id_random_s1_shipped",
+        "ppo_GraspDense-v1_fm2_id_random_s1_big",
+    ]
+    # A setting's overrides go on top of the sweep's common ones.
+    assert grid[0]["hyperparams"] == {"n_envs": 2} and grid[1]["hyperparams"] == {"n_envs": 8, "batch_size": 512}
+    # Without settings the folders are named as before, so committed trials still count as done.
+    f.write_text("name: hp\nalgo: ppo\nenv: fm2gym/GraspDense-v1\nseed: 0\nn_timesteps: 10\neval_episodes: 2\n")
+    assert [t["trial"] for t in sweep.trials(sweep.read_sweep(f))] == ["ppo_GraspDense-v1_fm2_id_random_s0"]
+    for bad, match in (
+        ("settings: []", "settings must be a non-empty mapping"),
+        ("settings: {a-b: {}}", "letters and digits"),
+    ):
+        f.write_text(
+            f"name: hp\nalgo: ppo\nenv: fm2gym/GraspDense-v1\nseed: 0\nn_timesteps: 10\neval_episodes: 2\n{bad}\n"
+        )
+        with pytest.raises(ValueError, match=match):
+            sweep.read_sweep(f)
+    base = {"algo": "ppo", "env": "fm2gym/GraspDense-v1", "features": "fm2", "reward_type": "dense", "object": "random"}
+    rows = [
+        {
+            **base,
+            "setting": name,
+            "seed": s,
+            "success": v,
+            "n_timesteps": 10,
+            "successes": [True],
+            "train_wall_s": 1.0,
+            "eval_wall_s": 1.0,
+        }
+        for name, vals in (("big", [0.2, 0.3]), ("shipped", [0.9, 1.0]))
+        for s, v in enumerate(vals)
+    ]
+    (pair,) = report.aggregate(rows, reps=200)["improvement"]
+    assert pair["key"] == "setting" and pair["probability"] == 0.0 and "setting=big" in pair["a"]
