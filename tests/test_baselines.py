@@ -336,8 +336,14 @@ def test_ctrl_c_twice_during_the_final_save_keeps_the_last_good_model(tmp_path):
     args += ["--conf-file", str(_conf(tmp_path, "ppo", "fm2gym/ApproachDense-v1", n_timesteps=10**7))]
     args += ["--log-dir", str(tmp_path / "runs"), "--eval-freq", "0", "--checkpoint-freq", "0"]
     args += ["--resume", str(run / "model.zip")]
+    # Ctrl-C as a terminal sends it: the child's SIGINT at its default even where the tests run in a shell's
+    # background (`make test &`), whose children inherit SIGINT ignored and so never raise KeyboardInterrupt.
     child = subprocess.Popen(
-        [sys.executable, "-c", _SLOW_SAVE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-c", _SLOW_SAVE, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert child.stdout.readline().strip() == "learning", child.stderr.read()
     time.sleep(2.0)
