@@ -103,7 +103,6 @@ def load_trials(sweep_dir: Path) -> list[dict]:
     out = []
     for path in sorted(Path(sweep_dir).glob("*/results.json")):
         r = json.loads(path.read_text())
-        r.setdefault("setting", None)  # trials of sweeps without named settings
         curve = path.parent / "evaluations.npz"
         if curve.is_file():
             data = np.load(curve)

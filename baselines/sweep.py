@@ -216,17 +216,23 @@ def _machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
-def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None) -> Path:
-    """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report.
-    Returns the sweep's folder."""
+def check_trials(grid: list[dict]) -> None:
+    """Every trial's algorithm, env id and hyperparameter overrides known: the error ``train.py`` would raise,
+    before any trial starts."""
     from fm2gym.baselines import config
 
-    spec = read_sweep(path)
-    grid = trials(spec)
-    for t in grid:  # a typo in the grid stops the sweep before Ray starts
+    for t in grid:
         config.algorithm(t["algo"])
         config.check_env_id(t["env"])
         config.with_overrides(t["algo"], config.read_hyperparams(t["algo"], t["env"]), t.get("hyperparams"))
+
+
+def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None) -> Path:
+    """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report.
+    Returns the sweep's folder."""
+    spec = read_sweep(path)
+    grid = trials(spec)
+    check_trials(grid)  # a typo in the grid stops the sweep before Ray starts
     sweep_dir = Path(out).resolve() / spec["name"]
     sweep_dir.mkdir(parents=True, exist_ok=True)
     (sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))

@@ -238,7 +238,7 @@ def _final_clearance(spec, scene, hand) -> np.ndarray:
     """Smallest surface clearance (m) of the hand closed on its contacts, per palm position (H,): to the
     object, leaving out the fingertips (they touch it), and to the table and the obstacles, fingertips
     included. ``hand`` is :func:`_closed_hand`'s points, radii and fingertip flags."""
-    pts, radii, tips = hand
+    pts, radii, _ = hand
     # The distal phalanx as the URDF's collision shape has it (fm2gym.urdf): thinner than the fingertip
     # (DISTAL_COLLISION_RADIUS of its radius) and ending a fingertip radius short of the tip, whose sphere
     # is the contact. For the object its points run from the distal joint to that end (the fingertip's

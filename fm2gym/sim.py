@@ -79,6 +79,9 @@ SOLVER_ITERATIONS = 100
 # The hand is loaded once and the other bodies swapped at each build; Bullet keeps the shapes of removed bodies
 # (about 11 kB an episode, measured over 550 resets), so every this many builds the simulation starts afresh.
 RELOAD_EVERY = 100
+#: Each link's inertia (diagonal) as Bullet gives the hand's URDF loaded as hulls, per URDF path: a hand
+#: simulated with exact cylinders keeps it (HandSpec.link_hulls).
+_HULL_INERTIA: dict[str, list] = {}
 
 
 def quaternion_from_matrix(rot: np.ndarray) -> tuple[float, float, float, float]:
@@ -137,10 +140,15 @@ class World:
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
         path = str(asset_path(self.hand))
-        self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
-        if not self.hand.link_hulls:  # exact cylinders, with the hulls' inertia: see HandSpec.link_hulls
-            inertia = [c.getDynamicsInfo(self.body, j)[2] for j in range(c.getNumJoints(self.body))]
-            c.removeBody(self.body)
+        if self.hand.link_hulls:
+            self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+        else:  # exact cylinders, with the hulls' inertia: see HandSpec.link_hulls
+            inertia = _HULL_INERTIA.get(path)
+            if inertia is None:  # read once per hand and process, from the hand loaded as hulls
+                hulls = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
+                inertia = [c.getDynamicsInfo(hulls, j)[2] for j in range(c.getNumJoints(hulls))]
+                c.removeBody(hulls)
+                _HULL_INERTIA[path] = inertia
             flags = pybullet.URDF_USE_IMPLICIT_CYLINDER
             self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False, flags=flags)
             for j, diagonal in enumerate(inertia):

@@ -159,17 +159,14 @@ def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
 def test_every_shipped_sweep_file_reads_and_names_known_settings():
     from pathlib import Path
 
-    from fm2gym.baselines import config
-
     files = sorted((Path(__file__).parents[1] / "baselines" / "sweeps").glob("*.yml"))
     assert files
     for path in files:
         spec = sweep.read_sweep(path)
         assert spec["name"] == path.stem, path
-        for t in sweep.trials(spec):
-            config.algorithm(t["algo"])
-            config.check_env_id(t["env"])
-            assert t["n_timesteps"] <= 1_000_000  # issue 15's budget per trial
+        grid = sweep.trials(spec)
+        sweep.check_trials(grid)
+        assert all(t["n_timesteps"] <= 1_000_000 for t in grid)  # issue 15's budget per trial
 
 
 def test_named_settings_are_a_grid_key_with_their_own_folders_and_comparison(tmp_path):
