@@ -15,6 +15,9 @@ into the folder (``--out`` for pooled sweeps):
   reward_type or setting), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
+- ``wall_clock.png``: the same against training wall-clock minutes, and in the rows ``steps_per_s`` and
+  ``minutes_to_target``, the minutes until the periodic evaluations' IQM first reaches :data:`TARGET`: success
+  per hour of this machine, by which the shipped hyperparameters are chosen;
 - ``report.md``: the tables and the figures.
 """
 
@@ -34,6 +37,8 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting")
+#: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
+TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting")
 REPS = 50_000  # bootstrap resamples, as rliable's default
 
@@ -133,7 +138,9 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             wall_s=float(np.mean([t["train_wall_s"] + t["eval_wall_s"] for t in ts])),
             eval_episodes=len(ts[0]["successes"]),
             expert=(experts or {}).get((row["env"], row["object"])),
+            steps_per_s=float(np.mean([t["n_timesteps"] / t["train_wall_s"] for t in ts])),
         )
+        row["minutes_to_target"] = _minutes_to_target(ts)
         rows.append(row)
     pairs = []
     for i, a in enumerate(rows):
@@ -145,6 +152,32 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
                     {"a": _label(a), "b": _label(b), "key": differ[0], "probability": p, "ci_low": lo, "ci_high": hi}
                 )
     return {"rows": rows, "improvement": pairs}
+
+
+def _iqm_curve(ts: list[dict]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The configuration's periodic evaluations: steps and the IQM over seeds of their success, on the
+    evaluations every seed has; None without learning curves."""
+    curves = [t["curve"] for t in ts if "curve" in t]
+    if not curves:
+        return None
+    n = min(len(c[0]) for c in curves)
+    success = np.stack([c[1][:n] for c in curves])  # (seeds, evaluations)
+    return curves[0][0][:n], np.array([iqm(success[:, j : j + 1]) for j in range(n)])
+
+
+def _minutes_to_target(ts: list[dict]) -> float | None:
+    """Wall-clock minutes of training until the IQM over seeds of the periodic evaluations first reaches
+    :data:`TARGET`: that evaluation's step times the configuration's mean training time per step (the
+    periodic evaluations included). None where it never does, or without curves."""
+    curve = _iqm_curve(ts)
+    if curve is None:
+        return None
+    steps, success = curve
+    hit = np.flatnonzero(success >= TARGET)
+    if not len(hit):
+        return None
+    per_step = np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts])
+    return float(steps[hit[0]] * per_step / 60)
 
 
 def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS, out: str | Path | None = None) -> Path:
@@ -196,16 +229,18 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         "",
         "| algo | env | features | reward | object | "
         + ("setting | " if named else "")
-        + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | expert (same seeds) |",
-        "|---|---|---|---|---|" + ("---|" if named else "") + "---:|---:|---:|---|---:|---:|",
+        + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | steps / s | "
+        + f"min to IQM {TARGET:.1f} | expert (same seeds) |",
+        "|---|---|---|---|---|" + ("---|" if named else "") + "---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     for r in agg["rows"]:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
+        to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
         setting = f"{r['setting'] or '-'} | " if named else ""
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
-            f"{r['wall_s'] / 60:.1f} | {expert} |"
+            f"{r['wall_s'] / 60:.1f} | {r['steps_per_s']:.0f} | {to_target} | {expert} |"
         )
     if agg["improvement"]:
         lines += ["", "| a | b | differs in | P(a > b) | 95% CI |", "|---|---|---|---:|---|"]
@@ -247,31 +282,40 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
     curves: dict[str, list] = {}
     for t in trials:
         if "curve" in t:
-            curves.setdefault(labels[tuple(t.get(k) for k in CONFIG_KEYS)], []).append(t["curve"])
-    if curves:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        for name, cs in curves.items():
-            n = min(len(c[0]) for c in cs)
-            steps = cs[0][0][:n]
-            success = np.stack([c[1][:n] for c in cs])  # (seeds, evaluations)
-            point, interval = rly.get_interval_estimates(
-                {"x": success[:, None, :]},
-                lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
-                reps=2000,
-                random_state=np.random.RandomState(0),
-            )
-            ax.plot(steps, point["x"], label=name)
-            ax.fill_between(steps, interval["x"][0], interval["x"][1], alpha=0.2)
-        ax.set(
-            xlabel="training steps",
-            ylabel="IQM success (periodic evaluations)",
-            title="Sample efficiency",
-            ylim=(-0.02, 1.02),
+            curves.setdefault(labels[tuple(t.get(k) for k in CONFIG_KEYS)], []).append(t)
+    if not curves:
+        return paths
+    # Against training steps, and against training wall-clock (each configuration's mean time per step):
+    # what a budget in hours buys, the measure the shipped hyperparameters are chosen by.
+    figs = {
+        "sample_efficiency": plt.subplots(figsize=(7, 4.5)),
+        "wall_clock": plt.subplots(figsize=(7, 4.5)),
+    }
+    for name, ts in curves.items():
+        n = min(len(t["curve"][0]) for t in ts)
+        steps = ts[0]["curve"][0][:n]
+        success = np.stack([t["curve"][1][:n] for t in ts])  # (seeds, evaluations)
+        point, interval = rly.get_interval_estimates(
+            {"x": success[:, None, :]},
+            lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
+            reps=2000,
+            random_state=np.random.RandomState(0),
         )
-        ax.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter())
+        minutes = steps * np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts]) / 60
+        for key, x in (("sample_efficiency", steps), ("wall_clock", minutes)):
+            ax = figs[key][1]
+            ax.plot(x, point["x"], label=name)
+            ax.fill_between(x, interval["x"][0], interval["x"][1], alpha=0.2)
+    for key, (fig, ax) in figs.items():
+        if key == "sample_efficiency":
+            ax.set(xlabel="training steps", title="Sample efficiency")
+            ax.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter())
+        else:
+            ax.set(xlabel="training wall-clock (min, periodic evaluations included)", title="Success per wall-clock")
+        ax.set(ylabel="IQM success (periodic evaluations)", ylim=(-0.02, 1.02))
         ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(sweep_dir / "sample_efficiency.png")
+        paths.append(sweep_dir / f"{key}.png")
         fig.savefig(paths[-1], dpi=120)
         plt.close(fig)
     return paths

@@ -213,3 +213,29 @@ def test_named_settings_are_a_grid_key_with_their_own_folders_and_comparison(tmp
     ]
     (pair,) = report.aggregate(rows, reps=200)["improvement"]
     assert pair["key"] == "setting" and pair["probability"] == 0.0 and "setting=big" in pair["a"]
+
+
+def test_minutes_to_target_reads_the_periodic_evaluations_and_the_time_per_step():
+    base = {"algo": "ppo", "env": "fm2gym/GraspDense-v1", "features": "fm2", "reward_type": "dense", "object": "random"}
+    steps = np.array([100, 200, 300])
+    trials = [
+        {
+            **base,
+            "seed": s,
+            "success": 1.0,
+            "n_timesteps": 300,
+            "successes": [True],
+            "train_wall_s": 60.0,  # 0.2 s a step
+            "eval_wall_s": 1.0,
+            "curve": (steps, np.array(curve)),
+        }
+        for s, curve in enumerate([[0.0, 0.5, 0.9], [0.1, 0.9, 1.0]])
+    ]
+    (row,) = report.aggregate(trials, reps=200)["rows"]
+    # IQM of two seeds is their mean: 0.05, 0.7, 0.95; 0.8 is first reached at step 300, 60 s in.
+    assert row["minutes_to_target"] == pytest.approx(1.0) and row["steps_per_s"] == pytest.approx(5.0)
+    trials[1]["curve"] = (steps, np.array([0.1, 0.5, 0.6]))  # 0.05, 0.5, 0.75: never
+    assert report.aggregate(trials, reps=200)["rows"][0]["minutes_to_target"] is None
+    for t in trials:
+        del t["curve"]
+    assert report.aggregate(trials, reps=200)["rows"][0]["minutes_to_target"] is None
