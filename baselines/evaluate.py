@@ -179,8 +179,12 @@ def _vec(env):
 
 
 # --- episodes and metrics -------------------------------------------------------------------------------------
-def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict) -> list[dict]:
-    """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each."""
+def run_agent(
+    env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict, deterministic: bool = True
+) -> list[dict]:
+    """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each. A trained
+    agent acts by its policy's mean action, or, without ``deterministic``, samples its policy's actions, the
+    sampling of episode ``seed + i`` seeded by that seed (PyTorch's generator)."""
     env = gym.make(env_id, **env_kwargs)
     policy = load_agent(path, env, seed)
     rows = []
@@ -188,11 +192,15 @@ def run_agent(env_id: str, path: str, episodes: int, seed: int, env_kwargs: dict
         for i in range(episodes):
             start = time.perf_counter()
             obs, info = env.reset(seed=seed + i)
+            if not deterministic:
+                import torch
+
+                torch.manual_seed(seed + i)
             layout = env.unwrapped.obs_layout
             palm, tips = [obs["observation"][layout["palm_position"]].copy()], [_tips(obs, layout)]
             done, steps, grasped = False, 0, False
             while not done:
-                action, _ = policy.predict(obs, deterministic=True)
+                action, _ = policy.predict(obs, deterministic=deterministic)
                 obs, _, terminated, truncated, info = env.step(action)
                 grasped = grasped or bool(info.get("grasped", False))
                 palm.append(obs["observation"][layout["palm_position"]].copy())

@@ -5,14 +5,16 @@
 
 Reads every trial's ``results.json`` (held-out success) and ``evaluations.npz`` (the learning curve) under
 the sweep's folder (or several sweeps' folders, pooled) and groups the trials into configurations (algo, env,
-features, reward_type, object, and the sweep's named ``setting`` if any), one score per training seed. Writes
+features, reward_type, object, the sweep's named ``setting`` if any, and ``actions``: the held-out evaluation
+by the policy's mean action, and, where the trials have it, by sampled actions), one score per training seed.
+Writes
 into the folder (``--out`` for pooled sweeps):
 
 - ``aggregate.json``: ``{"rows": [...], "improvement": [...]}``; a row per configuration with ``n_seeds``,
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
   stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
   success on the same held-out seeds; a pair per two configurations that differ in one key (features,
-  reward_type or setting), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
+  reward_type, setting or actions), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
 - ``wall_clock.png``: the same against training wall-clock minutes, and in the rows ``steps_per_s`` and
@@ -36,10 +38,12 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting")
+CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "actions")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
-COMPARED = ("features", "reward_type", "setting")
+COMPARED = ("features", "reward_type", "setting", "actions")
+#: How the final agent acted in the held-out evaluation: its policy's mean action, or sampled actions.
+ACTIONS = ("mean", "sampled")
 REPS = 50_000  # bootstrap resamples, as rliable's default
 
 
@@ -100,14 +104,28 @@ def _label(cfg: dict) -> str:
         f"{cfg['algo']} {cfg['env'].split('/')[-1]} features={cfg['features']} reward={cfg['reward_type']}"
         + (f" object={cfg['object']}" if cfg["object"] != "random" else "")
         + (f" setting={cfg['setting']}" if cfg.get("setting") else "")
+        + (" actions=sampled" if cfg.get("actions") == "sampled" else "")
     )
 
 
 def load_trials(sweep_dir: Path) -> list[dict]:
-    """Every finished trial's results, with its learning curve (steps, success per evaluation) if any."""
+    """Every finished trial's results, with its learning curve (steps, success per evaluation) if any: one
+    entry with ``actions="mean"`` (the held-out evaluation by the policy's mean action) and, where the trial
+    has it, one with ``actions="sampled"`` (by sampled actions; the same training, so no curve of its own)."""
     out = []
     for path in sorted(Path(sweep_dir).glob("*/results.json")):
         r = json.loads(path.read_text())
+        r["actions"] = "mean"
+        if "successes_sampled" in r:
+            out.append(
+                {
+                    **r,
+                    "actions": "sampled",
+                    "success": r["success_sampled"],
+                    "successes": r["successes_sampled"],
+                    "eval_wall_s": r["eval_sampled_wall_s"],
+                }
+            )
         curve = path.parent / "evaluations.npz"
         if curve.is_file():
             data = np.load(curve)
@@ -219,6 +237,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     figures = _figures(sweep_dir, trials, agg["rows"])
     machine = trials[0].get("machine", "")
     named = any(r["setting"] for r in agg["rows"])  # a column for named settings, where a sweep has them
+    acted = any(r["actions"] == "sampled" for r in agg["rows"])  # and for the evaluation's actions
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
@@ -229,14 +248,18 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         "",
         "| algo | env | features | reward | object | "
         + ("setting | " if named else "")
+        + ("actions | " if acted else "")
         + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | steps / s | "
         + f"min to IQM {TARGET:.1f} | expert (same seeds) |",
-        "|---|---|---|---|---|" + ("---|" if named else "") + "---:|---:|---:|---|---:|---:|---:|---:|",
+        "|---|---|---|---|---|"
+        + ("---|" if named else "")
+        + ("---|" if acted else "")
+        + "---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     for r in agg["rows"]:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
-        setting = f"{r['setting'] or '-'} | " if named else ""
+        setting = (f"{r['setting'] or '-'} | " if named else "") + (f"{r['actions'] or 'mean'} | " if acted else "")
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "

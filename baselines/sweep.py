@@ -24,9 +24,11 @@ combination of the lists::
 Each trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
 evaluates the final agent on the held-out seeds ``HELD_OUT_SEED + i`` (``i < eval_episodes``), which no
 training or tuning sees. It writes ``DIR/<name>/<trial>/``: ``run.json`` and ``evaluations.npz`` (from
-train.py) and ``results.json`` (the held-out success and the wall time); the model stays in the trial's
+train.py) and ``results.json`` (the held-out success, by the policy's mean action and by sampled actions, and
+the wall time); the model stays in the trial's
 ``model/`` folder, which is not meant for git. A trial whose ``results.json`` exists is skipped, so a sweep
-goes on where it stopped, later or on another machine, from committed results. The FM2 expert's success on
+goes on where it stopped, later or on another machine, from committed results (a finished trial without the
+sampled-action evaluation gets it, if its model is still in ``model/``). The FM2 expert's success on
 the same held-out seeds is written once per env and object (``expert_<env>_<object>.json``).
 
 Trials run as Ray Tune trials of one CPU each, at most ``--max-concurrent`` at once (default: the cores), on a
@@ -176,9 +178,49 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "eval_wall_s": time.perf_counter() - start,
         "machine": _machine(),
     }
+    results.update(sampled_results(t["env"], model_dir, run["env_kwargs"], t["eval_episodes"]))
     # Written last, beside its place and moved there: its presence says the trial is done.
     train.atomic_write(folder / "results.json", lambda p: p.write_text(json.dumps(results, indent=2)))
     return results
+
+
+def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: int) -> dict:
+    """The held-out evaluation again, the agent sampling its policy's actions instead of taking their mean
+    (each episode's sampling seeded by its seed): ``success_sampled``, ``successes_sampled``, its interval
+    and wall time. A Gaussian policy's mean can come to rest a few mm outside a small success region that
+    its samples find (docs/results/learnability.md, section 10); the report shows both."""
+    from fm2gym.baselines import evaluate
+
+    start = time.perf_counter()
+    rows = evaluate.run_agent(
+        env_id, str(model_dir / "model.zip"), episodes, HELD_OUT_SEED, env_kwargs, deterministic=False
+    )
+    summary = evaluate.summarize(rows)
+    return {
+        "success_sampled": summary["success_rate"],
+        "successes_sampled": [bool(r["success"]) for r in rows],
+        "success_sampled_ci95": summary["success_ci95"],
+        "eval_sampled_wall_s": time.perf_counter() - start,
+    }
+
+
+def add_sampled(folder: Path) -> bool:
+    """Give a finished trial that lacks it the sampled-action evaluation (:func:`sampled_results`), from its
+    model if the model is still there; whether it was added."""
+    from fm2gym.baselines import train
+
+    path = folder / "results.json"
+    results = json.loads(path.read_text())
+    model_dir = folder / "model"
+    if "successes_sampled" in results or not (model_dir / "model.zip").is_file():
+        return False
+    import torch
+
+    torch.set_num_threads(1)
+    run = json.loads((folder / "run.json").read_text())
+    results.update(sampled_results(results["env"], model_dir, run["env_kwargs"], len(results["successes"])))
+    train.atomic_write(path, lambda p: p.write_text(json.dumps(results, indent=2)))
+    return True
 
 
 def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
@@ -238,6 +280,10 @@ def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = No
     (sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))
     todo = [t for t in grid if not (sweep_dir / t["trial"] / "results.json").is_file()]
     print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
+    # Trials finished before the sampled-action evaluation existed get it, where their models are still here.
+    added = sum(add_sampled(sweep_dir / t["trial"]) for t in grid if t not in todo)
+    if added:
+        print(f"sweep {spec['name']}: {added} finished trials evaluated with sampled actions")
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
     for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
         expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)

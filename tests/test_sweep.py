@@ -82,16 +82,32 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
         r = json.loads(p.read_text())
         assert r["n_timesteps"] == 1024 and r["eval_seeds"] == [sweep.HELD_OUT_SEED, sweep.HELD_OUT_SEED + 1]
         assert len(r["successes"]) == 2 and r["success"] == np.mean(r["successes"])
+        assert len(r["successes_sampled"]) == 2 and r["success_sampled"] == np.mean(r["successes_sampled"])
         assert (p.parent / "evaluations.npz").is_file() and (p.parent / "run.json").is_file()
     agg = json.loads((folder / "aggregate.json").read_text())
-    assert {r["features"] for r in agg["rows"]} == {"fm2", "none"} and len(agg["improvement"]) == 1
+    # Two trainings, each evaluated by its mean action and by sampled actions: four rows.
+    assert sorted((r["features"], r["actions"]) for r in agg["rows"]) == [
+        ("fm2", "mean"),
+        ("fm2", "sampled"),
+        ("none", "mean"),
+        ("none", "sampled"),
+    ]
+    assert sorted(p["key"] for p in agg["improvement"]) == ["actions", "actions", "features", "features"]
     assert all(r["expert"] is not None and r["reward_type"] == "dense" for r in agg["rows"])
-    assert (folder / "report.md").read_text().count("| ppo | fm2gym/GraspDense-v0 |") == 2
+    assert (folder / "report.md").read_text().count("| ppo | fm2gym/GraspDense-v0 |") == 4
     stamps = [p.stat().st_mtime_ns for p in done]
     capsys.readouterr()
     assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
     assert "2 trials, 2 done, 0 to run" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in done] == stamps
+    # A trial finished before the sampled evaluation existed gets it on a rerun, from its model; the same
+    # sampling seeds give the same episodes.
+    old = json.loads(done[0].read_text())
+    done[0].write_text(json.dumps({k: v for k, v in old.items() if "sampled" not in k}))
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
+    assert "1 finished trials evaluated with sampled actions" in capsys.readouterr().out
+    assert json.loads(done[0].read_text())["successes_sampled"] == old["successes_sampled"]
+    assert done[1].stat().st_mtime_ns == stamps[1]
 
 
 def test_the_grid_runs_seed_by_seed(tmp_path):
@@ -125,6 +141,25 @@ def _fake_trial(folder, reward_type, seed, success):
         "machine": "test",
     }
     (trial / "results.json").write_text(json.dumps(results))
+    return trial
+
+
+def test_report_rows_of_sampled_actions_are_the_same_trainings_other_evaluation(tmp_path):
+    folder = tmp_path / "s"
+    for seed, (mean, sampled) in enumerate([(0.5, 1.0), (0.0, 1.0), (1.0, 1.0)]):
+        path = _fake_trial(folder, "dense", seed, mean) / "results.json"
+        r = json.loads(path.read_text())
+        r.update(success_sampled=sampled, successes_sampled=[True, True], eval_sampled_wall_s=3.0)
+        path.write_text(json.dumps(r))
+    agg = json.loads((report.write_report(folder).parent / "aggregate.json").read_text())
+    mean, sampled = agg["rows"]
+    assert (mean["actions"], sampled["actions"]) == ("mean", "sampled")
+    assert mean["scores"] == [0.5, 0.0, 1.0] and sampled["scores"] == [1.0, 1.0, 1.0]
+    assert sampled["minutes_to_target"] is None and sampled["wall_s"] == pytest.approx(63.0)
+    (pair,) = agg["improvement"]
+    # P(mean > sampled): of the 9 seed pairs, mean's 1.0 ties the three 1.0s (a half each), the rest lose.
+    assert pair["key"] == "actions" and pair["probability"] == pytest.approx(1.5 / 9)
+    assert "| actions |" in (folder / "report.md").read_text()
 
 
 def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
