@@ -159,7 +159,8 @@ def load_agent(
         return policy
     run = json.loads(_run_json(path).read_text())
     # A small replay buffer: evaluation needs the policy, not the hundreds of MB a HER buffer allocates.
-    model = config.algorithm(run["algo"]).load(path, env=_vec(env), custom_objects={"buffer_size": 1})
+    # On the CPU wherever it runs: sampled actions, seeded, are then the same on every machine.
+    model = config.algorithm(run["algo"]).load(path, env=_vec(env), custom_objects={"buffer_size": 1}, device="cpu")
     norm = Path(path).with_name(Path(path).stem.replace("model", "model_vecnormalize", 1) + ".pkl")
     norm = norm if norm.is_file() else _run_json(path).parent / "vecnormalize.pkl"
     if norm.is_file():
@@ -185,29 +186,31 @@ def run_agent(
     """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each. A trained
     agent acts by its policy's mean action, or, without ``deterministic``, samples its policy's actions, the
     sampling of episode ``seed + i`` seeded by that seed (PyTorch's generator)."""
+    import torch
+
     env = gym.make(env_id, **env_kwargs)
     policy = load_agent(path, env, seed)
     rows = []
+    # Sampling reseeds PyTorch's generator per episode; the caller's state is given back after.
     try:
-        for i in range(episodes):
-            start = time.perf_counter()
-            obs, info = env.reset(seed=seed + i)
-            if not deterministic:
-                import torch
-
-                torch.manual_seed(seed + i)
-            layout = env.unwrapped.obs_layout
-            palm, tips = [obs["observation"][layout["palm_position"]].copy()], [_tips(obs, layout)]
-            done, steps, grasped = False, 0, False
-            while not done:
-                action, _ = policy.predict(obs, deterministic=deterministic)
-                obs, _, terminated, truncated, info = env.step(action)
-                grasped = grasped or bool(info.get("grasped", False))
-                palm.append(obs["observation"][layout["palm_position"]].copy())
-                tips.append(_tips(obs, layout))
-                steps, done = steps + 1, terminated or truncated
-            row = _episode_metrics(env.unwrapped, obs, np.array(palm), np.array(tips), info, steps, start)
-            rows.append({"seed": seed + i, **row, "grasped": grasped})
+        with torch.random.fork_rng(devices=[]):
+            for i in range(episodes):
+                start = time.perf_counter()
+                obs, info = env.reset(seed=seed + i)
+                if not deterministic:
+                    torch.manual_seed(seed + i)
+                layout = env.unwrapped.obs_layout
+                palm, tips = [obs["observation"][layout["palm_position"]].copy()], [_tips(obs, layout)]
+                done, steps, grasped = False, 0, False
+                while not done:
+                    action, _ = policy.predict(obs, deterministic=deterministic)
+                    obs, _, terminated, truncated, info = env.step(action)
+                    grasped = grasped or bool(info.get("grasped", False))
+                    palm.append(obs["observation"][layout["palm_position"]].copy())
+                    tips.append(_tips(obs, layout))
+                    steps, done = steps + 1, terminated or truncated
+                row = _episode_metrics(env.unwrapped, obs, np.array(palm), np.array(tips), info, steps, start)
+                rows.append({"seed": seed + i, **row, "grasped": grasped})
     finally:
         env.close()
     return rows

@@ -14,7 +14,9 @@ into the folder (``--out`` for pooled sweeps):
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
   stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
   success on the same held-out seeds; a pair per two configurations that differ in one key (features,
-  reward_type, setting or actions), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval;
+  reward_type, setting or actions), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval
+  (rliable's, which takes the two as independent sets of seeds: for ``actions``, the same trainings evaluated
+  two ways, the pair is made only where both rows have the same seeds);
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
 - ``wall_clock.png``: the same against training wall-clock minutes, and in the rows ``steps_per_s`` and
@@ -25,6 +27,7 @@ into the folder (``--out`` for pooled sweeps):
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import warnings
@@ -42,8 +45,6 @@ CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "a
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
-#: How the final agent acted in the held-out evaluation: its policy's mean action, or sampled actions.
-ACTIONS = ("mean", "sampled")
 REPS = 50_000  # bootstrap resamples, as rliable's default
 
 
@@ -57,6 +58,18 @@ def _quiet(fn):
             return fn(*args, **kwargs)
 
     return wrapped
+
+
+@contextlib.contextmanager
+def _seeded(seed: int):
+    """rliable 1.2's bootstraps draw from NumPy's global generator whatever ``random_state`` they are given:
+    seed it, so that a report made twice from the same trials is the same, and give the caller's state back."""
+    state = np.random.get_state()  # noqa: NPY002 - the legacy global generator is the one rliable draws from
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
 
 
 def iqm(scores: np.ndarray) -> float:
@@ -73,12 +86,13 @@ def iqm_interval(scores: ArrayLike, reps: int = REPS, seed: int = 0) -> tuple[fl
     from rliable import metrics
 
     x = np.asarray(scores, dtype=float).reshape(-1, 1)
-    point, interval = rly.get_interval_estimates(
-        {"x": x},
-        lambda s: np.array([metrics.aggregate_iqm(s)]),
-        reps=reps,
-        random_state=np.random.RandomState(seed),
-    )
+    with _seeded(seed):
+        point, interval = rly.get_interval_estimates(
+            {"x": x},
+            lambda s: np.array([metrics.aggregate_iqm(s)]),
+            reps=reps,
+            random_state=np.random.RandomState(seed),
+        )
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
@@ -90,12 +104,13 @@ def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> 
 
     xa = np.asarray(a, dtype=float).reshape(-1, 1)
     xb = np.asarray(b, dtype=float).reshape(-1, 1)
-    point, interval = rly.get_interval_estimates(
-        {"ab": [xa, xb]},
-        lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
-        reps=reps,
-        random_state=np.random.RandomState(seed),
-    )
+    with _seeded(seed):
+        point, interval = rly.get_interval_estimates(
+            {"ab": [xa, xb]},
+            lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
+            reps=reps,
+            random_state=np.random.RandomState(seed),
+        )
     return float(point["ab"][0]), float(interval["ab"][0, 0]), float(interval["ab"][1, 0])
 
 
@@ -164,7 +179,9 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
     for i, a in enumerate(rows):
         for b in rows[i + 1 :]:
             differ = [k for k in CONFIG_KEYS if a[k] != b[k]]
-            if len(differ) == 1 and differ[0] in COMPARED:
+            # The two evaluations of the same trainings are compared only where both have the same seeds.
+            same = differ != ["actions"] or a["seeds"] == b["seeds"]
+            if len(differ) == 1 and differ[0] in COMPARED and same:
                 p, lo, hi = improvement(a["scores"], b["scores"])
                 pairs.append(
                     {"a": _label(a), "b": _label(b), "key": differ[0], "probability": p, "ci_low": lo, "ci_high": hi}
@@ -191,10 +208,10 @@ def _minutes_to_target(ts: list[dict]) -> float | None:
     if curve is None:
         return None
     steps, success = curve
-    hit = np.flatnonzero(success >= TARGET)
+    hit = np.flatnonzero(success >= TARGET - 1e-9)  # successes are counted in tenths: 0.8 may be 0.7999...
     if not len(hit):
         return None
-    per_step = np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts])
+    per_step = np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts if "curve" in t])
     return float(steps[hit[0]] * per_step / 60)
 
 
@@ -242,7 +259,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
         f"Made by `fm2gym report {' '.join(map(str, dirs))}{'' if out is None else f' --out {sweep_dir}'}` "
-        f"from {len(trials)} trials; {machine}. Success is the final agent's on "
+        f"from {sum(t['actions'] == 'mean' for t in trials)} trials; {machine}. Success is the final agent's on "
         f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
         "with 95% stratified-bootstrap intervals (rliable).",
         "",
@@ -259,6 +276,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     for r in agg["rows"]:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
+        to_target = "n/a" if r["actions"] == "sampled" else to_target  # no learning curve of its own
         setting = (f"{r['setting'] or '-'} | " if named else "") + (f"{r['actions'] or 'mean'} | " if acted else "")
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
@@ -291,7 +309,8 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
     labels = {tuple(r[k] for k in CONFIG_KEYS): _label(r) for r in rows}
     scores = {_label(r): np.asarray(r["scores"], dtype=float).reshape(-1, 1) for r in rows}
     taus = np.linspace(0.0, 1.0, 51)
-    profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
+    with _seeded(0):
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name, profile in profiles.items():
         ax.plot(taus, profile, label=name)
@@ -318,12 +337,13 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
         n = min(len(t["curve"][0]) for t in ts)
         steps = ts[0]["curve"][0][:n]
         success = np.stack([t["curve"][1][:n] for t in ts])  # (seeds, evaluations)
-        point, interval = rly.get_interval_estimates(
-            {"x": success[:, None, :]},
-            lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
-            reps=2000,
-            random_state=np.random.RandomState(0),
-        )
+        with _seeded(0):
+            point, interval = rly.get_interval_estimates(
+                {"x": success[:, None, :]},
+                lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
+                reps=2000,
+                random_state=np.random.RandomState(0),
+            )
         minutes = steps * np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts]) / 60
         for key, x in (("sample_efficiency", steps), ("wall_clock", minutes)):
             ax = figs[key][1]

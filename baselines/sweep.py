@@ -178,13 +178,17 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "eval_wall_s": time.perf_counter() - start,
         "machine": _machine(),
     }
-    results.update(sampled_results(t["env"], model_dir, run["env_kwargs"], t["eval_episodes"]))
     # Written last, beside its place and moved there: its presence says the trial is done.
     train.atomic_write(folder / "results.json", lambda p: p.write_text(json.dumps(results, indent=2)))
-    return results
+    # Then the sampled-action evaluation: should it fail, the training is kept, and a rerun adds it.
+    try:
+        add_sampled(folder, verify=False)
+    except Exception as err:  # whatever it is, it is reported, and the trial stays done
+        print(f"{t['trial']}: no sampled-action evaluation ({type(err).__name__}: {err}); a rerun adds it")
+    return json.loads((folder / "results.json").read_text())
 
 
-def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: int) -> dict:
+def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: int, first_seed: int) -> dict:
     """The held-out evaluation again, the agent sampling its policy's actions instead of taking their mean
     (each episode's sampling seeded by its seed): ``success_sampled``, ``successes_sampled``, its interval
     and wall time. A Gaussian policy's mean can come to rest a few mm outside a small success region that
@@ -193,7 +197,7 @@ def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: in
 
     start = time.perf_counter()
     rows = evaluate.run_agent(
-        env_id, str(model_dir / "model.zip"), episodes, HELD_OUT_SEED, env_kwargs, deterministic=False
+        env_id, str(model_dir / "model.zip"), episodes, first_seed, env_kwargs, deterministic=False
     )
     summary = evaluate.summarize(rows)
     return {
@@ -204,21 +208,31 @@ def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: in
     }
 
 
-def add_sampled(folder: Path) -> bool:
-    """Give a finished trial that lacks it the sampled-action evaluation (:func:`sampled_results`), from its
-    model if the model is still there; whether it was added."""
-    from fm2gym.baselines import train
+def add_sampled(folder: Path, verify: bool = True) -> bool:
+    """Give a finished trial that lacks it the sampled-action evaluation (:func:`sampled_results`), on its own
+    held-out seeds, from its model if the model is still there; whether it was added. With ``verify``, the
+    model's mean-action evaluation is run again first and must give the trial's recorded successes (else a
+    ValueError): the model in ``model/`` is the one that made them."""
+    import torch
+    from fm2gym.baselines import evaluate, train
 
     path = folder / "results.json"
     results = json.loads(path.read_text())
     model_dir = folder / "model"
     if "successes_sampled" in results or not (model_dir / "model.zip").is_file():
         return False
-    import torch
-
+    env_kwargs = json.loads((model_dir / "run.json").read_text())["env_kwargs"]
+    first, episodes = results["eval_seeds"][0], len(results["successes"])
+    threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    run = json.loads((folder / "run.json").read_text())
-    results.update(sampled_results(results["env"], model_dir, run["env_kwargs"], len(results["successes"])))
+    try:
+        if verify:
+            rows = evaluate.run_agent(results["env"], str(model_dir / "model.zip"), episodes, first, env_kwargs)
+            if [bool(r["success"]) for r in rows] != results["successes"]:
+                raise ValueError(f"{folder}: the model in model/ does not give the recorded successes")
+        results.update(sampled_results(results["env"], model_dir, env_kwargs, episodes, first))
+    finally:
+        torch.set_num_threads(threads)
     train.atomic_write(path, lambda p: p.write_text(json.dumps(results, indent=2)))
     return True
 
@@ -281,7 +295,13 @@ def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = No
     todo = [t for t in grid if not (sweep_dir / t["trial"] / "results.json").is_file()]
     print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
     # Trials finished before the sampled-action evaluation existed get it, where their models are still here.
-    added = sum(add_sampled(sweep_dir / t["trial"]) for t in grid if t not in todo)
+    added = 0
+    for t in grid:
+        if (sweep_dir / t["trial"] / "results.json").is_file():
+            try:
+                added += add_sampled(sweep_dir / t["trial"])
+            except (ValueError, KeyError, OSError) as err:  # one trial's folder does not stop the sweep
+                print(f"{t['trial']}: no sampled-action evaluation ({err})")
     if added:
         print(f"sweep {spec['name']}: {added} finished trials evaluated with sampled actions")
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.

@@ -7,7 +7,7 @@ every contact target reachable by its finger (inverse kinematics from the palm w
 - ``stretch``: per seed, the offsets along the descent (the last stretch of the approach, toward the object)
   at which every contact is reachable, sampled every 0.5 mm over -10..+10 mm: how deep the stretch is, and
   where it starts. The paper's stop law ends the approach where the last contact becomes reachable, so the
-  pre-grasp pose sits at the stretch's near end. And across the descent, 1 mm past the pose, in four
+  pre-grasp pose sits at the stretch's near end. And across the descent, at the stretch's middle, in four
   directions square to it: how far (0.5 mm steps, up to 10 mm) every contact stays reachable, the least
   of the four.
 - ``agent``: an agent's episodes (its run's model.zip; its mean actions, or with ``--stochastic`` actions
@@ -16,7 +16,7 @@ every contact target reachable by its finger (inverse kinematics from the palm w
   over the last 50 steps, and whether pushing the palm on to 1 mm past the pre-grasp pose (the fingers
   held) makes the episode a success, and in how many steps (up to 20).
 
-Seeds 1000-1029 by default: training seeds, none of the sweeps' held-out ones (200000 on). Prints a table
+Seeds 1000-1029 by default: outside the sweeps' held-out seeds (200000 on). Prints a table
 and writes a JSON::
 
     python scripts/diagnose_approach.py stretch --episodes 50
@@ -61,13 +61,15 @@ def stretch(env_id: str, seed: int, episodes: int) -> list[dict]:
             pre, n = u.pregrasp, u.hand.n_fingers
             app = _descent(pre)
             ok = [float(o) for o in OFFSETS if _reachable(u, pre.pregrasp + o * 1e-3 * app) == n]
+            # Across the descent at the stretch's middle (along the offsets where every contact is reachable).
+            middle = pre.pregrasp + 1e-3 * float(np.median(ok) if ok else 0.0) * app
             side = np.cross(app, [1.0, 0.0, 0.0] if abs(app[0]) < 0.9 else [0.0, 1.0, 0.0])
             side /= np.linalg.norm(side)
             across = []
             for direction in (side, -side, np.cross(app, side), -np.cross(app, side)):
                 reach = 0.0
                 for o in OFFSETS[OFFSETS > 0]:
-                    if _reachable(u, pre.pregrasp + 1e-3 * (app + o * direction)) < n:
+                    if _reachable(u, middle + 1e-3 * o * direction) < n:
                         break
                     reach = float(o)
                 across.append(reach)
@@ -155,7 +157,7 @@ def main() -> None:
         for r in rows:
             ok = r["reachable_offsets_mm"]
             first, last = (min(ok), max(ok)) if ok else (None, None)
-            depth.append(last - first + 0.5 if ok else 0.0)
+            depth.append(0.5 * len(ok))  # the sampled length: 0.5 mm a reachable offset
             print(
                 f"{r['seed']} {r['object']:8s} reachable from {first} to {last} mm along ({len(ok)} of "
                 f"{len(OFFSETS)}), {r['across_mm']} mm across"

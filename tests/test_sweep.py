@@ -100,6 +100,16 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
     assert "2 trials, 2 done, 0 to run" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in done] == stamps
+    # Sampled actions are the policy's samples, not its mean, and the same seeds sample the same episodes.
+    from fm2gym.baselines import evaluate
+
+    model, kwargs = str(done[0].parent / "model" / "model.zip"), json.loads((done[0].parent / "run.json").read_text())
+    runs = [
+        evaluate.run_agent("fm2gym/GraspDense-v0", model, 2, sweep.HELD_OUT_SEED, kwargs["env_kwargs"], deterministic=d)
+        for d in (False, False, True)
+    ]
+    distances = [[r["goal_distance"] for r in rows] for rows in runs]
+    assert distances[0] == distances[1] and distances[0] != distances[2]
     # A trial finished before the sampled evaluation existed gets it on a rerun, from its model; the same
     # sampling seeds give the same episodes.
     old = json.loads(done[0].read_text())
@@ -159,7 +169,12 @@ def test_report_rows_of_sampled_actions_are_the_same_trainings_other_evaluation(
     (pair,) = agg["improvement"]
     # P(mean > sampled): of the 9 seed pairs, mean's 1.0 ties the three 1.0s (a half each), the rest lose.
     assert pair["key"] == "actions" and pair["probability"] == pytest.approx(1.5 / 9)
-    assert "| actions |" in (folder / "report.md").read_text()
+    text = (folder / "report.md").read_text()
+    assert "| actions |" in text and "from 3 trials" in text
+    # rliable draws from NumPy's global generator: the report seeds it, so a report made twice is the same.
+    first = (folder / "aggregate.json").read_text()
+    report.write_report(folder)
+    assert (folder / "aggregate.json").read_text() == first
 
 
 def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
@@ -274,3 +289,7 @@ def test_minutes_to_target_reads_the_periodic_evaluations_and_the_time_per_step(
     for t in trials:
         del t["curve"]
     assert report.aggregate(trials, reps=200)["rows"][0]["minutes_to_target"] is None
+    # Success counted in tenths: five seeds at 0.9, 0.8, 0.6, 0.9, 0.7 have an IQM of 0.8, which the float
+    # arithmetic makes 0.7999999999999999; it counts as reached.
+    five = [dict(trials[0], seed=s, curve=(steps[:1], np.array([v]))) for s, v in enumerate([0.9, 0.8, 0.6, 0.9, 0.7])]
+    assert report.aggregate(five, reps=200)["rows"][0]["minutes_to_target"] == pytest.approx(100 * 0.2 / 60)
