@@ -258,7 +258,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
-        f"Made by `fm2gym report {' '.join(map(str, dirs))}{'' if out is None else f' --out {sweep_dir}'}` "
+        f"Made by `fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}` "
         f"from {sum(t['actions'] == 'mean' for t in trials)} trials; {machine}. Success is the final agent's on "
         f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
         "with 95% stratified-bootstrap intervals (rliable).",
@@ -294,6 +294,15 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     out = sweep_dir / "report.md"
     out.write_text("\n".join(lines))
     return out
+
+
+def _shown(path: Path) -> str:
+    """``path`` as a report names it: relative to the working directory where it lies under it (a sweep's
+    driver passes absolute paths), so that reports made on different machines read the same."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 @_quiet
