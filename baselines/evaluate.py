@@ -23,6 +23,7 @@ timesteps from the training runs' evaluations.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -186,14 +187,14 @@ def run_agent(
     """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each. A trained
     agent acts by its policy's mean action, or, without ``deterministic``, samples its policy's actions, the
     sampling of episode ``seed + i`` seeded by that seed (PyTorch's generator)."""
-    import torch
-
     env = gym.make(env_id, **env_kwargs)
     policy = load_agent(path, env, seed)
     rows = []
+    if not deterministic:  # only sampling needs PyTorch here (the expert's evaluations load none)
+        import torch
     # Sampling reseeds PyTorch's generator per episode; the caller's state is given back after.
     try:
-        with torch.random.fork_rng(devices=[]):
+        with contextlib.nullcontext() if deterministic else torch.random.fork_rng(devices=[]):
             for i in range(episodes):
                 start = time.perf_counter()
                 obs, info = env.reset(seed=seed + i)

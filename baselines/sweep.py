@@ -296,12 +296,11 @@ def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = No
     print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
     # Trials finished before the sampled-action evaluation existed get it, where their models are still here.
     added = 0
-    for t in grid:
-        if (sweep_dir / t["trial"] / "results.json").is_file():
-            try:
-                added += add_sampled(sweep_dir / t["trial"])
-            except (ValueError, KeyError, OSError) as err:  # one trial's folder does not stop the sweep
-                print(f"{t['trial']}: no sampled-action evaluation ({err})")
+    for t in (t for t in grid if t not in todo):
+        try:
+            added += add_sampled(sweep_dir / t["trial"])
+        except (ValueError, KeyError, OSError) as err:  # one trial's folder does not stop the sweep
+            print(f"{t['trial']}: no sampled-action evaluation ({err})")
     if added:
         print(f"sweep {spec['name']}: {added} finished trials evaluated with sampled actions")
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
