@@ -28,9 +28,7 @@ into the folder (``--out`` for pooled sweeps):
 from __future__ import annotations
 
 import contextlib
-import functools
 import json
-import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -48,21 +46,9 @@ COMPARED = ("features", "reward_type", "setting", "actions")
 REPS = 50_000  # bootstrap resamples, as rliable's default
 
 
-def _quiet(fn):
-    """rliable 1.2 hands arch a RandomState, which arch 7 deprecates with a FutureWarning per call."""
-
-    @functools.wraps(fn)
-    def wrapped(*args, **kwargs):
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-            return fn(*args, **kwargs)
-
-    return wrapped
-
-
 @contextlib.contextmanager
 def _seeded(seed: int):
-    """rliable 1.2's bootstraps draw from NumPy's global generator whatever ``random_state`` they are given:
+    """rliable 1.2's bootstraps draw from NumPy's global generator (its ``random_state`` reaches nothing):
     seed it, so that a report made twice from the same trials is the same, and give the caller's state back."""
     state = np.random.get_state()  # noqa: NPY002 - the legacy global generator is the one rliable draws from
     np.random.seed(seed)  # noqa: NPY002
@@ -79,7 +65,6 @@ def iqm(scores: np.ndarray) -> float:
     return float(metrics.aggregate_iqm(np.asarray(scores, dtype=float)))
 
 
-@_quiet
 def iqm_interval(scores: ArrayLike, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
     """IQM of ``scores`` (one per seed) and its 95% stratified-bootstrap percentile interval."""
     from rliable import library as rly
@@ -91,12 +76,10 @@ def iqm_interval(scores: ArrayLike, reps: int = REPS, seed: int = 0) -> tuple[fl
             {"x": x},
             lambda s: np.array([metrics.aggregate_iqm(s)]),
             reps=reps,
-            random_state=np.random.RandomState(seed),
         )
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
-@_quiet
 def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
     """rliable's probability of improvement of ``a`` over ``b`` (scores per seed) with its 95% interval."""
     from rliable import library as rly
@@ -109,7 +92,6 @@ def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> 
             {"ab": [xa, xb]},
             lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
             reps=reps,
-            random_state=np.random.RandomState(seed),
         )
     return float(point["ab"][0]), float(interval["ab"][0, 0]), float(interval["ab"][1, 0])
 
@@ -189,30 +171,34 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
     return {"rows": rows, "improvement": pairs}
 
 
-def _iqm_curve(ts: list[dict]) -> tuple[np.ndarray, np.ndarray] | None:
-    """The configuration's periodic evaluations: steps and the IQM over seeds of their success, on the
+def _curves(ts: list[dict]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The configuration's periodic evaluations: their steps and success, (seeds, evaluations), on the
     evaluations every seed has; None without learning curves."""
     curves = [t["curve"] for t in ts if "curve" in t]
     if not curves:
         return None
     n = min(len(c[0]) for c in curves)
-    success = np.stack([c[1][:n] for c in curves])  # (seeds, evaluations)
-    return curves[0][0][:n], np.array([iqm(success[:, j : j + 1]) for j in range(n)])
+    return np.asarray(curves[0][0][:n]), np.stack([c[1][:n] for c in curves])
+
+
+def _seconds_per_step(ts: list[dict]) -> float:
+    """The configuration's mean training wall-clock per environment step (periodic evaluations included)."""
+    return float(np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts if "curve" in t]))
 
 
 def _minutes_to_target(ts: list[dict]) -> float | None:
     """Wall-clock minutes of training until the IQM over seeds of the periodic evaluations first reaches
     :data:`TARGET`: that evaluation's step times the configuration's mean training time per step (the
     periodic evaluations included). None where it never does, or without curves."""
-    curve = _iqm_curve(ts)
+    curve = _curves(ts)
     if curve is None:
         return None
     steps, success = curve
-    hit = np.flatnonzero(success >= TARGET - 1e-9)  # successes are counted in tenths: 0.8 may be 0.7999...
+    iqms = np.array([iqm(success[:, j : j + 1]) for j in range(success.shape[1])])
+    hit = np.flatnonzero(iqms >= TARGET - 1e-9)  # successes are counted in tenths: 0.8 may be 0.7999...
     if not len(hit):
         return None
-    per_step = np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts if "curve" in t])
-    return float(steps[hit[0]] * per_step / 60)
+    return float(steps[hit[0]] * _seconds_per_step(ts) / 60)
 
 
 def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS, out: str | Path | None = None) -> Path:
@@ -305,7 +291,6 @@ def _shown(path: Path) -> str:
         return str(path)
 
 
-@_quiet
 def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path]:
     """The performance profile and the sample-efficiency curves."""
     import matplotlib
@@ -343,17 +328,14 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
         "wall_clock": plt.subplots(figsize=(7, 4.5)),
     }
     for name, ts in curves.items():
-        n = min(len(t["curve"][0]) for t in ts)
-        steps = ts[0]["curve"][0][:n]
-        success = np.stack([t["curve"][1][:n] for t in ts])  # (seeds, evaluations)
+        steps, success = _curves(ts)
         with _seeded(0):
             point, interval = rly.get_interval_estimates(
                 {"x": success[:, None, :]},
                 lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
                 reps=2000,
-                random_state=np.random.RandomState(0),
             )
-        minutes = steps * np.mean([t["train_wall_s"] / t["n_timesteps"] for t in ts]) / 60
+        minutes = steps * _seconds_per_step(ts) / 60
         for key, x in (("sample_efficiency", steps), ("wall_clock", minutes)):
             ax = figs[key][1]
             ax.plot(x, point["x"], label=name)
