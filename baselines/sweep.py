@@ -213,14 +213,14 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
     held-out seeds, from its model if the model is still there; whether it was added. With ``verify``, the
     model's mean-action evaluation is run again first and must give the trial's recorded successes (else a
     ValueError): the model in ``model/`` is the one that made them."""
-    import torch
-    from fm2gym.baselines import evaluate, train
-
     path = folder / "results.json"
     results = json.loads(path.read_text())
     model_dir = folder / "model"
     if "successes_sampled" in results or not (model_dir / "model.zip").is_file():
         return False
+    import torch
+    from fm2gym.baselines import evaluate, train
+
     env_kwargs = json.loads((model_dir / "run.json").read_text())["env_kwargs"]
     first, episodes = results["eval_seeds"][0], len(results["successes"])
     threads = torch.get_num_threads()
