@@ -43,7 +43,10 @@ CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "a
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
-REPS = 50_000  # bootstrap resamples, as rliable's default
+REPS = 50_000  # bootstrap resamples of the rows' intervals, as rliable's default
+#: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``): each interval of
+#: a row costs about 0.3 ms a resample here, a row's band that times its periodic evaluations.
+BAND_REPS = 2000
 
 
 @contextlib.contextmanager
@@ -80,7 +83,7 @@ def iqm_interval(scores: ArrayLike, reps: int = REPS, seed: int = 0) -> tuple[fl
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
-def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+def improvement(a: ArrayLike, b: ArrayLike, reps: int = BAND_REPS, seed: int = 0) -> tuple[float, float, float]:
     """rliable's probability of improvement of ``a`` over ``b`` (scores per seed) with its 95% interval."""
     from rliable import library as rly
     from rliable import metrics
@@ -94,6 +97,12 @@ def improvement(a: ArrayLike, b: ArrayLike, reps: int = 2000, seed: int = 0) -> 
             reps=reps,
         )
     return float(point["ab"][0]), float(interval["ab"][0, 0]), float(interval["ab"][1, 0])
+
+
+def check_reps(reps: int) -> None:
+    """Raise a ValueError that names ``reps`` unless it is a whole number of resamples, at least 1."""
+    if isinstance(reps, bool) or not isinstance(reps, (int, np.integer)) or reps < 1:
+        raise ValueError(f"reps (the bootstrap's resamples) must be a whole number, at least 1; got {reps!r}")
 
 
 def _label(cfg: dict) -> str:
@@ -164,7 +173,7 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             # The two evaluations of the same trainings are compared only where both have the same seeds.
             same = differ != ["actions"] or a["seeds"] == b["seeds"]
             if len(differ) == 1 and differ[0] in COMPARED and same:
-                p, lo, hi = improvement(a["scores"], b["scores"])
+                p, lo, hi = improvement(a["scores"], b["scores"], reps=min(reps, BAND_REPS))
                 pairs.append(
                     {"a": _label(a), "b": _label(b), "key": differ[0], "probability": p, "ci_low": lo, "ci_high": hi}
                 )
@@ -204,7 +213,10 @@ def _minutes_to_target(ts: list[dict]) -> float | None:
 def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS, out: str | Path | None = None) -> Path:
     """Aggregate the sweep in ``sweep_dir`` (see the module docstring) into it; returns ``report.md``.
     Several sweep folders are pooled, as one sweep whose trials are all theirs (so that configurations of two
-    sweeps are compared), into ``out``, which several folders need."""
+    sweeps are compared), into ``out``, which several folders need. ``reps`` is the bootstrap's resamples for
+    the rows' intervals (the pairs' and the bands' take at most :data:`BAND_REPS`); the time grows with it,
+    about 15 s a row at the default on this machine."""
+    check_reps(reps)
     dirs = [Path(sweep_dir)] if isinstance(sweep_dir, (str, Path)) else [Path(d) for d in sweep_dir]
     if not dirs:
         raise ValueError("no sweep folder given")
@@ -237,7 +249,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         experts[(e["env"], e["object"])] = e["success"]
     agg = aggregate(trials, experts, reps)
     (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
-    figures = _figures(sweep_dir, trials, agg["rows"])
+    figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS))
     machine = trials[0].get("machine", "")
     named = any(r["setting"] for r in agg["rows"])  # a column for named settings, where a sweep has them
     acted = any(r["actions"] == "sampled" for r in agg["rows"])  # and for the evaluation's actions
@@ -291,8 +303,8 @@ def _shown(path: Path) -> str:
         return str(path)
 
 
-def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path]:
-    """The performance profile and the sample-efficiency curves."""
+def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = BAND_REPS) -> list[Path]:
+    """The performance profile and the sample-efficiency curves, their bands from ``reps`` resamples."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -304,7 +316,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
     scores = {_label(r): np.asarray(r["scores"], dtype=float).reshape(-1, 1) for r in rows}
     taus = np.linspace(0.0, 1.0, 51)
     with _seeded(0):
-        profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=reps)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name, profile in profiles.items():
         ax.plot(taus, profile, label=name)
@@ -333,7 +345,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict]) -> list[Path
             point, interval = rly.get_interval_estimates(
                 {"x": success[:, None, :]},
                 lambda s: np.array([metrics.aggregate_iqm(s[..., j]) for j in range(s.shape[-1])]),
-                reps=2000,
+                reps=reps,
             )
         minutes = steps * _seconds_per_step(ts) / 60
         for key, x in (("sample_efficiency", steps), ("wall_clock", minutes)):

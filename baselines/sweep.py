@@ -283,9 +283,19 @@ def check_trials(grid: list[dict]) -> None:
         config.with_overrides(t["algo"], config.read_hyperparams(t["algo"], t["env"]), t.get("hyperparams"))
 
 
-def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = None, address: str | None = None) -> Path:
-    """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report.
-    Returns the sweep's folder."""
+def run_sweep(
+    path: str | Path,
+    out: str | Path,
+    max_concurrent: int | None = None,
+    address: str | None = None,
+    reps: int | None = None,
+) -> Path:
+    """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report (its
+    bootstrap at ``reps`` resamples, by default :data:`report.REPS`). Returns the sweep's folder."""
+    from fm2gym.baselines import report
+
+    reps = report.REPS if reps is None else reps
+    report.check_reps(reps)  # before hours of training, not after
     spec = read_sweep(path)
     grid = trials(spec)
     check_trials(grid)  # a typo in the grid stops the sweep before Ray starts
@@ -308,9 +318,7 @@ def run_sweep(path: str | Path, out: str | Path, max_concurrent: int | None = No
         expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
     if todo:
         _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address)
-    from fm2gym.baselines import report
-
-    report.write_report(sweep_dir)
+    report.write_report(sweep_dir, reps=reps)
     return sweep_dir
 
 

@@ -10,10 +10,10 @@
 - ``fm2gym collect [--env fm2gym/ApproachGrasp-v1] [--episodes 100] [--out DIR] [--object random]
   [--features fm2] [--seed 0] [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local
   Minari dataset (needs the ``demos`` extra), print its folder and the expert's success rate.
-- ``fm2gym sweep FILE [--out DIR] [--max-concurrent N] [--address ADDR]``: a grid of training runs as Ray Tune
-  trials, each evaluated on held-out seeds, finished trials skipped (needs the ``sweep`` extra;
-  :mod:`fm2gym.baselines.sweep`), then its report.
-- ``fm2gym report DIR [DIR ...] [--out OUT]``: a sweep's (or several pooled sweeps') IQM and intervals,
+- ``fm2gym sweep FILE [--out DIR] [--max-concurrent N] [--address ADDR] [--reps N]``: a grid of training
+  runs as Ray Tune trials, each evaluated on held-out seeds, finished trials skipped (needs the ``sweep``
+  extra; :mod:`fm2gym.baselines.sweep`), then its report.
+- ``fm2gym report DIR [DIR ...] [--out OUT] [--reps N]``: a sweep's (or several pooled sweeps') IQM and intervals,
   performance profile and learning curves with rliable (:mod:`fm2gym.baselines.report`).
 """
 
@@ -28,6 +28,10 @@ from fm2gym.help_format import HelpFormatter
 
 FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
 OBJECTS = ("box", "cylinder", "sphere", "random")
+REPS_HELP = (
+    "bootstrap resamples of the rows' 95%% intervals (default: rliable's 50,000, about 15 s a row here; "
+    "the pairs and bands take at most 2,000)"
+)
 
 
 def _figures(names, out: Path) -> list[Path]:
@@ -160,9 +164,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     sw.add_argument("--out", type=Path, default=Path("runs/sweeps"), help="the sweep's folder is OUT/<name>")
     sw.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: the cores)")
     sw.add_argument("--address", default=None, help="an existing Ray cluster's address (default: a local Ray)")
+    sw.add_argument("--reps", type=int, default=None, help=REPS_HELP)
     rep = sub.add_parser("report", help="aggregate a sweep's trials with rliable", formatter_class=fmt)
     rep.add_argument("sweep_dir", type=Path, nargs="+", help="the sweep's folder (OUT/<name>), or several to pool")
     rep.add_argument("--out", type=Path, default=None, help="where pooled sweeps' report goes (default: the folder)")
+    rep.add_argument("--reps", type=int, default=None, help=REPS_HELP)
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
     exp.add_argument("--env", default="fm2gym/ApproachGrasp-v1", help="a registered fm2gym id")
     exp.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
@@ -180,6 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--dataset-id", default=None, help="namespace/name-vN (default from --env, e.g. fm2gym/grasp/expert-v1)"
     )
     args = parser.parse_args(argv)
+    if getattr(args, "reps", None) is not None and args.reps < 1:
+        parser.error(f"--reps must be at least 1 (bootstrap resamples), got {args.reps}")
 
     if args.command == "collect":
         paths = _collect(args, parser)
@@ -200,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.max_concurrent is not None and args.max_concurrent < 1:
             parser.error(f"--max-concurrent must be at least 1, got {args.max_concurrent}")
         try:
-            folder = sweep.run_sweep(args.file, args.out, args.max_concurrent, args.address)
+            folder = sweep.run_sweep(args.file, args.out, args.max_concurrent, args.address, args.reps)
         except ValueError as err:
             parser.error(str(err))
         paths = [folder / "aggregate.json", folder / "report.md"]
@@ -208,7 +216,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from fm2gym.baselines import report
 
         try:
-            paths = [report.write_report(args.sweep_dir, out=args.out)]
+            reps = report.REPS if args.reps is None else args.reps
+            paths = [report.write_report(args.sweep_dir, reps=reps, out=args.out)]
         except ValueError as err:
             parser.error(str(err))
     elif args.command == "plan":

@@ -64,6 +64,21 @@ def test_a_bad_sweep_file_names_the_key(tmp_path):
         main(["sweep", str(f), "--out", str(tmp_path / "out")])
 
 
+def test_a_bad_bootstrap_size_is_refused_before_any_training(tmp_path, capsys):
+    f = tmp_path / "s.yml"
+    f.write_text("name: x\nalgo: ppo\nenv: fm2gym/Grasp-v0\nseed: 0\nn_timesteps: 10\neval_episodes: 2\n")
+    for command in (["sweep", str(f)], ["report", str(tmp_path)]):
+        with pytest.raises(SystemExit):
+            main([*command, "--out", str(tmp_path / "out"), "--reps", "0"])
+        assert "--reps must be at least 1 (bootstrap resamples), got 0" in capsys.readouterr().err
+    for reps in (0, 2.5, True):
+        with pytest.raises(ValueError, match=f"reps .* must be a whole number, at least 1; got {reps!r}"):
+            sweep.run_sweep(f, tmp_path / "out", reps=reps)
+        with pytest.raises(ValueError, match="reps"):
+            report.write_report(tmp_path, reps=reps)
+    assert not (tmp_path / "out").exists()  # nothing written, no Ray started
+
+
 def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsys):
     f = tmp_path / "two.yml"
     f.write_text(
@@ -71,7 +86,9 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
         "eval_episodes: 2\neval_freq: 1024\ncurve_episodes: 1\n"
         "hyperparams: {n_envs: 1, n_steps: 512, batch_size: 64, n_epochs: 1}\n"
     )
-    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), "--max-concurrent", "2"]) == 0
+    # The intervals' widths are not what this test checks: a small bootstrap keeps its three reports short.
+    fast = ["--reps", "500"]
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), "--max-concurrent", "2", *fast]) == 0
     folder = tmp_path / "out" / "two"
     done = sorted(folder.glob("*/results.json"))
     assert [p.parent.name for p in done] == [
@@ -97,7 +114,7 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     assert (folder / "report.md").read_text().count("| ppo | fm2gym/GraspDense-v0 |") == 4
     stamps = [p.stat().st_mtime_ns for p in done]
     capsys.readouterr()
-    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), *fast]) == 0
     assert "2 trials, 2 done, 0 to run" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in done] == stamps
     # Sampled actions are the policy's samples, not its mean, and the same seeds sample the same episodes.
@@ -114,7 +131,7 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     # sampling seeds give the same episodes.
     old = json.loads(done[0].read_text())
     done[0].write_text(json.dumps({k: v for k, v in old.items() if "sampled" not in k}))
-    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), *fast]) == 0
     assert "1 finished trials evaluated with sampled actions" in capsys.readouterr().out
     assert json.loads(done[0].read_text())["successes_sampled"] == old["successes_sampled"]
     assert done[1].stat().st_mtime_ns == stamps[1]
@@ -161,7 +178,7 @@ def test_report_rows_of_sampled_actions_are_the_same_trainings_other_evaluation(
         r = json.loads(path.read_text())
         r.update(success_sampled=sampled, successes_sampled=[True, True], eval_sampled_wall_s=3.0)
         path.write_text(json.dumps(r))
-    agg = json.loads((report.write_report(folder).parent / "aggregate.json").read_text())
+    agg = json.loads((report.write_report(folder, reps=500).parent / "aggregate.json").read_text())
     mean, sampled = agg["rows"]
     assert (mean["actions"], sampled["actions"]) == ("mean", "sampled")
     assert mean["scores"] == [0.5, 0.0, 1.0] and sampled["scores"] == [1.0, 1.0, 1.0]
@@ -173,7 +190,7 @@ def test_report_rows_of_sampled_actions_are_the_same_trainings_other_evaluation(
     assert "| actions |" in text and "from 3 trials" in text
     # rliable draws from NumPy's global generator: the report seeds it, so a report made twice is the same.
     first = (folder / "aggregate.json").read_text()
-    report.write_report(folder)
+    report.write_report(folder, reps=500)
     assert (folder / "aggregate.json").read_text() == first
 
 
@@ -186,7 +203,7 @@ def test_report_pools_two_sweeps_to_compare_their_configurations(tmp_path):
     (a / "expert_GraspDense-v1_random.json").write_text(
         json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "success": 1.0})
     )
-    assert main(["report", str(a), str(b), "--out", str(out)]) == 0
+    assert main(["report", str(a), str(b), "--out", str(out), "--reps", "500"]) == 0
     agg = json.loads((out / "aggregate.json").read_text())
     assert [(r["reward_type"], r["n_seeds"], r["expert"]) for r in agg["rows"]] == [
         ("dense", 3, 1.0),
