@@ -44,8 +44,8 @@ CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "a
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
 REPS = 50_000  # bootstrap resamples of the rows' intervals, as rliable's default
-#: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``): each interval of
-#: a row costs about 0.3 ms a resample here, a row's band that times its periodic evaluations.
+#: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``). A resample costs
+#: about 0.3 ms here for a row's interval, and that times its periodic evaluations for its band.
 BAND_REPS = 2000
 
 
@@ -143,6 +143,7 @@ def load_trials(sweep_dir: Path) -> list[dict]:
 
 def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS) -> dict:
     """The rows and improvement pairs of :func:`write_report`'s ``aggregate.json``."""
+    check_reps(reps)
     groups: dict[tuple, list[dict]] = {}
     for t in trials:
         groups.setdefault(tuple(t.get(k) for k in CONFIG_KEYS), []).append(t)
