@@ -47,6 +47,7 @@ import time
 from pathlib import Path
 
 import yaml
+from fm2gym.baselines import report
 
 #: The first held-out evaluation seed: episode i of every final evaluation starts from HELD_OUT_SEED + i.
 HELD_OUT_SEED = 200_000
@@ -288,13 +289,10 @@ def run_sweep(
     out: str | Path,
     max_concurrent: int | None = None,
     address: str | None = None,
-    reps: int | None = None,
+    reps: int = report.REPS,
 ) -> Path:
     """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report (its
-    bootstrap at ``reps`` resamples, by default :data:`report.REPS`). Returns the sweep's folder."""
-    from fm2gym.baselines import report
-
-    reps = report.REPS if reps is None else reps
+    bootstrap at ``reps`` resamples). Returns the sweep's folder."""
     report.check_reps(reps)  # before hours of training, not after
     spec = read_sweep(path)
     grid = trials(spec)

@@ -28,10 +28,6 @@ from fm2gym.help_format import HelpFormatter
 
 FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
 OBJECTS = ("box", "cylinder", "sphere", "random")
-REPS_HELP = (
-    "bootstrap resamples of the rows' 95%% intervals (default: rliable's 50,000, about 15 s a row here; "
-    "the pairs and bands take at most 2,000)"
-)
 
 
 def _figures(names, out: Path) -> list[Path]:
@@ -157,6 +153,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--hand", choices=("three_finger", "five_finger"), default="three_finger", help="the hand that grasps"
     )
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
+    from fm2gym.baselines.report import BAND_REPS, REPS  # NumPy only
+
+    reps_help = (
+        "bootstrap resamples of the rows' 95%% intervals (rliable's default, about 15 s a row here; "
+        f"the pairs and bands take at most {BAND_REPS:,})"
+    )
     sw = sub.add_parser(
         "sweep", help="run a grid of training runs as Ray Tune trials, then report them", formatter_class=fmt
     )
@@ -164,11 +166,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     sw.add_argument("--out", type=Path, default=Path("runs/sweeps"), help="the sweep's folder is OUT/<name>")
     sw.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: the cores)")
     sw.add_argument("--address", default=None, help="an existing Ray cluster's address (default: a local Ray)")
-    sw.add_argument("--reps", type=int, default=None, help=REPS_HELP)
+    sw.add_argument("--reps", type=int, default=REPS, help=reps_help)
     rep = sub.add_parser("report", help="aggregate a sweep's trials with rliable", formatter_class=fmt)
     rep.add_argument("sweep_dir", type=Path, nargs="+", help="the sweep's folder (OUT/<name>), or several to pool")
     rep.add_argument("--out", type=Path, default=None, help="where pooled sweeps' report goes (default: the folder)")
-    rep.add_argument("--reps", type=int, default=None, help=REPS_HELP)
+    rep.add_argument("--reps", type=int, default=REPS, help=reps_help)
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
     exp.add_argument("--env", default="fm2gym/ApproachGrasp-v1", help="a registered fm2gym id")
     exp.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
@@ -186,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--dataset-id", default=None, help="namespace/name-vN (default from --env, e.g. fm2gym/grasp/expert-v1)"
     )
     args = parser.parse_args(argv)
-    if getattr(args, "reps", None) is not None and args.reps < 1:
+    if getattr(args, "reps", 1) < 1:
         parser.error(f"--reps must be at least 1 (bootstrap resamples), got {args.reps}")
 
     if args.command == "collect":
@@ -216,8 +218,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from fm2gym.baselines import report
 
         try:
-            reps = report.REPS if args.reps is None else args.reps
-            paths = [report.write_report(args.sweep_dir, reps=reps, out=args.out)]
+            paths = [report.write_report(args.sweep_dir, reps=args.reps, out=args.out)]
         except ValueError as err:
             parser.error(str(err))
     elif args.command == "plan":
