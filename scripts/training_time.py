@@ -12,20 +12,20 @@ BENCHMARKS.md's environment speed) weighs more of a run's time.
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.monitor import load_results
 
 
 def windows(trial: Path, window: float) -> list[dict]:
     """Per window of ``window`` seconds: its start (min), steps/s, episodes, mean length, success share."""
-    files = sorted((trial / "model" / "monitor").glob("*.csv"))
-    if not files:
+    folder = trial / "model" / "monitor"
+    if not any(folder.glob("*monitor.csv")):  # load_results would raise its own, less telling error
         raise SystemExit(f"{trial}: no model/monitor/*.csv (the Monitor files stay where the trial trained)")
-    episodes = []
-    for path in files:
-        with path.open() as f:
-            next(f)  # the Monitor's JSON header line
-            episodes += [(float(r["t"]), int(r["l"]), r.get("is_success") == "True") for r in csv.DictReader(f)]
+    df = load_results(str(folder))  # every env's episodes, t (s) counted from the first env's start
+    success = df["is_success"].astype(bool) if "is_success" in df else np.zeros(len(df), bool)
+    episodes = list(zip(df["t"].astype(float), df["l"].astype(int), success, strict=True))
     end = max(t for t, _, _ in episodes)
     rows = []
     start = 0.0
