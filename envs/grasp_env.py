@@ -32,7 +32,7 @@ REWARD_TYPES = ("sparse", "dense", "fm2")
 #: The hands by name (the ``hand`` option): a thumb opposing two fingers, or four (the paper's future work).
 HANDS = {"three_finger": HandSpec.three_finger, "five_finger": HandSpec.five_finger}
 FEATURES = ("fm2", "none")
-VERSIONS = (0, 1)  # the reward's versions (the class docstring's Versions)
+VERSIONS = (0, 1, 2)  # the class docstring's Versions
 #: What the rewards read of a step's ``info`` besides the goals: the contacts (dense; sparse and fm2 from v1)
 #: and, for fm2, the previous achieved goal. HER's buffer and the demonstrations keep them.
 CONTACT_INFO_KEYS = ("tip_contacts", "other_contact", "collision")
@@ -128,7 +128,18 @@ class FM2GraspEnv(gym.Env, EzPickle):
         is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
         clutter).
 
-    Versions (``version``: 1, the latest, unless a registered ``-v0`` id passes 0)
+    Versions (``version``: 1 unless a registered id passes 0 or 2)
+        - v2 (the ids whose palm moves: ``fm2gym/Approach-v2``, ``fm2gym/ApproachDense-v2``,
+          ``fm2gym/ApproachGrasp-v2``, ``fm2gym/ApproachGraspDense-v2`` and their ``FiveFinger`` twins; their
+          latest): the palm's arrival time, in the features and the "fm2" reward's potential, leads to the
+          pre-grasp pose (:func:`fm2gym.fields.approach_arrival`). In v1 it was the FM2 wave's time to the
+          wave's goal 2 cells above the pose, where the straight descent starts, plus (in ``approach``) the
+          descent's length: along the descent (5-7 cm) it rose toward the pose, flat over the last 1-3 cm
+          (cells the wave never reaches), and its descent direction pointed back up or was 0
+          (ApproachDense-v1, seeds 0-4); the mean actions of PPO's agents came to rest 3-7 mm short of
+          the pose or 4 mm past it (docs/results/learnability.md, section 10). The
+          rewards, tasks and success tests are v1's; the features' other entries and the ``grasp`` ids are
+          unchanged (``version=2`` there builds v1's env).
         - v1 (every id, ``fm2gym/Grasp-v1``, ``fm2gym/GraspDense-v1``, ...): rewards that agree with success
           in ``approach`` and ``grasp`` (docs/results/learnability.md; the tasks, their success tests and
           the observations are v0's).
@@ -217,7 +228,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         if camera_target is not None and not (np.shape(camera_target) == (3,) and all(map(_real, camera_target))):
             raise ValueError(f"camera_target must be None or three finite coordinates (m), got {camera_target!r}")
         if not (_whole(version) and version in VERSIONS):
-            raise ValueError(f"version must be one of {VERSIONS} (the rewards' version), got {version!r}")
+            raise ValueError(f"version must be one of {VERSIONS} (the class docstring's Versions), got {version!r}")
         if not (_real(gamma) and 0 <= gamma <= 1):
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {gamma!r}")
         if (

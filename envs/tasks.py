@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fm2gym.contacts import CLOSURE_EPSILON, grasp_quality
+from fm2gym.fields import approach_arrival, wave_arrival
 
 if TYPE_CHECKING:
     from fm2gym.envs.grasp_env import FM2GraspEnv
@@ -53,9 +54,10 @@ class Task:
         """Clear the task's own episode state (none by default)."""
 
     def palm_arrival(self, env: FM2GraspEnv) -> np.ndarray:
-        """The palm's arrival-time field on the scene grid (s of FM2 travel; unreached cells filled)."""
-        t = env.pregrasp.waves.arrival
-        return t.filled(t.max() * 1.5 + 1.0)
+        """The palm's arrival-time field on the scene grid (s of FM2 travel; unreached cells filled): from
+        version 2, to the pre-grasp pose (:func:`fm2gym.fields.approach_arrival`); before, to the approach
+        wave's goal above it (:func:`fm2gym.fields.wave_arrival`)."""
+        return approach_arrival(env.pregrasp) if env.version >= 2 else wave_arrival(env.pregrasp)
 
     def success(self, env: FM2GraspEnv, obs: dict, info: dict) -> bool:
         """Whether the step succeeded; may add the task's own entries to ``info``."""
@@ -71,9 +73,11 @@ class Approach(Task):
     tip_goals = False  # the fingertips have no goal of their own while approaching
 
     def palm_arrival(self, env: FM2GraspEnv) -> np.ndarray:
-        # The descent's last stretch: straight down to the pre-grasp pose.
+        if env.version >= 2:
+            return super().palm_arrival(env)
+        # v0 and v1: the wave's time plus the descent's length, which is flat or rising along the descent.
         pre = env.pregrasp
-        return super().palm_arrival(env) + np.linalg.norm(pre.pre_approach - pre.pregrasp)
+        return wave_arrival(pre) + np.linalg.norm(pre.pre_approach - pre.pregrasp)
 
     def success(self, env: FM2GraspEnv, obs: dict, info: dict) -> bool:
         pre = env.pregrasp

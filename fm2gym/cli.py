@@ -107,7 +107,7 @@ def _collect(args, parser) -> list[Path]:
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
     if args.env not in gym.registry:
-        ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS)
+        ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS + fm2gym.V2_IDS)
         parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
     dataset_id = args.dataset_id or demos.default_dataset_id(args.env)
     try:
@@ -201,7 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.episodes < 1:
             parser.error(f"--episodes must be at least 1, got {args.episodes}")
         if args.env not in gym.registry:
-            ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS)
+            ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS + fm2gym.V2_IDS)
             parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
         paths = _expert(args.env, args.object, args.episodes, args.out)
     elif args.command == "sweep":

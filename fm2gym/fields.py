@@ -34,7 +34,16 @@ if TYPE_CHECKING:
     from fm2gym.planner import PlannerConfig, Pregrasp
     from fm2gym.scene import Scene
 
-__all__ = ["EpisodeFields", "FingerWave", "episode_fields", "finger_wave", "grasp_waves", "with_gradients"]
+__all__ = [
+    "EpisodeFields",
+    "FingerWave",
+    "approach_arrival",
+    "episode_fields",
+    "finger_wave",
+    "grasp_waves",
+    "wave_arrival",
+    "with_gradients",
+]
 
 #: Room (m) around a finger's start and contact that its grasp-phase wave covers: the part of the
 #: workspace that matters, which keeps the waves small.
@@ -185,6 +194,42 @@ def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np
     s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
     s[:, 1:] = (s[:, None, 1:] @ rot.T)[:, 0]
     return s
+
+
+def wave_arrival(pre: Pregrasp) -> np.ndarray:
+    """The palm's FM2 arrival time (s of travel at up to 1 m/s) to the approach wave's goal, ``pre.pre_approach``
+    (the start of the straight descent), on ``pre.grid``; the cells the wave did not reach (solids, the
+    open hand's configuration-space obstacles, the sleeve) filled with 1.5 times the largest time plus 1 s."""
+    t = pre.waves.arrival
+    return t.filled(t.max() * 1.5 + 1.0)
+
+
+def approach_arrival(pre: Pregrasp) -> np.ndarray:
+    """The palm's arrival time (s at up to 1 m/s) to the pre-grasp pose itself, on ``pre.grid``: the FM2 wave to
+    ``pre.pre_approach`` (:func:`wave_arrival`) plus the straight descent's length from there; and on the
+    descent's column, where that wave does not go (the open hand's obstacles cover it), the straight-line
+    distance to the pose. The column is the cells whose centres lie within 1.5 cells of the approach axis
+    (the axis's own column of cell centres, which runs through the pose, and its neighbours), from
+    ``pre_approach`` to two cells past the pose, so the time falls to 0 at the pose and rises past it.
+
+    :func:`wave_arrival` plus the descent's length (v1's field) misleads along the descent (5-7 cm): it
+    rises from ``pre_approach`` to the unreached cells' fill over the last 1-3 cm, and its descent direction
+    points back up, or is 0 (ApproachDense-v1, seeds 0-4)."""
+    grid = pre.grid
+    out = wave_arrival(pre)
+    seg = pre.pregrasp - pre.pre_approach
+    length = float(np.linalg.norm(seg))
+    out = out + length
+    h = float(grid.spacing[0])
+    centres = grid.cell_centres()
+    axis = seg / length
+    rel = centres - pre.pre_approach
+    along = rel @ axis
+    radial = np.linalg.norm(rel - along[..., None] * axis, axis=-1)
+    column = (along >= 0.0) & (along <= length + 2 * h) & (radial <= 1.5 * h)
+    direct = np.linalg.norm(centres - pre.pregrasp, axis=-1)
+    out[column] = np.minimum(out[column], direct[column])
+    return out
 
 
 def episode_fields(pre: Pregrasp, palm_arrival: np.ndarray, tip_goals: bool = True) -> EpisodeFields:

@@ -5,7 +5,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS
+from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS, V2_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
@@ -36,6 +36,9 @@ def test_every_id_is_registered():
     assert V1_IDS == [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
     assert all(gym.spec(i).kwargs["version"] == 1 for i in V1_IDS)
     assert all(gym.spec(i).kwargs["version"] == 0 for i in ENV_IDS + FIVE_FINGER_IDS)
+    assert V2_IDS == [i.replace("-v1", "-v2") for i in V1_IDS if "Approach" in i] and len(V2_IDS) == 8
+    assert all(gym.spec(i).kwargs["version"] == 2 for i in V2_IDS)
+    assert "fm2gym/Grasp-v2" not in gym.registry
 
 
 def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
@@ -62,7 +65,8 @@ FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDe
     "env_id",
     ENV_IDS
     + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS]
-    + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in V1_IDS],
+    + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in V1_IDS]
+    + [i if i == "fm2gym/ApproachDense-v2" else pytest.param(i, marks=pytest.mark.slow) for i in V2_IDS],
 )
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -236,6 +240,29 @@ def test_fingertip_waves_rise_away_from_the_workspace_and_the_grasp_palm_is_at_i
             assert wave.arrival(far + step)[0, 0] - t_far == pytest.approx(0.01, rel=1e-4)
             assert wave.arrival(far)[0, 1:] @ (target - far) < 0  # T falls toward the target: descent leads back
     assert u.plan is not None and u.plan.metrics["success"]  # the whole plan still comes on demand
+
+
+def test_v2_palm_arrival_leads_down_the_descent_to_the_pre_grasp_pose(envs):
+    """v2's palm T falls along the straight descent to 0 at the pose, its descent direction along the
+    approach; v1's rose there. Away from the descent the two are the same field."""
+    v1, v2 = _env(envs, "fm2gym/ApproachDense-v1"), _env(envs, "fm2gym/ApproachDense-v2")
+    for seed in range(3):
+        v1.reset(seed=seed)
+        v2.reset(seed=seed)
+        pre = v2.unwrapped.pregrasp
+        seg = pre.pregrasp - pre.pre_approach
+        axis = seg / np.linalg.norm(seg)
+        pts = pre.pre_approach + np.linspace(0.0, 1.0, 12)[:, None] * seg  # the descent, ending at the pose
+        rows2, rows1 = v2.unwrapped._fields.palm(pts), v1.unwrapped._fields.palm(pts)
+        t2 = rows2[:, 4]
+        assert np.all(np.diff(t2) < 0) and abs(t2[-1]) < 1e-6
+        descent = -rows2[:-1, 5:8] / np.linalg.norm(rows2[:-1, 5:8], axis=1, keepdims=True)
+        assert np.all(descent @ axis > 0.99)
+        assert np.diff(rows1[:, 4]).max() > 0.1  # v1's T rose toward the pose, to the unreached cells' fill
+        past = v2.unwrapped._fields.palm(pre.pregrasp[None] + 0.003 * axis)  # 3 mm past the pose: back up
+        assert -past[0, 5:8] @ axis < 0
+        start = np.asarray(v2.unwrapped.scene.palm_start)[None]
+        np.testing.assert_array_equal(v2.unwrapped._fields.palm(start), v1.unwrapped._fields.palm(start))
 
 
 def test_finger_wave_is_the_planners_grasp_phase():
@@ -463,8 +490,8 @@ def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):
 
 
 def test_the_version_option_names_a_bad_value():
-    for bad in (2, 1.0, True, np.array([1, 0])):
-        with pytest.raises(ValueError, match=r"version must be one of \(0, 1\).*got"):
+    for bad in (3, 1.0, True, np.array([1, 0])):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2\).*got"):
             gym.make("fm2gym/GraspDense-v1", version=bad)
 
 

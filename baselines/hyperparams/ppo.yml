@@ -52,3 +52,18 @@ fm2gym/ApproachGrasp-v1:
 fm2gym/ApproachGraspDense-v1:
   <<: *ppo
   n_timesteps: !!float 3e5
+
+# The v2 ids (the palm's arrival time leads to the pre-grasp pose, envs/grasp_env.py's Versions): the same.
+fm2gym/Approach-v2:
+  <<: *ppo
+
+fm2gym/ApproachDense-v2:
+  <<: *ppo
+
+fm2gym/ApproachGrasp-v2:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/ApproachGraspDense-v2:
+  <<: *ppo
+  n_timesteps: !!float 3e5

@@ -54,3 +54,20 @@ fm2gym/ApproachGrasp-v1:
 fm2gym/ApproachGraspDense-v1:
   <<: *her
   n_timesteps: !!float 1e5
+
+# The v2 ids (the palm's arrival time leads to the pre-grasp pose): the same.
+fm2gym/Approach-v2:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/ApproachDense-v2:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/ApproachGrasp-v2:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/ApproachGraspDense-v2:
+  <<: *her
+  n_timesteps: !!float 1e5
