@@ -10,6 +10,10 @@ every contact target reachable by its finger (inverse kinematics from the palm w
   pre-grasp pose sits at the stretch's near end. And across the descent, at the stretch's middle, in four
   directions square to it: how far (0.5 mm steps, up to 10 mm) every contact stays reachable, the least
   of the four.
+- ``feature``: per seed, the palm's FM2 feature along the descent, every 5 mm from its start
+  (``pre_approach``) to the pre-grasp pose: its arrival time T, and whether its descent direction leads
+  down the descent (a cosine over 0.99 with it), back up (under -0.99), or is 0. On the ``-v1`` ids T leads
+  to the descent's start; on ``-v2`` to the pose.
 - ``agent``: an agent's episodes (its run's model.zip; its mean actions, or with ``--stochastic`` actions
   sampled from the policy, seeded by the episode's seed) and, for each, where its palm stopped: the offset
   along the descent and across it (mm), how many contacts are reachable from there, how far it wandered
@@ -20,6 +24,7 @@ Seeds 1000-1029 by default: outside the sweeps' held-out seeds (200000 on). Prin
 and writes a JSON::
 
     python scripts/diagnose_approach.py stretch --episodes 50
+    python scripts/diagnose_approach.py feature --env fm2gym/ApproachDense-v2 --episodes 50
     python scripts/diagnose_approach.py agent RUN/model.zip --env fm2gym/ApproachDense-v1
 """
 
@@ -136,14 +141,50 @@ def agent(env_id: str, path: str, seed: int, episodes: int, stochastic: bool = F
     return rows
 
 
+def feature(env_id: str, first_seed: int, episodes: int) -> list[dict]:
+    """Per seed, the palm's arrival time and descent direction along the descent (see the module docstring)."""
+    env = gym.make(env_id, features="fm2")
+    rows = []
+    try:
+        for seed in range(first_seed, first_seed + episodes):
+            env.reset(seed=seed)
+            u = env.unwrapped
+            pre = u.pregrasp
+            length = float(np.linalg.norm(pre.pregrasp - pre.pre_approach))
+            along = np.append(np.arange(0.0, length, 0.005), length)
+            f = u._fields.palm(pre.pre_approach + along[:, None] * _descent(pre))
+            grad = f[:, 5:8]
+            norm = np.linalg.norm(grad, axis=1)
+            cos = np.divide(-grad @ _descent(pre), norm, out=np.zeros(len(f)), where=norm > 0)
+            ahead = along < length  # the pose itself is T's minimum: no direction there
+            rows.append(
+                {
+                    "seed": seed,
+                    "object": u.scene.object.kind,
+                    "descent_mm": round(1000 * length, 1),
+                    "T_start": float(f[0, 4]),
+                    "T_pose": float(f[-1, 4]),
+                    "T_rises_mm": round(1000 * float(np.sum(np.diff(f[:, 4]) > 0) * 0.005), 1),
+                    "leads_down": int(np.sum(cos[ahead] > 0.99)),
+                    "leads_up": int(np.sum(cos[ahead] < -0.99)),
+                    "zero": int(np.sum(norm[ahead] == 0)),
+                    "points": int(ahead.sum()),
+                }
+            )
+    finally:
+        env.close()
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     st = sub.add_parser("stretch", help="where every contact is reachable, along the descent")
+    fe = sub.add_parser("feature", help="the palm's FM2 feature along the descent")
     ag = sub.add_parser("agent", help="where an agent's palm stops")
     ag.add_argument("model", help="a trained agent's model.zip (its run.json beside it or one folder up)")
     ag.add_argument("--stochastic", action="store_true", help="sample the policy's actions (default: its mean)")
-    for p in (st, ag):
+    for p in (st, fe, ag):
         p.add_argument("--env", default="fm2gym/ApproachDense-v1")
         p.add_argument("--seed", type=int, default=1000, help="first seed (default: 1000)")
         p.add_argument("--episodes", type=int, default=30)
@@ -168,6 +209,21 @@ def main() -> None:
             f"depth (mm): median {np.median(depth):.1f}, min {min(depth):.1f}, max {max(depth):.1f}; "
             f"near end (mm): median {np.median(near):.1f}, min {min(near):.1f}, max {max(near):.1f}; "
             f"across (mm): median {np.median(across):.1f}, min {min(across):.1f}, max {max(across):.1f}"
+        )
+    elif args.command == "feature":
+        rows = feature(args.env, args.seed, args.episodes)
+        for r in rows:
+            print(
+                f"{r['seed']} {r['object']:8s} descent {r['descent_mm']} mm: T {r['T_start']:.3f} at its start, "
+                f"{r['T_pose']:.3f} at the pose, rising over {r['T_rises_mm']} mm; of {r['points']} points the "
+                f"descent direction leads down at {r['leads_down']}, up at {r['leads_up']}, is 0 at {r['zero']}"
+            )
+        n = sum(r["points"] for r in rows)
+        print(
+            f"of {n} points on {len(rows)} descents: leads down {sum(r['leads_down'] for r in rows)}, up "
+            f"{sum(r['leads_up'] for r in rows)}, 0 at {sum(r['zero'] for r in rows)}; T rises over "
+            f"{np.median([r['T_rises_mm'] for r in rows]):.0f} mm of a descent (median), "
+            f"T at the pose {np.median([r['T_pose'] for r in rows]):.3f} s (median)"
         )
     else:
         rows = agent(args.env, args.model, args.seed, args.episodes, args.stochastic)

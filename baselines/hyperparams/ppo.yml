@@ -1,4 +1,6 @@
 # PPO for fm2gym, in rl-baselines3-zoo's format: 4 environments, observation and reward normalisation.
+# 256-256 networks and 10 epochs an update: on GraspDense-v1 their periodic success reached IQM 0.8 after 25 min of
+# training, against 29 with 64-64 networks and 34 with 5 epochs (docs/results/sweeps/grasp-hp, 5 seeds each).
 fm2gym/Approach-v0: &ppo
   n_timesteps: !!float 1e5
   policy: 'MultiInputPolicy'
