@@ -64,7 +64,7 @@ def test_an_episode_prints_nothing():
     """No PyBullet banner, no "argv[0]=" per connection, no warning: a user's own output stays theirs."""
     code = (
         "import gymnasium as gym, fm2gym\n"
-        "for env_id in ('fm2gym/ApproachGrasp-v1', 'fm2gym/GraspDense-v1'):\n"
+        "for env_id in ('fm2gym/ApproachGrasp-v2', 'fm2gym/GraspDense-v1'):\n"
         "    env = gym.make(env_id, object='random', render_mode='rgb_array', render_width=32, render_height=24)\n"
         "    env.reset(seed=0); env.step(env.action_space.sample()); env.render(); env.close()\n"
     )
