@@ -131,15 +131,15 @@ class FM2GraspEnv(gym.Env, EzPickle):
     Versions (``version``: 1 unless a registered id passes 0 or 2)
         - v2 (the ids whose palm moves: ``fm2gym/Approach-v2``, ``fm2gym/ApproachDense-v2``,
           ``fm2gym/ApproachGrasp-v2``, ``fm2gym/ApproachGraspDense-v2`` and their ``FiveFinger`` twins; their
-          latest): the palm's arrival time, in the features and the "fm2" reward's potential, leads to the
-          pre-grasp pose (:func:`fm2gym.fields.approach_arrival`). In v1 it was the FM2 wave's time to the
-          wave's goal 2 cells above the pose, where the straight descent starts, plus (in ``approach``) the
-          descent's length: along the descent (5-7 cm) it rose toward the pose, flat over the last 1-3 cm
-          (cells the wave never reaches), and its descent direction pointed back up or was 0
-          (ApproachDense-v1, seeds 0-4); the mean actions of PPO's agents came to rest 3-7 mm short of
-          the pose or 4 mm past it (docs/results/learnability.md, section 10). The
-          rewards, tasks and success tests are v1's; the features' other entries and the ``grasp`` ids are
-          unchanged (``version=2`` there builds v1's env).
+          latest): the palm's arrival time, in the features (and in ``approach`` the "fm2" reward's
+          potential), leads to the pre-grasp pose (:func:`fm2gym.fields.approach_arrival`). In v1 it was the
+          FM2 wave's time to the wave's goal 52.5-75 mm above the pose, where the straight descent starts,
+          plus (in ``approach``) the descent's length: along the descent it rose toward the pose, flat over
+          the last 2.5-32.5 mm (cells the wave never reaches), and its descent direction pointed back up or was 0
+          (ApproachDense-v1, seeds 1000-1049: ``scripts/diagnose_approach.py feature``); the mean actions of
+          PPO's agents came to rest 3-7 mm short of the pose or 4 mm past it (docs/results/learnability.md,
+          sections 10 and 11). The rewards, tasks and success tests are v1's; the features' other entries
+          and the ``grasp`` ids are unchanged (``version=2`` there builds v1's env).
         - v1 (every id, ``fm2gym/Grasp-v1``, ``fm2gym/GraspDense-v1``, ...): rewards that agree with success
           in ``approach`` and ``grasp`` (docs/results/learnability.md; the tasks, their success tests and
           the observations are v0's).

@@ -209,12 +209,14 @@ def approach_arrival(pre: Pregrasp) -> np.ndarray:
     ``pre.pre_approach`` (:func:`wave_arrival`) plus the straight descent's length from there; and on the
     descent's column, where that wave does not go (the open hand's obstacles cover it), the straight-line
     distance to the pose. The column is the cells whose centres lie within 1.5 cells of the approach axis
-    (the axis's own column of cell centres, which runs through the pose, and its neighbours), from
-    ``pre_approach`` to two cells past the pose, so the time falls to 0 at the pose and rises past it.
+    (for an axis along the grid's, as the planner's is, the axis's own column of cell centres, which runs
+    through the pose, and the 8 around it), from ``pre_approach`` to two cells past the pose (a bound met
+    in floating point: the second cell past is in on some scenes, out on others), so the time falls to 0 at
+    the pose and rises past it.
 
-    :func:`wave_arrival` plus the descent's length (v1's field) misleads along the descent (5-7 cm): it
-    rises from ``pre_approach`` to the unreached cells' fill over the last 1-3 cm, and its descent direction
-    points back up, or is 0 (ApproachDense-v1, seeds 0-4)."""
+    :func:`wave_arrival` plus the descent's length (v1's field) misleads along the descent (5-7.5 cm): it
+    rises from ``pre_approach`` to the unreached cells' fill over the last 2.5-32.5 mm, and its descent direction
+    points back up, or is 0 (ApproachDense-v1, seeds 1000-1049)."""
     grid = pre.grid
     out = wave_arrival(pre)
     seg = pre.pregrasp - pre.pre_approach
