@@ -218,10 +218,9 @@ def approach_arrival(pre: Pregrasp) -> np.ndarray:
     rises from ``pre_approach`` to the unreached cells' fill over the last 2.5-32.5 mm, and its descent direction
     points back up, or is 0 (ApproachDense-v1, seeds 1000-1049)."""
     grid = pre.grid
-    out = wave_arrival(pre)
     seg = pre.pregrasp - pre.pre_approach
     length = float(np.linalg.norm(seg))
-    out = out + length
+    out = wave_arrival(pre) + length
     h = float(grid.spacing[0])
     centres = grid.cell_centres()
     axis = seg / length

@@ -152,13 +152,13 @@ def feature(env_id: str, first_seed: int, episodes: int) -> list[dict]:
             pre = u.pregrasp
             down = _descent(pre)
             length = float(np.linalg.norm(pre.pregrasp - pre.pre_approach))
-            ahead = 0.005 * np.arange(int(np.ceil(length / 0.005 - 1e-6)))  # short of the pose: 5 mm apart
-            along = np.append(ahead, length)  # and the pose itself, T's minimum (no direction there)
+            short = 0.005 * np.arange(int(np.ceil(length / 0.005 - 1e-6)))  # short of the pose: 5 mm apart
+            along = np.append(short, length)  # and the pose itself, T's minimum (no direction there)
             f = u._fields.palm(pre.pre_approach + along[:, None] * down)
             grad = f[:, 5:8]
             norm = np.linalg.norm(grad, axis=1)
             cos = np.divide(-grad @ down, norm, out=np.zeros(len(f)), where=norm > 0)
-            ahead = np.arange(len(along)) < len(ahead)
+            ahead = np.arange(len(along)) < len(short)
             rows.append(
                 {
                     "seed": seed,
