@@ -226,10 +226,10 @@ def approach_arrival(pre: Pregrasp) -> np.ndarray:
     axis = seg / length
     rel = centres - pre.pre_approach
     along = rel @ axis
-    radial = np.linalg.norm(rel - along[..., None] * axis, axis=-1)
-    column = (along >= 0.0) & (along <= length + 2 * h) & (radial <= 1.5 * h)
-    direct = np.linalg.norm(centres - pre.pregrasp, axis=-1)
-    out[column] = np.minimum(out[column], direct[column])
+    # The radial and direct distances only where they can matter: a reset's time, cell for cell the same values.
+    column = (along >= 0.0) & (along <= length + 2 * h)
+    column[column] = np.linalg.norm(rel[column] - along[column, None] * axis, axis=-1) <= 1.5 * h
+    out[column] = np.minimum(out[column], np.linalg.norm(centres[column] - pre.pregrasp, axis=-1))
     return out
 
 
