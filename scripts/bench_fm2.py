@@ -10,6 +10,7 @@ second and the ratios to the bare ``travel_time`` into BENCHMARKS.md (between th
 from __future__ import annotations
 
 import argparse
+import ctypes
 import platform
 import statistics
 import time
@@ -80,9 +81,27 @@ def bench(n: int, repeats: int) -> dict[str, float]:
     return out
 
 
+def blas_kernel() -> str:
+    """The OpenBLAS kernel NumPy picked for this CPU ("unknown" where NumPy's wheel bundles none).
+
+    Its rounding differs from kernel to kernel, and the expert's marginal episodes with it: the same seeds
+    can end otherwise on another CPU (BENCHMARKS.md, the five-finger expert). ``OPENBLAS_CORETYPE`` picks one.
+    """
+    for lib in sorted(Path(np.__file__).parent.parent.glob("numpy.libs/libscipy_openblas*.so*")):
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
+            get = getattr(ctypes.CDLL(str(lib)), name, None)
+            if get is not None:
+                get.restype = ctypes.c_char_p
+                return get().decode()
+    return "unknown"
+
+
 def machine() -> str:
-    """The machine, Python version and date that every benchmark section states."""
-    return f"{platform.machine()}, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}"
+    """The machine, Python version, OpenBLAS kernel and date that every benchmark section states."""
+    return (
+        f"{platform.machine()}, Python {platform.python_version()}, OpenBLAS kernel {blas_kernel()}, "
+        f"{time.strftime('%Y-%m-%d')}"
+    )
 
 
 def table(results: dict[int, dict[str, float]], repeats: int) -> str:
