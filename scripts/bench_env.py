@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-from fm2gym.envs import V1_IDS
+from fm2gym.envs import V1_IDS, V2_IDS
 
 from fm2gym.sim import SOLVER_ITERATIONS
 
@@ -26,6 +26,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_env:begin -->", "<!-- bench_env:end -->"
+# The newest version of each three-finger id: v2 where the palm moves (Approach, ApproachGrasp), v1 otherwise.
+IDS = [i.replace("-v1", "-v2") if i.replace("-v1", "-v2") in V2_IDS else i for i in V1_IDS if "FiveFinger" not in i]
 
 
 class Stepper:
@@ -104,7 +106,7 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
 
 
 def solver_cost(steps: int, rounds: int = 2, iterations=(50, 100)) -> list[tuple[int, list[float]]]:
-    """Grasp-v0's steps per second (random actions) at each number of Bullet solver iterations per physics
+    """Grasp-v1's steps per second (random actions) at each number of Bullet solver iterations per physics
     step, the settings alternated ``rounds`` times so that they see the same load."""
     import fm2gym.sim
 
@@ -137,7 +139,7 @@ def main():
         panda = None
     per_block = max(1, args.steps // args.blocks)
     results, panda_rates = [], []
-    for env_id in [i for i in V1_IDS if "FiveFinger" not in i]:
+    for env_id in IDS:
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
             reset = env.resets(args.resets)
@@ -174,7 +176,7 @@ def main():
         rows.append(
             "| PandaPickAndPlace-v3 | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
         )
-    split = ("fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v1")
+    split = ("fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v2")
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
     solver = solver_cost(per_block * args.blocks)
@@ -206,7 +208,7 @@ def main():
             for name in parts[split[0]]
         ),
         "",
-        f"The physics' cost: Grasp-v0 (FM2 features, random actions, {per_block * args.blocks} steps a round) at "
+        f"The physics' cost: Grasp-v1 (FM2 features, random actions, {per_block * args.blocks} steps a round) at "
         "each number of Bullet solver iterations per physics step, alternated over two rounds "
         f"(fm2gym uses {SOLVER_ITERATIONS}; at 50 the last finger's flexion joint oscillates, `fm2gym/sim.py`):",
         "",
