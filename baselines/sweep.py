@@ -270,7 +270,12 @@ def _id_reward(env_id: str) -> str:
 def _machine() -> str:
     import platform
 
-    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    from fm2gym.machine import blas_kernel
+
+    return (
+        f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"OpenBLAS kernel {blas_kernel()}"
+    )
 
 
 def check_trials(grid: list[dict]) -> None:

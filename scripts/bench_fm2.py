@@ -10,7 +10,6 @@ second and the ratios to the bare ``travel_time`` into BENCHMARKS.md (between th
 from __future__ import annotations
 
 import argparse
-import ctypes
 import platform
 import statistics
 import time
@@ -21,6 +20,7 @@ import skfmm
 
 from fm2gym import fm2
 from fm2gym.grid import Box, Cylinder, Sphere, VoxelGrid
+from fm2gym.machine import blas_kernel
 
 BEGIN, END = "<!-- bench_fm2:begin -->", "<!-- bench_fm2:end -->"
 
@@ -79,21 +79,6 @@ def bench(n: int, repeats: int) -> dict[str, float]:
     out["_ratios"] = ratios
     out["_path_points"] = len(path.points)
     return out
-
-
-def blas_kernel() -> str:
-    """The OpenBLAS kernel NumPy picked for this CPU ("unknown" where NumPy's wheel bundles none).
-
-    Its rounding differs from kernel to kernel, and the expert's marginal episodes with it: the same seeds
-    can end otherwise on another CPU (BENCHMARKS.md, the five-finger expert). ``OPENBLAS_CORETYPE`` picks one.
-    """
-    for lib in sorted(Path(np.__file__).parent.parent.glob("numpy.libs/libscipy_openblas*.so*")):
-        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
-            get = getattr(ctypes.CDLL(str(lib)), name, None)
-            if get is not None:
-                get.restype = ctypes.c_char_p
-                return get().decode()
-    return "unknown"
 
 
 def machine() -> str:

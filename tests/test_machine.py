@@ -1,0 +1,22 @@
+"""The machine facts that benchmarks and sweeps state: the OpenBLAS kernel, which decides marginal episodes."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from fm2gym.machine import blas_kernel
+
+
+def test_blas_kernel_names_the_kernel_that_openblas_coretype_picks():
+    if blas_kernel() == "unknown":
+        pytest.skip("this NumPy bundles no scipy-openblas")
+    out = subprocess.run(
+        [sys.executable, "-c", "from fm2gym.machine import blas_kernel; print(blas_kernel())"],
+        env={**os.environ, "OPENBLAS_CORETYPE": "Haswell"},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == "Haswell"
