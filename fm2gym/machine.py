@@ -9,14 +9,21 @@ import numpy as np
 
 
 def blas_kernel() -> str:
-    """The OpenBLAS kernel NumPy picked for this CPU ("unknown" where NumPy's wheel bundles none).
+    """The OpenBLAS kernel NumPy picked for this CPU ("unknown" where no bundled scipy-openblas is found:
+    NumPy built against another BLAS, or a wheel whose layout this does not know).
 
     Kernels round differently in the last bits, and marginal physics episodes with them: the same seed can
     end otherwise on another CPU (BENCHMARKS.md, the five-finger expert). ``OPENBLAS_CORETYPE`` picks one.
     """
-    for lib in sorted(Path(np.__file__).parent.parent.glob("numpy.libs/libscipy_openblas*.so*")):
+    site = Path(np.__file__).parent.parent
+    # Linux wheels keep it in numpy.libs/, macOS wheels in numpy/.dylibs/, Windows wheels in numpy.libs/ as a DLL.
+    libs = [*site.glob("numpy.libs/*scipy_openblas*"), *site.glob("numpy/.dylibs/*scipy_openblas*")]
+    for lib in sorted(libs):
         for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
-            get = getattr(ctypes.CDLL(str(lib)), name, None)
+            try:
+                get = getattr(ctypes.CDLL(str(lib)), name, None)
+            except OSError:  # not loadable here
+                break
             if get is not None:
                 get.restype = ctypes.c_char_p
                 return get().decode()
