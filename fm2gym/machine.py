@@ -19,11 +19,12 @@ def blas_kernel() -> str:
     # Linux wheels keep it in numpy.libs/, macOS wheels in numpy/.dylibs/, Windows wheels in numpy.libs/ as a DLL.
     libs = [*site.glob("numpy.libs/*scipy_openblas*"), *site.glob("numpy/.dylibs/*scipy_openblas*")]
     for lib in sorted(libs):
+        try:
+            dll = ctypes.CDLL(str(lib))
+        except OSError:  # not loadable here
+            continue
         for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
-            try:
-                get = getattr(ctypes.CDLL(str(lib)), name, None)
-            except OSError:  # not loadable here
-                break
+            get = getattr(dll, name, None)
             if get is not None:
                 get.restype = ctypes.c_char_p
                 return get().decode()

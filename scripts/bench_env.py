@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-from fm2gym.envs import V1_IDS, V2_IDS
+from fm2gym.envs import ENV_IDS
+from gymnasium.envs.registration import find_highest_version, parse_env_id
 
 from fm2gym.sim import SOLVER_ITERATIONS
 
@@ -26,8 +27,15 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 BEGIN, END = "<!-- bench_env:begin -->", "<!-- bench_env:end -->"
-# The newest version of each three-finger id: v2 where the palm moves (Approach, ApproachGrasp), v1 otherwise.
-IDS = [i.replace("-v1", "-v2") if i.replace("-v1", "-v2") in V2_IDS else i for i in V1_IDS if "FiveFinger" not in i]
+
+
+def newest(env_id: str) -> str:
+    """The id's highest registered version (v2 where the palm moves, Approach and ApproachGrasp; v1 otherwise)."""
+    namespace, name, _ = parse_env_id(env_id)
+    return f"{namespace}/{name}-v{find_highest_version(namespace, name)}"
+
+
+IDS = [newest(i) for i in ENV_IDS]  # the three-finger ids
 
 
 class Stepper:
