@@ -612,9 +612,6 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     radii = np.array([f.radius for f in spec.fingers])
     stop_grey = float(w_leader(pregrasp))
 
-    def at(s):
-        return np.array([np.interp(s, arc, route[:, k]) for k in range(3)])
-
     # The fingertips' grey level is read where the fingertips will be at the stop, with the palm at the
     # pre-grasp pose: closing climbs toward each fingertip's local maximum there, so the pre-shape the palm
     # carries down is safe where the approach ends (see fm2gym.formation).
@@ -622,41 +619,85 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     # the object's widest part.
     seg = pregrasp - palm_path.points[-1]
     stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
-    final_grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
+    final_grey = formation.tip_map(scene, stretch[:, None, None, :], rot, radii, cfg.tip_saturation)
 
-    def tip_grey(q):  # the least grey level of each fingertip over the stretch's palm poses, in one call
-        return final_grey(stretch[:, None, :] + spec.fingertips(q, np.zeros(3), rot)[None]).min(axis=0)
+    # Read in batches, row for row what a step-by-step reading gives (the same arithmetic per point): the
+    # leader's route and grey level do not depend on the fingers, so each stage's are read at once; while
+    # closing, the rows up to the next fingertip that passes its maximum are read at once.
+    def tip_grey(qs):  # each fingertip's least grey level over the stretch's palm poses, for angles (K, F, 3)
+        return final_grey(stretch[:, None, None, :] + spec.fingertips(qs, np.zeros(3), rot)[None]).min(axis=0)
+
+    end = float(arc[-1])
+
+    def leader(s, step):  # from arc length s to the route's end, `step` (m) at a time: the steps, points, W
+        steps = []
+        while s < end:
+            steps.append(min(step, end - s))
+            s += steps[-1]
+            steps.append(s)
+        ds, s_rows = np.array(steps[0::2]), np.array(steps[1::2])
+        pts = np.stack([np.interp(s_rows, arc, route[:, k]) for k in range(3)], axis=-1).reshape(-1, 3)
+        return ds, s_rows, pts, w_leader(pts)
 
     q = np.asarray(scene.start_angles, dtype=float)
-    p, s_along, stage = route[0], 0.0, "open"
-    w, grad, tips = float(w_leader(p)), 0.0, tip_grey(q)
-    active = np.ones(spec.n_fingers, bool)
-    rows = [(p, q, stage, w, grad, tips)]
+    w0 = float(w_leader(route[0]))
+    rows_p, rows_q, rows_stage, rows_w, rows_grad = [route[0]], [q], ["open"], [w0], [0.0]
     switch_step = None
-    while s_along < arc[-1] and not (stage == "close" and w <= stop_grey + 1e-12):
-        ds = min(cfg.palm_step if stage == "open" else cfg.close_step, arc[-1] - s_along)
-        s_along += ds
-        p_new = at(s_along)
-        w_new = float(w_leader(p_new))
-        dw = w_new - w
-        grad = dw / ds
-        if stage == "open" and grad < -1e-9:
-            stage, switch_step = "close", len(rows)
-        if stage == "open":
-            q = formation.opening_step(spec, q, w_new)
-            tips_new = tip_grey(q)
-        else:
-            q_new = formation.closing_step(spec, q, dw, cfg.k1, cfg.k2, active)
-            tips_new = tip_grey(q_new)
-            # A finger whose fingertip's grey level falls has passed its local maximum: it holds.
-            passed = active & formation.tip_past_maximum(tips_new - tips)
-            if passed.any():
-                active &= ~passed
-                q_new[passed] = q[passed]
-                tips_new = tip_grey(q_new)
-            q = q_new
-        p, w, tips = p_new, w_new, tips_new
-        rows.append((p, q.copy(), stage, w, grad, tips))
+    # Opening, eqs. (4)-(5), until the first negative gradient of W along the motion (the switch).
+    ds, s_open, p_open, w_open = leader(0.0, cfg.palm_step)
+    if len(s_open):
+        grads = np.diff(np.concatenate([[w0], w_open])) / ds
+        falls = np.nonzero(grads < -1e-9)[0]
+        n_open = int(falls[0]) if len(falls) else len(s_open)
+        for k in range(n_open):
+            q = formation.opening_step(spec, q, float(w_open[k]))
+            rows_p.append(p_open[k]), rows_q.append(q), rows_stage.append("open")
+            rows_w.append(float(w_open[k])), rows_grad.append(float(grads[k]))
+        tips_rows = list(tip_grey(np.array(rows_q)))
+        if len(falls):
+            switch_step = n_open + 1
+            # Closing, eqs. (6)-(7): the switch's step (at the opening's step length), then close_step steps
+            # until W at the leader reaches the stop.
+            k = n_open
+            ds_c, _, p_close, w_close = leader(float(s_open[k]), cfg.close_step)
+            p_c = np.vstack([p_open[k : k + 1], p_close])
+            w_c = np.concatenate([[w_open[k]], w_close])
+            g_c = np.concatenate([[grads[k]], np.diff(w_c) / ds_c])
+            stops = np.nonzero(w_c <= stop_grey + 1e-12)[0]
+            n_close = int(stops[0]) + 1 if len(stops) else len(w_c)
+            dws = np.diff(np.concatenate([[rows_w[-1]], w_c[:n_close]]))
+            active = np.ones(spec.n_fingers, bool)
+            j = 0
+            while j < n_close:
+                # The rows from j on with the active set as it is: closed, read, up to the first pass.
+                qs, qj = [], q
+                for dw in dws[j:n_close]:
+                    qj = formation.closing_step(spec, qj, float(dw), cfg.k1, cfg.k2, active)
+                    qs.append(qj)
+                tg = tip_grey(np.array(qs))
+                change = np.diff(np.vstack([tips_rows[-1][None], tg]), axis=0)
+                passed = active[None] & formation.tip_past_maximum(change)
+                hit = np.nonzero(passed.any(axis=1))[0]
+                m = int(hit[0]) if len(hit) else len(qs)
+                for i in range(m):  # the rows before the pass, as read
+                    rows_q.append(qs[i]), tips_rows.append(tg[i])
+                q = qs[m - 1] if m else q
+                if m < len(qs):  # a finger whose fingertip's grey level falls has passed its maximum: it holds
+                    gone = passed[m]
+                    active &= ~gone
+                    q_new = qs[m].copy()
+                    q_new[gone] = q[gone]
+                    q = q_new
+                    rows_q.append(q), tips_rows.append(tip_grey(q[None])[0])
+                    m += 1
+                for i in range(j, j + m):
+                    rows_p.append(p_c[i]), rows_stage.append("close")
+                    rows_w.append(float(w_c[i])), rows_grad.append(float(g_c[i]))
+                j += m
+    else:
+        tips_rows = list(tip_grey(q[None]))
+    rows = list(zip(rows_p, [r.copy() for r in rows_q], rows_stage, rows_w, rows_grad, tips_rows, strict=True))
+    p, w = rows_p[-1], rows_w[-1]
     if switch_step is None:
         raise NoSwitchError(
             f"the grey level at the leader never fell before the stop (W from {rows[0][3]:.3f} to {w:.3f}): "
