@@ -511,11 +511,14 @@ class _FingerIK:
         u, dy, dz = d[:, 0], d[:, 1], d[:, 2]
         r = np.hypot(dy, dz)
         rho = np.hypot(u, r)
-        # The alpha roots of |C(alpha)| = rho: one per sign change of the table, refined by Newton.
-        diff = self.rho[None, :] - rho[:, None]
+        # The alpha roots of |C(alpha)| = rho: one per sign change of the table, refined by Newton. A point
+        # whose rho lies outside the table's range (by more than the end test's 1e-12) has none: it skips the table.
+        near = np.nonzero((rho >= self.rho.min() - 1e-9) & (rho <= self.rho.max() + 1e-9))[0]
+        diff = self.rho[None, :] - rho[near, None]
         point, j = np.nonzero(np.signbit(diff[:, :-1]) != np.signbit(diff[:, 1:]))
         a0, a1 = self.alphas[j], self.alphas[j + 1]
         d0, d1 = diff[point, j], diff[point, j + 1]
+        point = near[point]
         same = d0 == d1
         a = np.where(same, a0, a0 + (a1 - a0) * d0 / np.where(same, 1.0, d0 - d1))
         active = np.ones(len(a), dtype=bool)
@@ -527,7 +530,7 @@ class _FingerIK:
             active &= slope != 0
             step = (mag - target) / np.where(active, slope, 1.0)
             a = np.where(active, np.minimum(np.maximum(a - step, a0), a1), a)
-        end = np.nonzero(np.abs(diff[:, -1]) < 1e-12)[0]
+        end = near[np.abs(diff[:, -1]) < 1e-12]
         point = np.concatenate([point, end])
         a = np.concatenate([a, np.full(len(end), self.alphas[-1])])
         rank = np.concatenate([j, np.full(len(end), len(self.alphas))])  # a point's roots in the scalar order

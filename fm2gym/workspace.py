@@ -180,8 +180,9 @@ def standoff_range(spec: HandSpec, contacts: ArrayLike, step: float = 0.001) -> 
     top = max(f.reach for f in spec.fingers) + float(np.abs(pts[:, 2]).max())
     heights = np.arange(0.0, top + step, step)
     ok = np.ones(len(heights), dtype=bool)
-    for i in range(len(pts)):
-        ok &= spec.reachable(i, pts[i] + np.outer(heights, (0.0, 0.0, 1.0)))[0]
+    for i in range(len(pts)):  # each finger at the stand-offs every finger before it reaches
+        at = np.nonzero(ok)[0]
+        ok[at] = spec.reachable(i, pts[i] + np.outer(heights[at], (0.0, 0.0, 1.0)))[0]
     if not ok.any():
         return None
     # Runs of consecutive feasible stand-offs: starts where ok rises, ends where it falls.
