@@ -11,6 +11,7 @@ occupied when the signed distance of its centre is at most the inflation radius.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
@@ -422,6 +423,7 @@ class PointSampler:
         self._lower = grid.lower
         self._spacing = np.asarray(grid.spacing)
         self._hi = np.asarray(grid.shape) - 1.0
+        self._lower_f, self._spacing_f, self._hi_f = (a.tolist() for a in (self._lower, self._spacing, self._hi))
         nd = grid.ndim
         self._inner = tuple(slice(1, 3) for _ in range(nd))
         self._shifts = [
@@ -433,14 +435,17 @@ class PointSampler:
         ]
 
     def _block(self, point):
-        idx = np.clip((np.asarray(point, dtype=float) - self._lower) / self._spacing, 0.0, self._hi)
-        base = np.minimum(np.floor(idx), self._hi - 1).astype(int)
-        frac = idx - base
+        # Per axis in Python floats: the arithmetic of the array form, without its per-call cost.
+        base, weights = [], [1.0]
+        axes = zip(np.asarray(point, dtype=float).tolist(), self._lower_f, self._spacing_f, self._hi_f, strict=True)
+        for x, lo, h, hi in axes:
+            i = min(max((x - lo) / h, 0.0), hi)
+            b = int(min(math.floor(i), hi - 1))
+            f = i - b
+            base.append(b)
+            weights = [w * c for w in weights for c in (1.0 - f, f)]
         block = self._padded[tuple(slice(b, b + 4) for b in base)]
-        weights = np.array([1.0])
-        for f in frac:
-            weights = np.multiply.outer(weights, np.array([1.0 - f, f]))
-        return block, weights.reshape(block[self._inner].shape)
+        return block, np.array(weights).reshape((2,) * len(base))
 
     def value(self, point: ArrayLike) -> float:
         block, w = self._block(point)
