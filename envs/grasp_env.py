@@ -299,6 +299,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         )
         offsets = (np.arange(self.patch_size) - (self.patch_size - 1) / 2) * self.patch_spacing
         self._patch_offsets = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1).reshape(-1, 3)
+        self._palm_points = np.empty((1 + len(self._patch_offsets), 3))  # the palm and its patch, filled per step
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
@@ -413,15 +414,24 @@ class FM2GraspEnv(gym.Env, EzPickle):
     def _features(self, palm, tips):
         f = self._fields
         n = len(tips)
-        # One interpolation per grid: the palm with its patch on the scene grid, the fingertips on theirs.
-        palm_s = f.palm(np.vstack([palm, palm + self._patch_offsets]))  # (1 + P, 8)
-        tip_s = f.tip(tips)  # (F, 4): W, grad W
-        # Each fingertip's T and grad T on its finger's grasp-phase wave; none while approaching.
-        own = f.tip_arrivals(tips) if self._task.tip_goals else np.zeros((n, 4))
-        rows = np.vstack([palm_s[0], np.hstack([tip_s, own])])  # (1 + F, 8): W, grad W, T, grad T
-        norm = np.linalg.norm(rows[:, 5:8], axis=1, keepdims=True)
-        descent = np.divide(-rows[:, 5:8], norm, out=np.zeros((len(rows), 3)), where=norm > 0)
-        out = np.hstack([rows[:, :4], descent, rows[:, 4:5]])  # W, grad W, descent direction, T
+        pts = self._palm_points
+        np.add(palm, self._patch_offsets, out=pts[1:])
+        pts[0] = palm
+        # One gather: the palm with its patch on the scene grid (W, grad W, T, grad T), the fingertips on
+        # theirs (W, grad W), and each fingertip's T and grad T on its finger's grasp-phase wave (none while
+        # approaching).
+        palm_s, tip_s, own = f.sample(pts, tips)
+        rows = np.empty((1 + n, 8))  # W, grad W, T, grad T
+        rows[0] = palm_s[0]
+        rows[1:, :4] = tip_s
+        rows[1:, 4:] = own if own is not None else 0.0
+        grad_t = rows[:, 5:8]
+        norm = np.sqrt(np.add.reduce(grad_t * grad_t, axis=1))[:, None]  # np.linalg.norm's, without its dispatch
+        out = np.empty((1 + n, 8))  # W, grad W, descent direction, T
+        out[:, :4] = rows[:, :4]
+        out[:, 4:7] = 0.0
+        np.divide(-grad_t, norm, out=out[:, 4:7], where=norm > 0)
+        out[:, 7] = rows[:, 4]
         return np.concatenate([out.ravel(), palm_s[1:, 0]])
 
     # --- success and reward --------------------------------------------------------------------------------

@@ -150,30 +150,49 @@ class EpisodeFields:
     fingers: list[FingerWave]
 
     def __post_init__(self):
-        # Every finger's (T, grad T) in one flat array, so that one gather samples each fingertip on its own
-        # finger's window: the arithmetic of FingerWave.arrival, one call a step instead of one per finger.
+        # Every grid's fields in one flat array, 8 channels (the fingertips' 4 and each finger's 4 padded),
+        # so that one gather samples the palm, the fingertips and each fingertip on its own finger's window:
+        # the arithmetic of the samplers one by one (FieldSampler, FingerWave.arrival), one call a step.
+        samplers = [self.palm, self.tip] + [w._sampler for w in self.fingers]
+        self._flat = np.concatenate([np.pad(s._flat, ((0, 0), (0, 8 - s._flat.shape[1]))) for s in samplers])
+        self._start = np.cumsum([0] + [len(s._flat) for s in samplers[:-1]])
+        for name in ("_lower", "_spacing", "_shape", "_strides", "_offsets"):
+            setattr(self, name + "_by_grid", np.stack([getattr(s, name) for s in samplers]))
+        if self.fingers:
+            self._wlower = np.stack([w._lower for w in self.fingers])
+            self._wupper = np.stack([w._upper for w in self.fingers])
+            self._palm, self._rot = self.fingers[0].palm, self.fingers[0].rotation
+        self._rows = {}  # the grid of each sampled row, by the numbers of palm points and fingertips
+
+    def sample(self, palm_points: np.ndarray, tips: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """What :attr:`palm` gives at ``palm_points`` (N, 3; world), :attr:`tip` at ``tips`` (F, 3; world) and
+        :meth:`tip_arrivals` at ``tips`` (None without finger waves), in one gather: (N, 8), (F, 4), (F, 4)."""
+        n, f = len(palm_points), len(tips)
+        grids = self._rows.get((n, f))
+        if grids is None:
+            own = list(range(2, 2 + f)) if self.fingers else []
+            grids = self._rows[n, f] = np.array([0] * n + [1] * f + own)
+        parts = [palm_points, tips]
+        if self.fingers:
+            local = _to_palm(tips, self._palm, self._rot)
+            inside = np.minimum(np.maximum(local, self._wlower), self._wupper)
+            parts.append(inside)
+        points = np.concatenate(parts)
+        idx = (points - self._lower_by_grid[grids]) / self._spacing_by_grid[grids]
+        base, frac = _cell(idx, self._shape_by_grid[grids])
+        index = self._start[grids, None] + (base * self._strides_by_grid[grids]).sum(axis=1)[:, None]
+        block = self._flat[index + self._offsets_by_grid[grids]]
+        out = _nlinear(frac, block)
+        palm, tip = out[:n], out[n : n + f, :4]
         if not self.fingers:
-            return
-        samplers = [w._sampler for w in self.fingers]
-        starts = np.cumsum([0] + [len(s._flat) for s in samplers[:-1]])
-        self._flat = np.concatenate([s._flat[:, :4] for s in samplers])
-        self._start = starts
-        self._strides = np.stack([s._strides for s in samplers])  # (F, 3)
-        self._corners = np.stack([s._offsets for s in samplers])  # (F, 8)
-        self._shape = np.stack([s._shape for s in samplers])
-        self._wlower = np.stack([w._lower for w in self.fingers])
-        self._wupper = np.stack([w._upper for w in self.fingers])
-        self._wspacing = np.stack([s._spacing for s in samplers])
-        self._palm, self._rot = self.fingers[0].palm, self.fingers[0].rotation
+            return palm, tip, None
+        return palm, tip, _beyond_window(out[n + f :, :4].astype(float), local, inside, self._rot)
 
     def tip_arrivals(self, tips: ArrayLike) -> np.ndarray:
         """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4), as
         :meth:`FingerWave.arrival` gives them."""
-        local = _to_palm(tips, self._palm, self._rot)
-        inside = np.clip(local, self._wlower, self._wupper)
-        base, frac = _cell((inside - self._wlower) / self._wspacing, self._shape)
-        index = self._start[:, None] + (base * self._strides).sum(axis=1)[:, None] + self._corners
-        return _beyond_window(_nlinear(frac, self._flat[index]).astype(float), local, inside, self._rot)
+        tips = np.asarray(tips, dtype=float).reshape(-1, 3)
+        return self.sample(np.empty((0, 3)), tips)[2]
 
 
 def _to_palm(points: ArrayLike, palm: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -188,7 +207,7 @@ def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np
     extended to ``local``: T plus the distance, and along the clamped axes the distance's gradient; the
     gradient then turned into the world (row by row, as :func:`_to_palm`)."""
     out = local - inside
-    gap = np.linalg.norm(out, axis=1)
+    gap = np.sqrt(np.add.reduce(out * out, axis=1))  # np.linalg.norm(out, axis=1), without its dispatch
     far = gap > 0
     s[far, 0] += gap[far]
     s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])

@@ -59,7 +59,7 @@ def _unit_corners(ndim: int) -> np.ndarray:
 def _cell(idx: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Continuous grid coordinates (N, D), clamped into the grid, as each point's lower cell corner and its
     fractional offset in that cell."""
-    idx = np.clip(idx, 0.0, shape - 1.0)
+    idx = np.minimum(np.maximum(idx, 0.0), shape - 1.0)  # np.clip's values, at a fraction of its call cost
     base = np.minimum(np.floor(idx).astype(int), shape - 2)
     return base, idx - base
 
@@ -67,7 +67,7 @@ def _cell(idx: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _nlinear(frac: np.ndarray, block: np.ndarray) -> np.ndarray:
     """n-linear interpolation of each point's cell block (N, 2^D, *channels) at its offsets ``frac`` (N, D)."""
     corners = _unit_corners(frac.shape[1])
-    weight = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)
+    weight = np.multiply.reduce(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)  # (N, 2^D)
     return np.einsum("nk,nk...->n...", weight, block)
 
 
