@@ -195,6 +195,35 @@ def test_standoff_range_makes_every_contact_reachable():
     assert standoff_range(spec, contacts * 10) is None  # a 40 cm object cannot be grasped
 
 
+@pytest.mark.parametrize("name", ["three_finger", "five_finger"])
+def test_standoff_range_is_the_longest_run_of_the_full_scan(name):
+    # standoff_range asks each finger only at the stand-offs every finger before it reaches: the same range
+    # as asking every finger at every scanned stand-off.
+    from fm2gym.planner import plan_pregrasp
+    from fm2gym.scene import sample_scene
+
+    spec = getattr(HandSpec, name)()
+    rng = np.random.default_rng(8)
+    pre = plan_pregrasp(sample_scene(4, "box", hand=spec))
+    base = (pre.tip_targets - pre.scene.object.position) @ pre.palm_rotation  # fingertip centres, palm axes
+    found = 0
+    for k in range(12):
+        contacts = base * (1 + 0.01 * k) + rng.normal(0, 0.0002 * k, base.shape)
+        step = 0.0005
+        top = max(f.reach for f in spec.fingers) + float(np.abs(contacts[:, 2]).max())
+        heights = np.arange(0.0, top + step, step)
+        ok = np.all([spec.reachable(i, contacts[i] + np.outer(heights, (0, 0, 1)))[0] for i in range(len(base))], 0)
+        got = standoff_range(spec, contacts, step=step)
+        if not ok.any():
+            assert got is None
+            continue
+        found += 1
+        runs = np.split(np.arange(len(ok)), np.nonzero(np.diff(ok.astype(int)))[0] + 1)
+        best = max((r for r in runs if ok[r[0]]), key=len)
+        assert got == (heights[best[0]], heights[best[-1]])
+    assert found >= 4  # feasible sets among them, and infeasible ones
+
+
 def test_committed_urdfs_match_the_generated_ones(spec):
     committed = asset_path(spec).read_text()
     assert committed == hand_urdf(spec), "run `python scripts/make_urdf.py` and commit fm2gym/assets/"

@@ -244,3 +244,67 @@ def test_the_five_finger_hand_plans_95_percent_of_50_scenes(kind):
         except GraspPlanningError:
             pass
     assert ok >= 48
+
+
+def _laws_step_by_step(pre):
+    """The approach's laws as the paper reads them, one plan step at a time (the planner reads them in
+    batches): the leader's step along its route, W there, eqs. (4)-(5) or (6)-(7), each fingertip's grey level
+    after the step, and the finger that passed its maximum held."""
+    from fm2gym import formation
+    from fm2gym.metrics import arc_lengths
+
+    scene, cfg, spec, rot = pre.scene, pre.config, pre.scene.hand, pre.palm_rotation
+    path = pre.approach.palm_path.points
+    route = np.vstack([path, pre.pregrasp[None]])
+    arc = arc_lengths(route)
+    w_leader = formation.laws_map(scene, pre.grid.lower, pre.grid.upper, cfg.laws_saturation)
+    radii = np.array([f.radius for f in spec.fingers])
+    stop = float(w_leader(pre.pregrasp))
+    seg = pre.pregrasp - path[-1]
+    stretch = pre.pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
+    grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
+
+    def tips_of(q):
+        return grey(stretch[:, None, :] + spec.fingertips(q, np.zeros(3), rot)[None]).min(axis=0)
+
+    q, s, stage = np.asarray(scene.start_angles, dtype=float), 0.0, "open"
+    w, tips, active = float(w_leader(route[0])), tips_of(q), np.ones(spec.n_fingers, bool)
+    rows, switch = [(route[0], q, w, 0.0, tips, stage)], None
+    while s < arc[-1] and not (stage == "close" and w <= stop + 1e-12):
+        ds = min(cfg.palm_step if stage == "open" else cfg.close_step, arc[-1] - s)
+        s += ds
+        p = np.array([np.interp(s, arc, route[:, k]) for k in range(3)])
+        w_new = float(w_leader(p))
+        dw = w_new - w
+        if stage == "open" and dw / ds < -1e-9:
+            stage, switch = "close", len(rows)
+        if stage == "open":
+            q = formation.opening_step(spec, q, w_new)
+            tips = tips_of(q)
+        else:
+            q_new = formation.closing_step(spec, q, dw, cfg.k1, cfg.k2, active)
+            tips_new = tips_of(q_new)
+            passed = active & formation.tip_past_maximum(tips_new - tips)
+            if passed.any():
+                active &= ~passed
+                q_new[passed] = q[passed]
+                tips_new = tips_of(q_new)
+            q, tips = q_new, tips_new
+        w = w_new
+        rows.append((p, q.copy(), w, dw / ds, tips, stage))
+    return rows, switch
+
+
+@pytest.mark.parametrize("kind,seed", [("box", 3), ("cylinder", 11), ("sphere", 7), ("random", 40)])
+def test_the_batched_laws_give_the_step_by_step_rows(kind, seed):
+    from fm2gym.planner import plan_pregrasp
+
+    pre = plan_pregrasp(sample_scene(seed, kind, clutter=2 if kind == "random" else 0))
+    rows, switch = _laws_step_by_step(pre)
+    app = pre.approach
+    assert app.switch_step == switch and app.stop_step == len(rows) - 1
+    assert list(app.phase) == [r[5] for r in rows]
+    assert (app.phase == "close").sum() > 1 and (app.phase == "open").sum() > 1
+    # Equal, up to the BLAS kernel's rounding of a batched product (bit for bit on this machine's tests).
+    for k, got in enumerate((app.palm_positions, app.angles, app.leader_grey, app.leader_grey_gradient, app.tip_grey)):
+        np.testing.assert_allclose(got, np.array([r[k] for r in rows]), rtol=0, atol=1e-12)
