@@ -154,8 +154,11 @@ class EpisodeFields:
         # so that one gather samples the palm, the fingertips and each fingertip on its own finger's window:
         # the arithmetic of the samplers one by one (FieldSampler, FingerWave.arrival), one call a step.
         samplers = [self.palm, self.tip] + [w._sampler for w in self.fingers]
-        self._flat = np.concatenate([np.pad(s._flat, ((0, 0), (0, 8 - s._flat.shape[1]))) for s in samplers])
-        self._start = np.cumsum([0] + [len(s._flat) for s in samplers[:-1]])
+        sizes = [len(s._flat) for s in samplers]
+        self._start = np.cumsum([0] + sizes[:-1])
+        self._flat = np.zeros((sum(sizes), 8), dtype=np.result_type(*(s._flat for s in samplers)))
+        for s, start, size in zip(samplers, self._start, sizes, strict=True):
+            self._flat[start : start + size, : s._flat.shape[1]] = s._flat[:, :8]
         for name in ("_lower", "_spacing", "_shape", "_strides", "_offsets"):
             setattr(self, name + "_by_grid", np.stack([getattr(s, name) for s in samplers]))
         if self.fingers:

@@ -514,6 +514,8 @@ class _FingerIK:
         # The alpha roots of |C(alpha)| = rho: one per sign change of the table, refined by Newton. A point
         # whose rho lies outside the table's range (by more than the end test's 1e-12) has none: it skips the table.
         near = np.nonzero((rho >= self.rho.min() - 1e-9) & (rho <= self.rho.max() + 1e-9))[0]
+        if not len(near):  # no point within reach: none reachable, the open angles
+            return np.zeros(n, dtype=bool), np.tile(np.asarray(self.finger.open, dtype=float), (n, 1))
         diff = self.rho[None, :] - rho[near, None]
         point, j = np.nonzero(np.signbit(diff[:, :-1]) != np.signbit(diff[:, 1:]))
         a0, a1 = self.alphas[j], self.alphas[j + 1]

@@ -182,6 +182,8 @@ def standoff_range(spec: HandSpec, contacts: ArrayLike, step: float = 0.001) -> 
     ok = np.ones(len(heights), dtype=bool)
     for i in range(len(pts)):  # each finger at the stand-offs every finger before it reaches
         at = np.nonzero(ok)[0]
+        if not len(at):
+            return None
         ok[at] = spec.reachable(i, pts[i] + np.outer(heights[at], (0.0, 0.0, 1.0)))[0]
     if not ok.any():
         return None
