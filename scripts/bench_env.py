@@ -106,6 +106,12 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
         parts.setdefault("... of which the approach's two FM2 waves", []).append(pre.timings.get("approach_waves", 0))
         parts.setdefault("... of which the approach's laws", []).append(pre.timings.get("approach_laws", 0))
         timed("FM2 feature maps (fingertip waves, gradients)", u._feature_fields, pre)
+        # The waves' own cost, approach and fingertips: each velocity map (its distance transform) and arrival
+        # time (scikit-fmm's march), as the waves timed them.
+        waves = [pre.waves] + [w.waves for w in pre.grasp_waves or []]
+        marches = sum(w.timings["velocity_map"] + w.timings["arrival_time"] for w in waves)
+        name = "the FM2 waves alone in the two above (velocity maps, arrival times)"
+        parts.setdefault(name, []).append(marches)
         start = u._task.start(u)
         timed("physics: swap the bodies, place the hand", u.robot.reset, u.scene, pre.palm_rotation, *start)
         timed("first observation and info", lambda: u._info(u._observation()))  # noqa: B023 - called at once
@@ -146,7 +152,7 @@ def main():
     except ImportError:
         panda = None
     per_block = max(1, args.steps // args.blocks)
-    results, panda_rates = [], []
+    results, panda_rates, panda_steps = [], [], []
     for env_id in IDS:
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
@@ -161,6 +167,7 @@ def main():
                     p_step, p_reset = panda.block(per_block)
                     panda_rates.append(per_block / (p_step + p_reset))
                     panda_step.append(p_step / per_block)
+                    panda_steps.append(p_step / per_block)
                     ratios.append((p_step + p_reset) / (t + t_reset))
             env.env.close()
             n = per_block * args.blocks
@@ -207,12 +214,20 @@ def main():
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
-        f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone):",
+        f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone"
+        + (", and in PandaPickAndPlace-v3 steps: the median of its step times in the run" if panda_steps else "")
+        + "):",
         "",
         "| part | " + " | ".join(split) + " |",
         "|---|" + "---:|" * len(split),
         *(
-            f"| {name} | " + " | ".join(f"{parts[env_id][name]:.1f}" for env_id in split) + " |"
+            f"| {name} | "
+            + " | ".join(
+                f"{parts[env_id][name]:.1f}"
+                + (f" ({parts[env_id][name] / 1000 / statistics.median(panda_steps):.1f})" if panda_steps else "")
+                for env_id in split
+            )
+            + " |"
             for name in parts[split[0]]
         ),
         "",
