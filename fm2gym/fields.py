@@ -165,26 +165,31 @@ class EpisodeFields:
             self._wlower = np.stack([w._lower for w in self.fingers])
             self._wupper = np.stack([w._upper for w in self.fingers])
             self._palm, self._rot = self.fingers[0].palm, self.fingers[0].rotation
-        self._rows = {}  # the grid of each sampled row, by the numbers of palm points and fingertips
+        self._rows = {}  # each sampled row's grid, by the numbers of palm points and fingertips
 
     def sample(self, palm_points: np.ndarray, tips: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """What :attr:`palm` gives at ``palm_points`` (N, 3; world), :attr:`tip` at ``tips`` (F, 3; world) and
         :meth:`tip_arrivals` at ``tips`` (None without finger waves), in one gather: (N, 8), (F, 4), (F, 4)."""
         n, f = len(palm_points), len(tips)
-        grids = self._rows.get((n, f))
-        if grids is None:
-            own = list(range(2, 2 + f)) if self.fingers else []
-            grids = self._rows[n, f] = np.array([0] * n + [1] * f + own)
+        rows = self._rows.get((n, f))
+        if rows is None:  # each row's grid: its origin, cell size, shape, strides, start and corner offsets
+            grids = np.array([0] * n + [1] * f + (list(range(2, 2 + f)) if self.fingers else []))
+            rows = self._rows[n, f] = (
+                self._lower_by_grid[grids],
+                self._spacing_by_grid[grids],
+                self._shape_by_grid[grids],
+                self._strides_by_grid[grids],
+                self._start[grids, None],
+                self._offsets_by_grid[grids],
+            )
+        lower, spacing, shape, strides, start, offsets = rows
         parts = [palm_points, tips]
         if self.fingers:
             local = _to_palm(tips, self._palm, self._rot)
             inside = np.minimum(np.maximum(local, self._wlower), self._wupper)
             parts.append(inside)
-        points = np.concatenate(parts)
-        idx = (points - self._lower_by_grid[grids]) / self._spacing_by_grid[grids]
-        base, frac = _cell(idx, self._shape_by_grid[grids])
-        index = self._start[grids, None] + (base * self._strides_by_grid[grids]).sum(axis=1)[:, None]
-        block = self._flat[index + self._offsets_by_grid[grids]]
+        base, frac = _cell((np.concatenate(parts) - lower) / spacing, shape)
+        block = self._flat[start + (base * strides).sum(axis=1)[:, None] + offsets]
         out = _nlinear(frac, block)
         palm, tip = out[:n], out[n : n + f, :4]
         if not self.fingers:
@@ -210,10 +215,11 @@ def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np
     extended to ``local``: T plus the distance, and along the clamped axes the distance's gradient; the
     gradient then turned into the world (row by row, as :func:`_to_palm`)."""
     out = local - inside
-    gap = np.sqrt(np.add.reduce(out * out, axis=1))  # np.linalg.norm(out, axis=1), without its dispatch
-    far = gap > 0
-    s[far, 0] += gap[far]
-    s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
+    if out.any():  # some point beyond its window (the common case: none)
+        gap = np.sqrt(np.add.reduce(out * out, axis=1))  # np.linalg.norm(out, axis=1), without its dispatch
+        far = gap > 0
+        s[far, 0] += gap[far]
+        s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])
     s[:, 1:] = (s[:, None, 1:] @ rot.T)[:, 0]
     return s
 
