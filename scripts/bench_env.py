@@ -45,6 +45,19 @@ class Stepper:
         self.env = gym.make(env_id, **kwargs)
         self.env.action_space.seed(0)
         self.env.reset(seed=0)
+        #: Seconds of the timed step() calls spent in fm2gym's hand robot's ``set_action`` (the command and the
+        #: physics steps): the physics within the same steps, which a noisy host slows with the rest of them.
+        self.in_step_physics = 0.0
+        robot = getattr(self.env.unwrapped, "robot", None)
+        self._set_action = getattr(robot, "set_action", None)
+        if env_id.startswith("fm2gym/"):
+
+            def set_action(action, act=self._set_action):
+                t0 = time.perf_counter()
+                act(action)
+                self.in_step_physics += time.perf_counter() - t0
+
+            robot.set_action = set_action
 
     def resets(self, n: int) -> float:
         """Median time (s) of ``n`` seeded resets."""
@@ -73,12 +86,12 @@ class Stepper:
         """Seconds spent in the physics alone over ``steps`` random actions: the same world and commands as a
         step, without the observation, reward or info (fm2gym's hand robot's ``set_action``); the episodes
         are reset, untimed, at the id's time limit."""
-        robot, limit = self.env.unwrapped.robot, self.env.spec.max_episode_steps
+        limit = self.env.spec.max_episode_steps
         spent = 0.0
         for i in range(steps):
             action = self.env.action_space.sample()
             t0 = time.perf_counter()
-            robot.set_action(action)
+            self._set_action(action)
             spent += time.perf_counter() - t0
             if (i + 1) % limit == 0:
                 self.env.reset()
@@ -173,23 +186,35 @@ def main():
             n = per_block * args.blocks
             ratio = statistics.median(ratios) if ratios else None
             in_panda_steps = reset / statistics.median(panda_step) if panda_step else None
+            within = ours / env.in_step_physics
             results.append(
-                (env_id, features, n / ours, n / physics, ours / physics, n / with_resets, ratio, reset, in_panda_steps)
+                (
+                    env_id,
+                    features,
+                    n / ours,
+                    n / physics,
+                    ours / physics,
+                    within,
+                    n / with_resets,
+                    ratio,
+                    reset,
+                    in_panda_steps,
+                )
             )
             print(results[-1], flush=True)
     rows = [
-        f"| {env_id} | {features} | {rate:,.0f} | {bare:,.0f} | {over:.2f} | {rate_r:,.0f} | "
+        f"| {env_id} | {features} | {rate:,.0f} | {bare:,.0f} | {over:.2f} | {within:.2f} | {rate_r:,.0f} | "
         f"{f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} | {f'{k:.0f}' if k else '-'} |"
-        for env_id, features, rate, bare, over, rate_r, ratio, reset, k in results
+        for env_id, features, rate, bare, over, within, rate_r, ratio, reset, k in results
     ]
     if panda is not None:
         rows.append(
-            f"| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | - | - | - | {statistics.median(panda_rates):,.0f} "
-            "(median of its blocks) | 1.00 | - | - |"
+            "| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | - | - | - | - | "
+            f"{statistics.median(panda_rates):,.0f} (median of its blocks) | 1.00 | - | - |"
         )
     else:
         rows.append(
-            "| PandaPickAndPlace-v3 | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
+            "| PandaPickAndPlace-v3 | - | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
         )
     split = ("fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v2")
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
@@ -203,15 +228,18 @@ def main():
         f"Single process, random actions: {per_block * args.blocks} steps per id in {args.blocks} blocks, each "
         "followed by a block of the same env's physics alone (its hand robot's `set_action`: the command and "
         "the physics steps, no observation, reward or info) and a block of PandaPickAndPlace-v3. Steps/s: "
-        "step() alone; with resets: the episodes' resets within the blocks counted too; the ratio to "
+        "step() alone; step / its own physics: step()'s time over the time its own command and physics steps "
+        "took within it (the same steps, so a host that slows down slows both); with resets: the episodes' "
+        "resets within the blocks counted too; the ratio to "
         "PandaPickAndPlace-v3 (resets included for both) is the median of the blocks' ratios. Reset: the median "
         f"of {args.resets} seeded resets, also in PandaPickAndPlace-v3 steps (the median of its step times in "
         f"the same run). {machine()}. Targets (issue 14): a step at most 1.3 x its physics, at least 1.2 x "
         "PandaPickAndPlace-v3 with resets, a reset at most 12 of its steps.",
         "",
-        "| id | features | steps / s | physics only, steps / s | step / physics (time) | steps / s with resets "
-        "| ratio to PandaPickAndPlace-v3, with resets | median reset (ms) | reset in Panda steps |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| id | features | steps / s | physics only, steps / s | step / physics (time) | step / its own physics "
+        "| steps / s with resets | ratio to PandaPickAndPlace-v3, with resets | median reset (ms) "
+        "| reset in Panda steps |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
         f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone"
