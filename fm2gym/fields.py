@@ -199,6 +199,8 @@ class EpisodeFields:
     def tip_arrivals(self, tips: ArrayLike) -> np.ndarray:
         """Each fingertip's arrival time and its gradient (world) on its own finger's wave: (F, 4), as
         :meth:`FingerWave.arrival` gives them."""
+        if not self.fingers:
+            raise ValueError("these fields have no finger waves (made without tip_goals): no fingertip arrival times")
         tips = np.asarray(tips, dtype=float).reshape(-1, 3)
         return self.sample(np.empty((0, 3)), tips)[2]
 

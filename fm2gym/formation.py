@@ -76,7 +76,9 @@ def laws_map(scene: Scene, lower: ArrayLike, upper: ArrayLike, saturation: float
         flat = p.reshape(-1, 3)
         # The floor and the four sides; the environment has no ceiling (the space above the hand is open).
         walls = np.minimum((flat - lower).min(axis=1), (upper - flat)[:, :2].min(axis=1))
-        d = np.minimum(scene.signed_distance(flat), walls)
+        # The solids' distances a point at a time (a stack of one-point products): the same rounding however
+        # many points are asked for at once, whatever the BLAS kernel.
+        d = np.minimum(scene.signed_distance(flat[:, None, :])[:, 0], walls)
         return fm2.grey_level(d, saturation).reshape(p.shape[:-1])
 
     return w

@@ -276,7 +276,7 @@ def _rotation(rotation, ndim: int) -> np.ndarray:
 
 def _box_sdf(local: np.ndarray, half: np.ndarray) -> np.ndarray:
     q = np.abs(local) - half
-    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
 
 
 def _positive(value, name):
@@ -325,7 +325,7 @@ class Sphere:
         return len(self.centre)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points - np.asarray(self.centre, dtype=float), axis=1) - self.radius
+        return np.linalg.norm(points - np.asarray(self.centre, dtype=float), axis=-1) - self.radius
 
 
 @dataclass(frozen=True)
@@ -349,8 +349,9 @@ class Cylinder:
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         local = (points - np.asarray(self.centre, dtype=float)) @ self._rot
-        d = np.stack([np.linalg.norm(local[:, :2], axis=1) - self.radius, np.abs(local[:, 2]) - self.half_height], 1)
-        return np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
+        radial = np.linalg.norm(local[..., :2], axis=-1) - self.radius
+        d = np.stack([radial, np.abs(local[..., 2]) - self.half_height], -1)
+        return np.linalg.norm(np.maximum(d, 0.0), axis=-1) + np.minimum(d.max(axis=-1), 0.0)
 
 
 @dataclass(frozen=True)
@@ -436,9 +437,11 @@ class PointSampler:
 
     def _block(self, point):
         # Per axis in Python floats: the arithmetic of the array form, without its per-call cost.
+        coords = np.asarray(point, dtype=float).reshape(-1).tolist()
+        if len(coords) != len(self._lower_f) or not all(map(math.isfinite, coords)):
+            raise ValueError(f"point must be {len(self._lower_f)} finite coordinates (m), got {point!r}")
         base, weights = [], [1.0]
-        axes = zip(np.asarray(point, dtype=float).tolist(), self._lower_f, self._spacing_f, self._hi_f, strict=True)
-        for x, lo, h, hi in axes:
+        for x, lo, h, hi in zip(coords, self._lower_f, self._spacing_f, self._hi_f, strict=True):
             i = min(max((x - lo) / h, 0.0), hi)
             b = int(min(math.floor(i), hi - 1))
             f = i - b

@@ -619,15 +619,20 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     # the object's widest part.
     seg = pregrasp - palm_path.points[-1]
     stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
-    final_grey = formation.tip_map(scene, stretch[:, None, None, :], rot, radii, cfg.tip_saturation)
+    final_grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
 
     # Read in batches, row for row what a step-by-step reading gives (the same arithmetic per point): the
     # leader's route and grey level do not depend on the fingers, so each stage's are read at once; while
     # closing, the rows up to the next fingertip that passes its maximum are read at once.
     def tip_grey(qs):  # each fingertip's least grey level over the stretch's palm poses, for angles (K, F, 3)
-        return final_grey(stretch[:, None, None, :] + spec.fingertips(qs, np.zeros(3), rot)[None]).min(axis=0)
+        tips = stretch[:, None, None, :] + spec.fingertips(qs, np.zeros(3), rot)[None]  # (S, K, F, 3)
+        # One distance query per row of angles, as one angle set's (S, F) fingertips: a BLAS kernel may round a
+        # product of more rows otherwise.
+        return np.stack([final_grey(tips[:, k]).min(axis=0) for k in range(len(qs))])
 
     end = float(arc[-1])
+    if not np.isfinite(end):
+        raise GraspPlanningError(f"the leader's route is not finite (length {end}): no approach to follow")
 
     def leader(s, step):  # from arc length s to the route's end, `step` (m) at a time: the steps, points, W
         steps = []
@@ -651,8 +656,11 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
         n_open = int(falls[0]) if len(falls) else len(s_open)
         for k in range(n_open):
             q = formation.opening_step(spec, q, float(w_open[k]))
-            rows_p.append(p_open[k]), rows_q.append(q), rows_stage.append("open")
-            rows_w.append(float(w_open[k])), rows_grad.append(float(grads[k]))
+            rows_p.append(p_open[k])
+            rows_q.append(q)
+            rows_stage.append("open")
+            rows_w.append(float(w_open[k]))
+            rows_grad.append(float(grads[k]))
         tips_rows = list(tip_grey(np.array(rows_q)))
         if len(falls):
             switch_step = n_open + 1
@@ -680,7 +688,8 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
                 hit = np.nonzero(passed.any(axis=1))[0]
                 m = int(hit[0]) if len(hit) else len(qs)
                 for i in range(m):  # the rows before the pass, as read
-                    rows_q.append(qs[i]), tips_rows.append(tg[i])
+                    rows_q.append(qs[i])
+                    tips_rows.append(tg[i])
                 q = qs[m - 1] if m else q
                 if m < len(qs):  # a finger whose fingertip's grey level falls has passed its maximum: it holds
                     gone = passed[m]
@@ -688,19 +697,21 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
                     q_new = qs[m].copy()
                     q_new[gone] = q[gone]
                     q = q_new
-                    rows_q.append(q), tips_rows.append(tip_grey(q[None])[0])
+                    rows_q.append(q)
+                    tips_rows.append(tip_grey(q[None])[0])
                     m += 1
                 for i in range(j, j + m):
-                    rows_p.append(p_c[i]), rows_stage.append("close")
-                    rows_w.append(float(w_c[i])), rows_grad.append(float(g_c[i]))
+                    rows_p.append(p_c[i])
+                    rows_stage.append("close")
+                    rows_w.append(float(w_c[i]))
+                    rows_grad.append(float(g_c[i]))
                 j += m
     else:
         tips_rows = list(tip_grey(q[None]))
-    rows = list(zip(rows_p, [r.copy() for r in rows_q], rows_stage, rows_w, rows_grad, tips_rows, strict=True))
     p, w = rows_p[-1], rows_w[-1]
     if switch_step is None:
         raise NoSwitchError(
-            f"the grey level at the leader never fell before the stop (W from {rows[0][3]:.3f} to {w:.3f}): "
+            f"the grey level at the leader never fell before the stop (W from {rows_w[0]:.3f} to {w:.3f}): "
             "no switch from opening to closing"
         )
     if np.linalg.norm(p - pregrasp) > 1e-6:
@@ -708,14 +719,14 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
             f"the stop (grey level {stop_grey:.3f} at the leader) fired {np.linalg.norm(p - pregrasp) * 1000:.1f} mm "
             "before the pre-grasp pose"
         )
-    pos, ang, ph, wl, gl, tg = (np.array(c) for c in zip(*rows, strict=True))
+    pos, ang, ph, wl, gl, tg = map(np.array, (rows_p, rows_q, rows_stage, rows_w, rows_grad, tips_rows))
     clear = _hand_clearance(spec, scene, pos, rot, ang)
     if clear.min() <= 0:
         k = int(np.argmin(clear))
         raise GraspPlanningError(
             f"the approach's laws bring the hand {-clear[k] * 1000:.1f} mm into a solid at step {k} ({ph[k]} stage)"
         )
-    return Approach(pos, ang, ph, wl, gl, tg, int(switch_step), len(rows) - 1, stop_grey, palm_path)
+    return Approach(pos, ang, ph, wl, gl, tg, int(switch_step), len(rows_p) - 1, stop_grey, palm_path)
 
 
 def plan_grasp(scene: Scene, config: PlannerConfig | None = None, pregrasp: Pregrasp | None = None) -> Plan:

@@ -175,6 +175,8 @@ def standoff_range(spec: HandSpec, contacts: ArrayLike, step: float = 0.001) -> 
     pts = np.asarray(contacts, dtype=float)
     if pts.shape != (spec.n_fingers, 3):
         raise ValueError(f"contacts must have shape ({spec.n_fingers}, 3), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"contacts must be finite (m), got {pts.tolist()}")
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"step must be a positive distance in metres, got {step!r}")
     top = max(f.reach for f in spec.fingers) + float(np.abs(pts[:, 2]).max())

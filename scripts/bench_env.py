@@ -180,9 +180,9 @@ def main():
                     p_step, p_reset = panda.block(per_block)
                     panda_rates.append(per_block / (p_step + p_reset))
                     panda_step.append(p_step / per_block)
-                    panda_steps.append(p_step / per_block)
                     ratios.append((p_step + p_reset) / (t + t_reset))
             env.env.close()
+            panda_steps.extend(panda_step)
             n = per_block * args.blocks
             ratio = statistics.median(ratios) if ratios else None
             in_panda_steps = reset / statistics.median(panda_step) if panda_step else None

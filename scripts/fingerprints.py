@@ -49,6 +49,7 @@ def digest(*arrays) -> str:
 
 
 def first_stage(pre) -> str:
+    """The digest of a :class:`~fm2gym.planner.Pregrasp`: its contacts, pose, maps, waves and the laws' rows."""
     a = pre.approach
     return digest(
         pre.contacts,
@@ -73,6 +74,7 @@ def first_stage(pre) -> str:
 
 
 def plans(scenes: int, hunt: int) -> dict[str, str]:
+    """Fingerprints of first stages and whole plans (see the module's docstring), by scene."""
     from fm2gym import fm2
     from fm2gym.hand import HandSpec
     from fm2gym.planner import GraspPlanningError, plan_grasp, plan_pregrasp
@@ -105,12 +107,13 @@ def plans(scenes: int, hunt: int) -> dict[str, str]:
 
 
 def episodes(n: int) -> dict[str, str]:
+    """Fingerprints of ``n`` seeded random-action episodes per id of :data:`IDS`, with and without features."""
     import gymnasium as gym
 
     import fm2gym  # noqa: F401 - registers the ids
 
-    def info_text(info):
-        return json.dumps({k: (float(v) if np.isscalar(v) else str(v)) for k, v in sorted(info.items())})
+    def info_text(info):  # scalars as numbers, arrays by their bytes' digest
+        return json.dumps({k: (float(v) if np.isscalar(v) else digest(v)) for k, v in sorted(info.items())})
 
     out = {}
     for env_id in IDS:
@@ -144,6 +147,7 @@ def compare(a: Path, b: Path) -> int:
 
 
 def main() -> int:
+    """Write the fingerprints to a JSON file, or compare two such files (exit status 1 when they differ)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, nargs="?", help="the JSON file to write")
     parser.add_argument("--compare", type=Path, nargs=2, metavar=("A", "B"))

@@ -29,6 +29,8 @@ def test_one_gather_gives_what_each_sampler_gives(hand, tip_goals):
         np.testing.assert_array_equal(got_tip, fields.tip(tips))
         if not tip_goals:
             assert got_own is None
+            with pytest.raises(ValueError, match="no finger waves"):
+                fields.tip_arrivals(tips)
             continue
         each = np.vstack([w.arrival(t[None]) for w, t in zip(fields.fingers, tips, strict=True)])
         np.testing.assert_array_equal(got_own, each)

@@ -15,7 +15,7 @@ def test_fingerprints_repeat_and_tell_a_change(tmp_path, monkeypatch, capsys):
     b = fingerprints.plans(1, 1) | fingerprints.episodes(1)
     assert a == b and len(a) == 2 * 4 * 2 + 1 + 2  # first stages and whole plans, a cluttered scene, 2 episodes
     (tmp_path / "a.json").write_text(json.dumps(a))
-    (tmp_path / "b.json").write_text(json.dumps(a))
+    (tmp_path / "b.json").write_text(json.dumps(b))
     assert fingerprints.compare(tmp_path / "a.json", tmp_path / "b.json") == 0
     changed = dict(a, **{"plan/three_finger/box/0": "0" * 16})
     (tmp_path / "b.json").write_text(json.dumps(changed))

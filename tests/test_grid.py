@@ -148,3 +148,29 @@ def test_window_is_the_cells_between_its_bounds_as_a_grid_of_their_own(grid3):
 def test_a_window_outside_the_grid_is_refused(grid3, lower, upper):
     with pytest.raises(ValueError, match="window"):
         grid3.window(lower, upper)
+
+
+def test_point_sampler_names_a_bad_point():
+    grid = VoxelGrid((0.0, 0.0), (0.1, 0.1), (4, 5))
+    sampler = PointSampler(grid, np.arange(20.0).reshape(4, 5))
+    for bad in ((0.1,), (0.1, 0.2, 0.3), (np.nan, 0.1), (0.1, np.inf)):
+        with pytest.raises(ValueError, match="point must be 2 finite coordinates"):
+            sampler.value(bad)
+        with pytest.raises(ValueError, match="point must be 2 finite coordinates"):
+            sampler.gradient(bad)
+    assert sampler.value((0.1, 0.2)) == pytest.approx(7.0)  # cell (1, 2)
+
+
+def test_primitives_take_points_with_leading_axes():
+    # (N, 1, 3) points: one product per point, as the laws' map reads them; the same distances as (N, 3).
+    rng = np.random.default_rng(2)
+    pts = rng.normal(0, 0.1, (50, 3))
+    for prim in (
+        Box((0.01, 0.0, 0.02), (0.02, 0.03, 0.01), np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])),
+        Sphere((0.0, 0.01, 0.0), 0.03),
+        Cylinder((0.0, 0.0, 0.01), 0.02, 0.04),
+        HalfSpace((0.0, 0.0, 1.0), 0.01),
+    ):
+        stacked = prim.signed_distance(pts[:, None, :])
+        assert stacked.shape == (50, 1)
+        np.testing.assert_allclose(stacked[:, 0], prim.signed_distance(pts), rtol=0, atol=1e-15)

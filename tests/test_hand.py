@@ -193,6 +193,10 @@ def test_standoff_range_makes_every_contact_reachable():
         assert all(spec.inverse(i, contacts[i] + (0, 0, h)).reachable for i in range(3)), h
     assert not spec.inverse(0, contacts[0] + (0, 0, hi + 0.02)).reachable
     assert standoff_range(spec, contacts * 10) is None  # a 40 cm object cannot be grasped
+    bad = contacts.copy()
+    bad[2, 0] = np.nan  # the last finger's: asked only if the others reach, checked first
+    with pytest.raises(ValueError, match="contacts must be finite"):
+        standoff_range(spec, bad * np.array([[10.0], [1.0], [1.0]]))
 
 
 @pytest.mark.parametrize("name", ["three_finger", "five_finger"])

@@ -295,16 +295,27 @@ def _laws_step_by_step(pre):
     return rows, switch
 
 
-@pytest.mark.parametrize("kind,seed", [("box", 3), ("cylinder", 11), ("sphere", 7), ("random", 40)])
-def test_the_batched_laws_give_the_step_by_step_rows(kind, seed):
+@pytest.mark.parametrize(
+    "kind,seed,hand",
+    [
+        ("box", 3, "three"),
+        ("cylinder", 11, "three"),
+        ("sphere", 7, "three"),
+        ("random", 40, "three"),
+        ("cylinder", 12, "five"),
+    ],
+)
+def test_the_batched_laws_give_the_step_by_step_rows(kind, seed, hand):
+    from fm2gym.hand import HandSpec
     from fm2gym.planner import plan_pregrasp
 
-    pre = plan_pregrasp(sample_scene(seed, kind, clutter=2 if kind == "random" else 0))
+    spec = HandSpec.five_finger() if hand == "five" else None
+    pre = plan_pregrasp(sample_scene(seed, kind, clutter=2 if kind == "random" else 0, hand=spec))
     rows, switch = _laws_step_by_step(pre)
     app = pre.approach
     assert app.switch_step == switch and app.stop_step == len(rows) - 1
     assert list(app.phase) == [r[5] for r in rows]
     assert (app.phase == "close").sum() > 1 and (app.phase == "open").sum() > 1
-    # Equal, up to the BLAS kernel's rounding of a batched product (bit for bit on this machine's tests).
+    # Bit for bit: the batched queries keep each point's (and each angle set's) products as a step's.
     for k, got in enumerate((app.palm_positions, app.angles, app.leader_grey, app.leader_grey_gradient, app.tip_grey)):
-        np.testing.assert_allclose(got, np.array([r[k] for r in rows]), rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(got, np.array([r[k] for r in rows]))
