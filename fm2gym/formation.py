@@ -90,12 +90,15 @@ def tip_map(
     """``W`` at fingertips (..., F, 3; world) on the fingertips' map: the distance (m) from each fingertip's
     surface (``radii`` (F,), m) to the scene's solids and to the palm plane of a palm at ``palm`` with
     rotation ``rot``, over ``saturation`` (m), in [0, 1]. ``palm`` may be a stack that broadcasts against the
-    fingertips (e.g. (S, 1, 3) for fingertips (S, F, 3): one palm pose per row)."""
+    fingertips (e.g. (S, 1, 3) for fingertips (S, F, 3): one palm pose per row). Fingertips (K, S, F, 3) are
+    K stacks read at once, each with the arithmetic of a call on its (S, F, 3) alone."""
     radii = np.asarray(radii, dtype=float)
 
     def w(tips: ArrayLike) -> np.ndarray:
         t = np.asarray(tips, dtype=float)
-        d = scene.signed_distance(t.reshape(-1, 3)).reshape(t.shape[:-1])
+        # One distance query per stack (a BLAS kernel may round a product of more rows otherwise).
+        stacks = t.reshape(-1, int(np.prod(t.shape[-3:-1])), 3) if t.ndim >= 4 else t.reshape(1, -1, 3)
+        d = scene.signed_distance(stacks).reshape(t.shape[:-1])
         plane = (t - np.asarray(palm, dtype=float)) @ np.asarray(rot)[:, 2]
         return fm2.grey_level(np.minimum(d, plane) - radii, saturation)
 

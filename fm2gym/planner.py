@@ -619,16 +619,14 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
     # the object's widest part.
     seg = pregrasp - palm_path.points[-1]
     stretch = pregrasp - np.outer(np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(seg) / 0.005) + 1)), seg)
-    final_grey = formation.tip_map(scene, stretch[:, None, :], rot, radii, cfg.tip_saturation)
+    final_grey = formation.tip_map(scene, stretch[None, :, None, :], rot, radii, cfg.tip_saturation)
 
     # Read in batches, row for row what a step-by-step reading gives (the same arithmetic per point): the
     # leader's route and grey level do not depend on the fingers, so each stage's are read at once; while
     # closing, the rows up to the next fingertip that passes its maximum are read at once.
     def tip_grey(qs):  # each fingertip's least grey level over the stretch's palm poses, for angles (K, F, 3)
-        tips = stretch[:, None, None, :] + spec.fingertips(qs, np.zeros(3), rot)[None]  # (S, K, F, 3)
-        # One distance query per row of angles, as one angle set's (S, F) fingertips: a BLAS kernel may round a
-        # product of more rows otherwise.
-        return np.stack([final_grey(tips[:, k]).min(axis=0) for k in range(len(qs))])
+        tips = spec.fingertips(qs, np.zeros(3), rot)[:, None] + stretch[None, :, None, :]  # (K, S, F, 3)
+        return final_grey(tips).min(axis=1)  # each angle set's (S, F) fingertips, one query each
 
     end = float(arc[-1])
     if not np.isfinite(end):
