@@ -268,14 +268,9 @@ def _id_reward(env_id: str) -> str:
 
 
 def _machine() -> str:
-    import platform
+    from fm2gym.machine import describe
 
-    from fm2gym.machine import blas_kernel
-
-    return (
-        f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"OpenBLAS kernel {blas_kernel()}"
-    )
+    return describe(cores=True)
 
 
 def check_trials(grid: list[dict]) -> None:

@@ -20,7 +20,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from fm2gym import fm2
-from fm2gym.fields import episode_fields
+from fm2gym.fields import episode_fields, row_norms
 from fm2gym.hand import HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS, sample_scene
@@ -426,7 +426,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         rows[1:, :4] = tip_s
         rows[1:, 4:] = own if own is not None else 0.0
         grad_t = rows[:, 5:8]
-        norm = np.sqrt(np.add.reduce(grad_t * grad_t, axis=1))[:, None]  # np.linalg.norm's, without its dispatch
+        norm = row_norms(grad_t)[:, None]
         out = np.empty((1 + n, 8))  # W, grad W, descent direction, T
         out[:, :4] = rows[:, :4]
         out[:, 4:7] = 0.0

@@ -41,6 +41,7 @@ __all__ = [
     "episode_fields",
     "finger_wave",
     "grasp_waves",
+    "row_norms",
     "wave_arrival",
     "with_gradients",
 ]
@@ -158,7 +159,7 @@ class EpisodeFields:
         self._start = np.cumsum([0] + sizes[:-1])
         self._flat = np.zeros((sum(sizes), 8), dtype=np.result_type(*(s._flat for s in samplers)))
         for s, start, size in zip(samplers, self._start, sizes, strict=True):
-            self._flat[start : start + size, : s._flat.shape[1]] = s._flat[:, :8]
+            self._flat[start : start + size, : s._flat.shape[1]] = s._flat
         for name in ("_lower", "_spacing", "_shape", "_strides", "_offsets"):
             setattr(self, name + "_by_grid", np.stack([getattr(s, name) for s in samplers]))
         if self.fingers:
@@ -205,6 +206,12 @@ class EpisodeFields:
         return self.sample(np.empty((0, 3)), tips)[2]
 
 
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """The Euclidean norm of each row of ``x`` (N, D): ``np.linalg.norm(x, axis=1)``'s arithmetic, without its
+    dispatch (a per-step cost in the observation's features)."""
+    return np.sqrt(np.add.reduce(x * x, axis=1))
+
+
 def _to_palm(points: ArrayLike, palm: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """World points (N, 3) in the palm frame, row by row (one (1, 3) product per row, stacked): a batched
     (N, 3) product may round otherwise, and the fingertip features must not depend on how many points are
@@ -218,7 +225,7 @@ def _beyond_window(s: np.ndarray, local: np.ndarray, inside: np.ndarray, rot: np
     gradient then turned into the world (row by row, as :func:`_to_palm`)."""
     out = local - inside
     if out.any():  # some point beyond its window (the common case: none)
-        gap = np.sqrt(np.add.reduce(out * out, axis=1))  # np.linalg.norm(out, axis=1), without its dispatch
+        gap = row_norms(out)
         far = gap > 0
         s[far, 0] += gap[far]
         s[far, 1:] = np.where(out[far] != 0, out[far] / np.maximum(gap[far, None], 1e-300), s[far, 1:])

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import ctypes
+import os
+import platform
 from pathlib import Path
 
 import numpy as np
@@ -29,3 +31,10 @@ def blas_kernel() -> str:
                 get.restype = ctypes.c_char_p
                 return get().decode()
     return "unknown"
+
+
+def describe(cores: bool = False) -> str:
+    """The machine's architecture (with its core count when ``cores``), Python version and OpenBLAS kernel,
+    as benchmark sections and sweep trials state them."""
+    arch = f"{platform.machine()}, {os.cpu_count()} cores" if cores else platform.machine()
+    return f"{arch}, Python {platform.python_version()}, OpenBLAS kernel {blas_kernel()}"

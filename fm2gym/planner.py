@@ -633,12 +633,12 @@ def _approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach
         raise GraspPlanningError(f"the leader's route is not finite (length {end}): no approach to follow")
 
     def leader(s, step):  # from arc length s to the route's end, `step` (m) at a time: the steps, points, W
-        steps = []
+        ds, s_rows = [], []
         while s < end:
-            steps.append(min(step, end - s))
-            s += steps[-1]
-            steps.append(s)
-        ds, s_rows = np.array(steps[0::2]), np.array(steps[1::2])
+            ds.append(min(step, end - s))
+            s += ds[-1]
+            s_rows.append(s)
+        ds, s_rows = np.array(ds), np.array(s_rows)
         pts = np.stack([np.interp(s_rows, arc, route[:, k]) for k in range(3)], axis=-1).reshape(-1, 3)
         return ds, s_rows, pts, w_leader(pts)
 

@@ -10,7 +10,6 @@ second and the ratios to the bare ``travel_time`` into BENCHMARKS.md (between th
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import time
 from pathlib import Path
@@ -20,7 +19,7 @@ import skfmm
 
 from fm2gym import fm2
 from fm2gym.grid import Box, Cylinder, Sphere, VoxelGrid
-from fm2gym.machine import blas_kernel
+from fm2gym.machine import describe
 
 BEGIN, END = "<!-- bench_fm2:begin -->", "<!-- bench_fm2:end -->"
 
@@ -83,10 +82,7 @@ def bench(n: int, repeats: int) -> dict[str, float]:
 
 def machine() -> str:
     """The machine, Python version, OpenBLAS kernel and date that every benchmark section states."""
-    return (
-        f"{platform.machine()}, Python {platform.python_version()}, OpenBLAS kernel {blas_kernel()}, "
-        f"{time.strftime('%Y-%m-%d')}"
-    )
+    return f"{describe()}, {time.strftime('%Y-%m-%d')}"
 
 
 def table(results: dict[int, dict[str, float]], repeats: int) -> str:

@@ -23,3 +23,14 @@ def test_blas_kernel_names_the_kernel_that_openblas_coretype_picks():
         check=True,
     )
     assert out.stdout.strip() == "Haswell"
+
+
+def test_describe_names_the_machine_python_and_kernel():
+    import os
+    import platform
+
+    from fm2gym.machine import blas_kernel, describe
+
+    tail = f"Python {platform.python_version()}, OpenBLAS kernel {blas_kernel()}"
+    assert describe() == f"{platform.machine()}, {tail}"
+    assert describe(cores=True) == f"{platform.machine()}, {os.cpu_count()} cores, {tail}"
