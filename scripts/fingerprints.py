@@ -10,8 +10,9 @@ check out the new one, run), then compare:
 Hashed: the first stage of the plan (contacts, pre-grasp pose, the approach's maps, waves and laws) of
 ``--scenes`` seeded scenes per object and hand (three and five fingers; box, cylinder, sphere and a random
 object among four obstacles), the whole plan of the first five of each, the first stage of ``--hunt`` scenes
-with ``MAX_CLUTTER`` obstacles, and ``--episodes`` seeded episodes of 25 random steps (observations, rewards,
-terminations and infos) of eight ids with and without FM2 features. A planning error is recorded by its
+with ``MAX_CLUTTER`` obstacles, ``--episodes`` seeded episodes of 25 random steps (observations, rewards,
+terminations and infos) of eighteen ids with and without FM2 features and of seven with the "fm2" reward, and
+up to two whole FM2-expert episodes of seven ids. A planning error is recorded by its
 message. The hashes are the machine's: NumPy's BLAS kernel rounds some products differently (see
 BENCHMARKS.md), so compare runs made on one machine.
 """
@@ -19,6 +20,7 @@ BENCHMARKS.md), so compare runs made on one machine.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import sys
@@ -36,6 +38,25 @@ IDS = (
     "fm2gym/FiveFingerGrasp-v1",
     "fm2gym/FiveFingerApproachGrasp-v2",
 )
+#: More ids: every other newest five-finger id, and each reward's older versions (v0 and v1 of the ids that
+#: have a v2), hashed as :data:`IDS` are; and the "fm2" reward on one id of each task and version.
+MORE_IDS = (
+    "fm2gym/FiveFingerApproach-v2",
+    "fm2gym/FiveFingerApproachDense-v2",
+    "fm2gym/FiveFingerGraspDense-v1",
+    "fm2gym/FiveFingerApproachGraspDense-v2",
+    "fm2gym/ApproachGraspDense-v2",
+    "fm2gym/Grasp-v0",
+    "fm2gym/GraspDense-v0",
+    "fm2gym/ApproachDense-v0",
+    "fm2gym/ApproachGrasp-v1",
+    "fm2gym/ApproachGraspDense-v0",
+)
+#: Ids whose expert episodes are hashed whole (up to two seeds each).
+EXPERT_IDS = ("fm2gym/Approach-v2", "fm2gym/GraspDense-v1", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v2",
+              "fm2gym/ApproachGraspDense-v2", "fm2gym/ApproachGraspDense-v0", "fm2gym/FiveFingerGrasp-v1")
+FM2_REWARD_IDS = ("fm2gym/Approach-v2", "fm2gym/Approach-v1", "fm2gym/Approach-v0", "fm2gym/Grasp-v1",
+                  "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v2", "fm2gym/ApproachGrasp-v1")
 
 
 def digest(*arrays) -> str:
@@ -115,23 +136,34 @@ def episodes(n: int) -> dict[str, str]:
     def info_text(info):  # scalars as numbers, arrays by their bytes' digest
         return json.dumps({k: (float(v) if np.isscalar(v) else digest(v)) for k, v in sorted(info.items())})
 
+    def record(key, env, seed, policy):
+        obs, info = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        arrays, infos = [obs["observation"], obs["desired_goal"], obs["achieved_goal"]], [info_text(info)]
+        for _ in range(25 if policy is None else 10_000):
+            action = env.action_space.sample() if policy is None else policy.predict(obs, deterministic=True)[0]
+            obs, reward, terminated, truncated, info = env.step(action)
+            arrays += [obs["observation"], [reward, terminated, truncated]]
+            infos.append(info_text(info))
+            if terminated or truncated:
+                break
+        text = hashlib.sha256("".join(infos).encode()).hexdigest()[:12]
+        out[key] = digest(*arrays) + ":" + text
+
     out = {}
-    for env_id in IDS:
-        for features in ("fm2", "none"):
-            env = gym.make(env_id, features=features)
+    runs = [(i, f, {}) for i in IDS + MORE_IDS for f in ("fm2", "none")]
+    runs += [(i, "fm2", {"reward_type": "fm2"}) for i in FM2_REWARD_IDS]
+    for env_id, features, options in runs:
+        tag = "".join(f"/{k}={v}" for k, v in options.items())
+        with contextlib.closing(gym.make(env_id, features=features, **options)) as env:
             for seed in range(n):
-                obs, info = env.reset(seed=seed)
-                env.action_space.seed(seed)
-                arrays, infos = [obs["observation"], obs["desired_goal"], obs["achieved_goal"]], [info_text(info)]
-                for _ in range(25):
-                    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-                    arrays += [obs["observation"], [reward, terminated, truncated]]
-                    infos.append(info_text(info))
-                    if terminated or truncated:
-                        break
-                text = hashlib.sha256("".join(infos).encode()).hexdigest()[:12]
-                out[f"episode/{env_id}/{features}/{seed}"] = digest(*arrays) + ":" + text
-            env.close()
+                record(f"episode/{env_id}/{features}{tag}/{seed}", env, seed, None)
+    from fm2gym.expert import FM2Expert
+
+    for env_id in EXPERT_IDS:  # whole expert episodes: the successes, the lift and their rewards
+        with contextlib.closing(gym.make(env_id)) as env:
+            for seed in range(min(n, 2)):
+                record(f"expert/{env_id}/{seed}", env, seed, FM2Expert(env))
     return out
 
 
