@@ -44,8 +44,8 @@ CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "a
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
 REPS = 50_000  # bootstrap resamples of the rows' intervals, as rliable's default
-#: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``). A resample costs
-#: about 0.3 ms here for a row's interval, and that times its periodic evaluations for its band.
+#: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``). A band's
+#: resample costs a row interval's one times the row's periodic evaluations (timings: ``docs/baselines-notes.md``).
 BAND_REPS = 2000
 
 
@@ -215,9 +215,41 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     """Aggregate the sweep in ``sweep_dir`` (see the module docstring) into it; returns ``report.md``.
     Several sweep folders are pooled, as one sweep whose trials are all theirs (so that configurations of two
     sweeps are compared), into ``out``, which several folders need. ``reps`` is the bootstrap's resamples for
-    the rows' intervals (the pairs' and the bands' take at most :data:`BAND_REPS`); the time grows with it,
-    about 15 s a row at the default on this machine."""
+    the rows' intervals (the pairs' and the bands' take at most :data:`BAND_REPS`); the time grows with it
+    (see ``docs/baselines-notes.md``)."""
     check_reps(reps)
+    dirs = _sweep_dirs(sweep_dir, out)
+    sweep_dir = Path(out) if out is not None else dirs[0]
+    trials = [t for d in dirs for t in load_trials(d)]
+    if not trials:
+        raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
+    _check_poolable(trials)
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    agg = aggregate(trials, _experts(dirs), reps)
+    (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
+    figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS))
+    command = f"fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}"
+    lines = [
+        f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
+        "",
+        f"Made by `{command}` from {sum(t['actions'] == 'mean' for t in trials)} trials; "
+        f"{trials[0].get('machine', '')}. Success is the final agent's on the held-out seeds "
+        f"{trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
+        "with 95% stratified-bootstrap intervals (rliable).",
+        "",
+        *_rows_table(agg["rows"]),
+        *_improvement_table(agg["improvement"]),
+        "",
+        *(f"![{f.stem}]({f.name})" for f in figures),
+        "",
+    ]
+    report = sweep_dir / "report.md"
+    report.write_text("\n".join(lines))
+    return report
+
+
+def _sweep_dirs(sweep_dir: str | Path | Sequence[str | Path], out: str | Path | None) -> list[Path]:
+    """The sweep folders :func:`write_report` reads: each existing, none twice, several only with ``out``."""
     dirs = [Path(sweep_dir)] if isinstance(sweep_dir, (str, Path)) else [Path(d) for d in sweep_dir]
     if not dirs:
         raise ValueError("no sweep folder given")
@@ -228,12 +260,14 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     for d in dirs:
         if not d.is_dir():
             raise ValueError(f"sweep folder {str(d)!r} does not exist")
-    sweep_dir = Path(out) if out is not None else dirs[0]
-    trials = [t for d in dirs for t in load_trials(d)]
-    if not trials:
-        raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
+    return dirs
+
+
+def _check_poolable(trials: list[dict]) -> None:
+    """A ValueError where pooled sweeps count a seed of a configuration twice, or were evaluated on different
+    held-out seeds."""
     seen = set()
-    for t in trials:  # pooled sweeps must not count a seed twice, nor mix evaluations
+    for t in trials:
         key = tuple(t.get(k) for k in CONFIG_KEYS) + (t["seed"],)
         if key in seen:
             raise ValueError(f"two trials of {_label(t)} seed {t['seed']}: pool sweeps of different configurations")
@@ -243,25 +277,23 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
                 f"trials evaluated on different seeds ({t['eval_seeds']} against {trials[0]['eval_seeds']}): "
                 "their successes cannot be compared"
             )
-    sweep_dir.mkdir(parents=True, exist_ok=True)
+
+
+def _experts(dirs: list[Path]) -> dict[tuple[str, str], float]:
+    """The FM2 expert's held-out success by (env, object), from the sweeps' ``expert_*.json``."""
     experts = {}
     for path in (p for d in dirs for p in d.glob("expert_*.json")):
         e = json.loads(path.read_text())
         experts[(e["env"], e["object"])] = e["success"]
-    agg = aggregate(trials, experts, reps)
-    (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
-    figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS))
-    machine = trials[0].get("machine", "")
-    named = any(r["setting"] for r in agg["rows"])  # a column for named settings, where a sweep has them
-    acted = any(r["actions"] == "sampled" for r in agg["rows"])  # and for the evaluation's actions
+    return experts
+
+
+def _rows_table(rows: list[dict]) -> list[str]:
+    """The report's table of configurations, with columns for named settings and the evaluation's actions
+    only where a row has them."""
+    named = any(r["setting"] for r in rows)  # a column for named settings, where a sweep has them
+    acted = any(r["actions"] == "sampled" for r in rows)  # and for the evaluation's actions
     lines = [
-        f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
-        "",
-        f"Made by `fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}` "
-        f"from {sum(t['actions'] == 'mean' for t in trials)} trials; {machine}. Success is the final agent's on "
-        f"the held-out seeds {trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
-        "with 95% stratified-bootstrap intervals (rliable).",
-        "",
         "| algo | env | features | reward | object | "
         + ("setting | " if named else "")
         + ("actions | " if acted else "")
@@ -272,7 +304,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         + ("---|" if acted else "")
         + "---:|---:|---:|---|---:|---:|---:|---:|",
     ]
-    for r in agg["rows"]:
+    for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
         to_target = "n/a" if r["actions"] == "sampled" else to_target  # no learning curve of its own
@@ -282,17 +314,19 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
             f"{r['wall_s'] / 60:.1f} | {r['steps_per_s']:.0f} | {to_target} | {expert} |"
         )
-    if agg["improvement"]:
-        lines += ["", "| a | b | differs in | P(a > b) | 95% CI |", "|---|---|---|---:|---|"]
-        for p in agg["improvement"]:
-            lines.append(
-                f"| {p['a']} | {p['b']} | {p['key']} | {p['probability']:.2f} | "
-                f"[{p['ci_low']:.2f}, {p['ci_high']:.2f}] |"
-            )
-    lines += [""] + [f"![{f.stem}]({f.name})" for f in figures] + [""]
-    out = sweep_dir / "report.md"
-    out.write_text("\n".join(lines))
-    return out
+    return lines
+
+
+def _improvement_table(pairs: list[dict]) -> list[str]:
+    """The report's table of improvement pairs (none without pairs), a blank line before it."""
+    if not pairs:
+        return []
+    lines = ["", "| a | b | differs in | P(a > b) | 95% CI |", "|---|---|---|---:|---|"]
+    for p in pairs:
+        lines.append(
+            f"| {p['a']} | {p['b']} | {p['key']} | {p['probability']:.2f} | [{p['ci_low']:.2f}, {p['ci_high']:.2f}] |"
+        )
+    return lines
 
 
 def _shown(path: Path) -> str:

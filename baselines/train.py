@@ -19,6 +19,10 @@ interrupted save keeps the last good one. A run folder that already holds a run 
 
 ``--demos DIR`` seeds an off-policy agent's replay buffer with a Minari dataset of expert episodes
 (``fm2gym collect``) before learning.
+
+:func:`main` reads top to bottom: :func:`parse_args`, :func:`resolve_settings` (every setting checked before
+anything is built), :func:`open_run_dir`, :func:`make_envs`, :func:`make_model` (new or resumed),
+:func:`make_callbacks`, :func:`learn` and :func:`save`.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -45,10 +50,14 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 from fm2gym.help_format import HelpFormatter
 
 if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+    from stable_baselines3.common.vec_env import VecEnv
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line's options (``--help`` lists them); ``argv`` is ``sys.argv[1:]`` by default."""
     p = argparse.ArgumentParser(
         prog="python -m fm2gym.baselines.train",
         description=__doc__.split("\n\n")[0],
@@ -93,10 +102,45 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def main(argv: Sequence[str] | None = None) -> Path:
-    args = parse_args(argv)
+@dataclass
+class Settings:
+    """One run's resolved settings: the algorithm, its hyperparameters and constructor arguments, the step
+    budget, the environments' keyword arguments and the run folder."""
 
-    # 1. Everything the run needs is checked first: a typo stops it before an environment is built.
+    cls: type
+    params: dict  # the file's settings with the --hyperparams overrides on top (run.json's "hyperparams")
+    kwargs: dict  # the algorithm's constructor arguments, from params
+    n_timesteps: int
+    n_envs: int
+    env_kwargs: dict
+    name: str
+    run_dir: Path
+
+
+def main(argv: Sequence[str] | None = None) -> Path:
+    """Train one agent as the command line ``argv`` asks (see the module docstring); returns its run folder."""
+    args = parse_args(argv)
+    settings = resolve_settings(args)  # everything checked: a typo stops the run before an env is built
+    open_run_dir(settings.run_dir, args)
+    torch.set_num_threads(args.torch_threads)
+    env, eval_env = make_envs(args, settings)
+    model = make_model(args, settings, env)
+    callbacks = make_callbacks(args, settings, model, env, eval_env)
+    run = run_record(args, settings)
+    _write_json(settings.run_dir / "run.json", run)
+    start = time.perf_counter()
+    run["status"] = learn(args, settings, model, callbacks)
+    wall = time.perf_counter() - start
+    save(settings.run_dir, model, env, run, wall)
+    env.close()
+    eval_env.close()
+    print(f"saved {settings.run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
+    return settings.run_dir
+
+
+def resolve_settings(args: argparse.Namespace) -> Settings:
+    """The run's settings from the hyperparameter file, its overrides and the command line, every one checked
+    (a ValueError names what is wrong); nothing is built or written yet."""
     cls = config.algorithm(args.algo)
     config.check_env_id(args.env)
     params = config.with_overrides(
@@ -106,7 +150,15 @@ def main(argv: Sequence[str] | None = None) -> Path:
     n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
     n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
-    # The file's env_kwargs (an fm2gym addition to the zoo's keys), then the command line's choices.
+    env_kwargs = _env_kwargs(args, params, kwargs)
+    _check_options(args)
+    name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"
+    return Settings(cls, params, kwargs, n_timesteps, n_envs, env_kwargs, name, args.log_dir / name)
+
+
+def _env_kwargs(args: argparse.Namespace, params: dict, kwargs: dict) -> dict:
+    """The environments' keyword arguments: the file's ``env_kwargs`` (an fm2gym addition to the zoo's keys),
+    then the command line's choices; the fm2 reward's discount is the agent's."""
     env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
     chosen = (("features", args.features), ("object", args.object), ("reward_type", args.reward_type))
     env_kwargs.update({k: v for k, v in chosen if v is not None})
@@ -114,6 +166,11 @@ def main(argv: Sequence[str] | None = None) -> Path:
     if reward_type == "fm2" and "gamma" not in env_kwargs:
         # Potential-based shaping leaves the optimal policy unchanged only at the agent's own discount.
         env_kwargs["gamma"] = float(kwargs.get("gamma", 0.99))
+    return env_kwargs
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """A ValueError for a command-line count under 1, or a ``--demos`` or ``--resume`` that cannot be used."""
     for name in ("n_timesteps", "n_envs", "eval_episodes"):
         value = getattr(args, name)
         if value is not None and value < 1:
@@ -124,8 +181,10 @@ def main(argv: Sequence[str] | None = None) -> Path:
         raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
-    name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"
-    run_dir = args.log_dir / name
+
+
+def open_run_dir(run_dir: Path, args: argparse.Namespace) -> None:
+    """Make the run folder; one that already holds a run is refused unless ``--resume`` or ``--overwrite``."""
     held = [f for f in ("model.zip", "run.json") if (run_dir / f).exists()]
     if held and args.resume is None and not args.overwrite:
         raise ValueError(
@@ -133,13 +192,16 @@ def main(argv: Sequence[str] | None = None) -> Path:
             "train afresh over it, or another --name"
         )
     run_dir.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(args.torch_threads)
 
-    # 2. Vectorised training environments with Monitor (success logged), and one evaluation environment.
+
+def make_envs(args: argparse.Namespace, settings: Settings) -> tuple[VecEnv, VecEnv]:
+    """The vectorised training environments, with Monitor (success logged), and one evaluation environment;
+    both wrapped in VecNormalize when the file asks for normalisation (a resumed run's statistics reloaded)."""
+    run_dir, n_envs = settings.run_dir, settings.n_envs
     # SubprocVecEnv workers import the id's package from its prefix: "fm2gym:fm2gym/Grasp-v1".
     env_id = f"fm2gym:{args.env}" if args.vec_env == "subproc" else args.env
     vec_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
-    monitor = config.monitor_kwargs(params)
+    monitor = config.monitor_kwargs(settings.params)
     logs = [run_dir / "monitor" / f"{i}.monitor.csv" for i in range(n_envs)]
     if args.resume is not None and all(f.is_file() for f in logs):
         monitor["override_existing"] = False  # a run resumed into its own directory appends to its episode log
@@ -147,26 +209,31 @@ def main(argv: Sequence[str] | None = None) -> Path:
         env_id,
         n_envs=n_envs,
         seed=args.seed,
-        env_kwargs=env_kwargs,
+        env_kwargs=settings.env_kwargs,
         monitor_dir=str(run_dir / "monitor"),
         monitor_kwargs=monitor,
         vec_env_cls=vec_cls,
     )
-    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=env_kwargs)
-    norm = config.normalize_kwargs(params)
+    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=settings.env_kwargs)
+    norm = config.normalize_kwargs(settings.params)
     if norm is not None:
         saved = _beside(args.resume, "vecnormalize") if args.resume is not None else None
         if saved is not None:  # a resumed run keeps normalising as it did
             env = VecNormalize.load(str(saved), env)
         else:
-            env = VecNormalize(env, **{"gamma": kwargs.get("gamma", 0.99), **norm})
+            env = VecNormalize(env, **{"gamma": settings.kwargs.get("gamma", 0.99), **norm})
         eval_env = VecNormalize(
             eval_env, training=False, norm_obs=norm.get("norm_obs", True), norm_reward=False, gamma=env.gamma
         )
+    return env, eval_env
 
-    # 3. The agent: new, or resumed from a checkpoint (with its replay buffer and normaliser if saved).
+
+def make_model(args: argparse.Namespace, settings: Settings, env: VecEnv) -> BaseAlgorithm:
+    """The agent: new, or resumed from ``--resume`` (with its replay buffer if saved beside it); its replay
+    buffer seeded with ``--demos``."""
+    tb = str(settings.run_dir / "tb")
     if args.resume is not None:
-        model = cls.load(args.resume, env=env, tensorboard_log=str(run_dir / "tb"))
+        model = settings.cls.load(args.resume, env=env, tensorboard_log=tb)
         buffer = _beside(args.resume, "replay_buffer")
         if hasattr(model, "load_replay_buffer"):
             if buffer is not None:
@@ -176,15 +243,22 @@ def main(argv: Sequence[str] | None = None) -> Path:
                     warnings.filterwarnings("ignore", message="The last trajectory in the replay buffer")
                     model.load_replay_buffer(buffer)
             else:  # an empty buffer: collect afresh before learning again
-                model.learning_starts = model.num_timesteps + int(params.get("learning_starts", 100))
+                model.learning_starts = model.num_timesteps + int(settings.params.get("learning_starts", 100))
                 print(f"no replay buffer beside {args.resume}: collecting again before learning", file=sys.stderr)
     else:
-        model = cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=str(run_dir / "tb"), **kwargs)
+        model = settings.cls(env=env, seed=args.seed, verbose=args.verbose, tensorboard_log=tb, **settings.kwargs)
     if args.demos is not None:
         added = seed_replay_buffer(model, args.demos, args.env)
         print(f"seeded the replay buffer with {added} expert transitions from {args.demos}", file=sys.stderr)
+    return model
 
-    # 4. Callbacks: periodic evaluation (the learning curve) and checkpoints (for --resume).
+
+def make_callbacks(
+    args: argparse.Namespace, settings: Settings, model: BaseAlgorithm, env: VecEnv, eval_env: VecEnv
+) -> list[BaseCallback]:
+    """Periodic evaluation (the learning curve, continued when resuming into the same folder) and checkpoints
+    (for ``--resume``, with the replay buffer and the normaliser)."""
+    run_dir, n_envs = settings.run_dir, settings.n_envs
     callbacks = []
     if args.eval_freq > 0:
         callbacks.append(
@@ -192,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
                 eval_env,
                 n_eval_episodes=args.eval_episodes,
                 # A run shorter than --eval-freq is still evaluated once, at its end (its learning curve).
-                eval_freq=max(1, min(args.eval_freq, n_timesteps) // n_envs),
+                eval_freq=max(1, min(args.eval_freq, settings.n_timesteps) // n_envs),
                 log_path=str(run_dir),
                 best_model_save_path=None,
                 deterministic=True,
@@ -208,51 +282,62 @@ def main(argv: Sequence[str] | None = None) -> Path:
                 save_path=str(run_dir / "checkpoints"),
                 name_prefix="model",
                 save_replay_buffer=hasattr(model, "replay_buffer"),
-                save_vecnormalize=norm is not None,
+                save_vecnormalize=isinstance(env, VecNormalize),
             )
         )
+    return callbacks
 
-    # 5. Learn, then save the agent and what produced it.
-    run = {
+
+def run_record(args: argparse.Namespace, settings: Settings) -> dict:
+    """``run.json`` as written at the start: the settings and what the run goes on from, status ``running``."""
+    return {
         "algo": args.algo,
         "env_id": args.env,
-        "env_kwargs": env_kwargs,
+        "env_kwargs": settings.env_kwargs,
         "seed": args.seed,
-        "n_envs": n_envs,
-        "n_timesteps": n_timesteps,
-        "hyperparams": params,
+        "n_envs": settings.n_envs,
+        "n_timesteps": settings.n_timesteps,
+        "hyperparams": settings.params,
         "conf_file": str(args.conf_file or config.HYPERPARAMS_DIR / f"{args.algo}.yml"),
         "demos": str(args.demos) if args.demos else None,
         "resumed_from": str(args.resume) if args.resume else None,
         "status": "running",
     }
-    atomic_write(run_dir / "run.json", lambda p: p.write_text(json.dumps(run, indent=2, default=str)))
-    start = time.perf_counter()
+
+
+def learn(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm, callbacks: list[BaseCallback]) -> str:
+    """Train for the run's steps; the run's status: ``done``, or ``interrupted`` when Ctrl-C stopped it."""
     try:
         model.learn(
-            total_timesteps=n_timesteps,
+            total_timesteps=settings.n_timesteps,
             callback=callbacks,
             progress_bar=not args.no_progress_bar,
             reset_num_timesteps=args.resume is None,
-            tb_log_name=name,
+            tb_log_name=settings.name,
         )
-        run["status"] = "done"
     except KeyboardInterrupt:  # as in the zoo: Ctrl-C stops training and keeps what was learnt
-        run["status"] = "interrupted"
-    wall = time.perf_counter() - start
-    # Each file is written beside its place and then moved there: a second Ctrl-C during a save leaves the
-    # last good file, never a truncated one.
+        return "interrupted"
+    return "done"
+
+
+def save(run_dir: Path, model: BaseAlgorithm, env: VecEnv, run: dict, wall: float) -> None:
+    """Save the agent (its replay buffer and normaliser too, where it has them) and the final ``run.json``.
+
+    Each file is written beside its place and then moved there: a second Ctrl-C during a save leaves the
+    last good file, never a truncated one.
+    """
     atomic_write(run_dir / "model.zip", model.save)
     if hasattr(model, "save_replay_buffer"):  # so that --resume model.zip goes on with what it had collected
         atomic_write(run_dir / "model_replay_buffer.pkl", model.save_replay_buffer)
-    if norm is not None:
+    if isinstance(env, VecNormalize):
         atomic_write(run_dir / "vecnormalize.pkl", lambda p: env.save(str(p)))
     run.update(num_timesteps=int(model.num_timesteps), wall_time_s=wall)
-    atomic_write(run_dir / "run.json", lambda p: p.write_text(json.dumps(run, indent=2, default=str)))
-    env.close()
-    eval_env.close()
-    print(f"saved {run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
-    return run_dir
+    _write_json(run_dir / "run.json", run)
+
+
+def _write_json(path: Path, data: dict) -> None:
+    """Write ``data`` to ``path`` as indented JSON, by :func:`atomic_write`."""
+    atomic_write(path, lambda p: p.write_text(json.dumps(data, indent=2, default=str)))
 
 
 def _whole_rollouts(cls, kwargs: dict, n_timesteps: int, n_envs: int) -> int:

@@ -37,12 +37,12 @@ def _figures(names, out: Path) -> list[Path]:
 
 
 def _plan(kind: str, seed: int, clutter: int, out: Path, hand: str = "three_finger") -> list[Path]:
-    from fm2gym.hand import HandSpec
+    from fm2gym.hand import resolve_hand
     from fm2gym.plan_figures import write_plan_figures
     from fm2gym.planner import plan_grasp
     from fm2gym.scene import sample_scene
 
-    spec = HandSpec.five_finger() if hand == "five_finger" else HandSpec.three_finger()
+    spec = resolve_hand(hand)
     plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec))
     m = plan.metrics
     print(
@@ -135,6 +135,8 @@ def _collect(args, parser) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from fm2gym.hand import HANDS  # NumPy only
+
     fmt = HelpFormatter
     parser = argparse.ArgumentParser(
         prog="fm2gym", description="FM2 precision-grasp benchmark tools", formatter_class=fmt
@@ -149,9 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     plan.add_argument("--object", choices=OBJECTS, default="box", help="the object to grasp")
     plan.add_argument("--seed", type=int, default=3, help="the scene's seed")
     plan.add_argument("--clutter", type=int, default=0, help="obstacles on the table (at most 20)")
-    plan.add_argument(
-        "--hand", choices=("three_finger", "five_finger"), default="three_finger", help="the hand that grasps"
-    )
+    plan.add_argument("--hand", choices=tuple(HANDS), default="three_finger", help="the hand that grasps")
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
     from fm2gym.baselines.report import BAND_REPS, REPS  # NumPy only
 

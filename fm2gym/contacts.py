@@ -2,13 +2,9 @@
 and their quality (force closure, Ferrari-Canny epsilon) with point contacts with friction.
 
 A ball is the exception: its first candidates lie on circles ``SPHERE_CRADLE`` radii beyond its equator along
-the approach (the deepest first), so the barycentre is on the approach axis through the centre, not at it. Held
-at its equator a ball is only squeezed sideways, and the fingertips roll over it when the hand lifts (in physics,
-seeds 0-19, the expert lifted 2 of 20 balls held at the equator and 20 of 20 held 0.3 radii below it); cradled,
-the contact normals carry its weight. With the fingers' flexion limited to the paper's beta <= 90 deg, a cradle
-0.3 radii deep is out of reach on 18 of 20 balls (seeds 0-19), which then fell back to the equator and 3 of 20
-slipped out of the lifting hand; so shallower cradles follow, down to 0.1 radii, which every ball of seeds
-0-99 reaches (the deepest reachable: 0.3 on 15 of them, 0.25 on 28, 0.2 on 18, 0.15 on 22, 0.1 on 17).
+the approach (the deepest first, then shallower ones for the balls the fingers cannot cradle so deep), so the
+barycentre is on the approach axis through the centre, not at it: cradled, the contact normals carry its weight,
+where a ball held at its equator is only squeezed sideways (measured: docs/notes.md, ``fm2gym/contacts.py``).
 
 Contacts are described in *palm axes*: relative to the object's centre, in the axes of the palm at its
 pre-grasp orientation (z is the approach direction, the thumb on the palm's -y side). One finger each:

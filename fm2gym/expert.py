@@ -7,16 +7,15 @@ the environment's ``env.plan``, made on the episode's first action; when the pal
 from it during the approach, the expert replans from where the hand is. After the plan's last step it
 presses the fingertips into their contacts along the contact normals, ``grasp_squeeze`` metres: pressed
 harder, a finger's distal phalanx, which lies beside the fingertip, touches the object too and the grasp is no
-longer a precision grasp; a fingertip still off the object then (the object moved as the others arrived)
-reaches on, ``squeeze_step`` metres a step while it is off, up to ``max_squeeze``. The grasp task's episode
-ends there. In the ``approach_grasp`` task, once every
-fingertip has touched the object for ``touch_steps`` steps (the observation's contact flags), it presses on,
-``squeeze_step`` metres a step, to ``squeeze`` metres (so the grip holds), waits until ``settle`` steps
-after the plan's end, then lifts the palm ``lift`` metres, ``lift_step`` metres a step, closed-loop: each time
-the object falls ``slip`` metres further behind the palm it presses the fingertips ``squeeze_step`` deeper, up
-to ``max_squeeze``; then it holds. Where the environment could make no whole plan (``env.plan`` is None and
-``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert holds the hand still
-for the episode and warns once.
+longer a precision grasp (docs/physics.md); a fingertip still off the object then (the object moved as the others
+arrived) reaches on, ``squeeze_step`` metres a step while it is off, up to ``max_squeeze``. The grasp task's episode
+ends there. In the ``approach_grasp`` task, once every fingertip has touched the object for ``touch_steps`` steps
+(the observation's contact flags), it presses on, ``squeeze_step`` metres a step, to ``squeeze`` metres (so the grip
+holds), waits until ``settle`` steps after the plan's end, then lifts the palm ``lift`` metres, ``lift_step`` metres
+a step, closed-loop: each time the object falls ``slip`` metres further behind the palm it presses the fingertips
+``squeeze_step`` deeper, up to ``max_squeeze``; then it holds. Where the environment could make no whole plan
+(``env.plan`` is None and ``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert
+holds the hand still for the episode and warns once.
 
 What it reads of the environment is one public view, ``env.expert_view()`` (one call a step, also to a
 VecEnv's worker), and the plan when a new episode starts; it reaches the plan's targets by inverting the
@@ -240,9 +239,8 @@ class FM2Expert:
         The position-controlled joints act as springs (torque ~ target - angle), so the offset is taken along
         the Jacobian's transpose, ``dq ~ J^T n``: the spring torques then make a fingertip force along the
         normal ``n`` whatever the finger's pose, scaled so that the free fingertip would move ``depth``.
-        (Targets from inverse kinematics, ``dq = J^-1 n depth``, press along ``J^-T J^-1 n`` instead: on a
-        nearly straight thumb, whose Jacobian is ill-conditioned, that pressed 2 N against the fingers'
-        16 N, and balls slipped out of the lifting hand.)"""
+        (Targets from inverse kinematics, ``dq = J^-1 n depth``, would press along ``J^-T J^-1 n`` instead,
+        far from the normal on a nearly straight thumb, whose Jacobian is ill-conditioned: docs/notes.md.)"""
         spec = plan.scene.hand
         q0 = plan.angles[-1]
         out = q0.copy()

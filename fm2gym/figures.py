@@ -274,6 +274,7 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
     from scipy import ndimage
 
     from fm2gym.hand import HandSpec
+    from fm2gym.workspace import finger_workspace
 
     plt = pyplot()
     spec = spec or HandSpec.three_finger()
@@ -285,7 +286,7 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
     hx, hy, hz = spec.palm_half_extents
     side.add_patch(plt.Rectangle((-hy, -2 * hz), 2 * hy, 2 * hz, color="0.6", alpha=0.6))
     for f, finger in enumerate(spec.fingers):
-        ws = spec.workspace(f, spacing)
+        ws = finger_workspace(spec, f, spacing)
         colour = FINGER_COLOURS[f % 5]
         surface = ws.mask & ~ndimage.binary_erosion(ws.mask)
         pts = ws.grid.cell_centres()[surface]

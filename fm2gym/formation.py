@@ -14,13 +14,9 @@ The paper makes its map from "all the obstacles and walls" as wave sources and n
 its hand starts at the environment's border, so ``W`` at the leader first rises (the opening, its Fig. 5's
 blue ellipse) and falls once the object is nearer than any wall (the closing, the green ellipse). Read
 with the walls, the same holds here: the palm starts a hand's width and a margin (0.11 m) inside a side
-wall, where ``W`` is about 0.7 (0.68-1.00 over 150 plans, seeds 30000-30049), and ``W`` rises as the
-palm heads for the middle, above the object. Without
-the walls (the solids only), ``W`` at the leader was 1.0 during the whole opening stage in 36 of 36 plans,
-and the opening never depended on it. With a ceiling too, a palm path that first ran level (as the approach
-sleeve's, :func:`fm2gym.planner._sleeve`, does) crept toward it, ``W`` fell by 0.1 per metre from the first
-step and the hand switched to closing at once (3 of 24 plans). ``W`` is evaluated exactly at the leader
-(the scene's analytic distances), not interpolated on the grid.
+wall, and ``W`` rises as the palm heads for the middle, above the object. The environment has no ceiling
+(why the walls, and why no ceiling: see docs/planner-notes.md, "The laws' map and its walls"). ``W`` is
+evaluated exactly at the leader (the scene's analytic distances), not interpolated on the grid.
 
 Opening (eqs. 4-5), while the gradient of ``W`` along the leader's motion is positive or null::
 

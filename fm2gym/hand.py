@@ -1,8 +1,10 @@
-"""The hand as a leader-follower formation: geometry, forward and inverse kinematics, finger workspaces.
+"""The hand as a leader-follower formation: its geometry (m), forward and inverse kinematics (rad).
 
 The paper's hand (its Fig. 4) is a Gifu-Hand-III-like kinematic chain treated as a robot formation: the
 leader sits at the palm centre, the followers at every finger joint and fingertip. One :class:`HandSpec`
-describes it and drives the planner (FK, IK, workspaces) and the physics (the URDF of :mod:`fm2gym.urdf`).
+describes it and drives the planner (FK, IK, and the finger workspaces of :mod:`fm2gym.workspace`) and the
+physics (the URDF of :mod:`fm2gym.urdf`). :data:`HANDS` names the stock hands; any other spec works too.
+Why the stock hands are as they are: ``docs/hand-notes.md``.
 
 Frames and angles
 -----------------
@@ -34,11 +36,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from numpy.typing import ArrayLike
 
-    from fm2gym.workspace import Workspace
-
-__all__ = ["FingerSpec", "HandSpec", "IKResult", "rotation_matrix"]
+__all__ = ["HANDS", "FingerSpec", "HandSpec", "IKResult", "resolve_hand", "rotation_matrix"]
 
 DEG = math.pi / 180
 
@@ -147,12 +149,9 @@ class HandSpec:
     ``palm_mass`` and ``link_density`` (kg, kg/m^3) give the URDF's masses. ``link_hulls`` says how the
     physics (:mod:`fm2gym.sim`) simulates the phalanges: as PyBullet loads a URDF's cylinders by default,
     convex hulls with Bullet's collision margin around them, about 1 mm (True), or as exact cylinders
-    (False). The three-finger hand keeps the hulls its episodes were made with. The five-finger hand's are
-    exact: with hulls its distal phalanges touched cylinders beside the fingertips, 2.0 mm clear of them at
-    the plan's last pose by the planner's model and 0.09 mm in Bullet (FiveFingerGrasp-v1, seed 6). Either
-    way the links have the inertia Bullet gives the hulls, to which the joints' gains are tuned (with the
-    exact cylinders' own, 1.4-1.8 times smaller, two fingers shook by 3 mm a step and knocked balls away:
-    seeds 44, 53 and 73).
+    (False); either way the links have the inertia Bullet gives the hulls, to which the joints' gains are
+    tuned. The three-finger hand has hulls, the five-finger hand exact cylinders (why: ``docs/hand-notes.md``).
+    ``name`` names the URDF's robot; the spec's content, name included, keys its workspaces and URDF files.
     """
 
     fingers: tuple[FingerSpec, ...]
@@ -187,17 +186,11 @@ class HandSpec:
         beta in [0, 90 deg] (open at beta_max = 90 deg: no hyperextension) and gamma in [-10, 10 deg]
         (open at gamma_max = +-10 deg); coupling 1 (distal = alpha, the paper's linked 3rd and 4th joints).
 
-        With beta <= 90 deg a finger's tip can only move toward the grasp axis by curling, which shortens it
-        to second order: a nearly straight finger's tip height above the palm is almost fixed. Two placements
-        make the precision grasps plan within those limits (36 of 36 pre-grasps on seeds 20000-20011, against
-        1 of 12 boxes with the fingers' bases of the earlier hand): the thumb's base sits 10 mm behind the palm
-        face (z = -0.01), so the longer thumb's straight tip is level with the fingers' curled tips, as a human
-        thumb's carpometacarpal joint lies deep in the palm and Gifu Hand III's thumb base is mounted below
-        the fingers' on the palm; and the two fingers' bases are 60 mm apart (x = +-0.03), so their links
-        pass outside a 35 mm box's x faces when the fingertips press on them, like a human hand's index and
-        ring fingers. The thumb's base is 50 mm from the palm centre on one side (at 40 mm, the nearly
-        straight thumb lay along a box's face and its distal links touched it in physics) and the fingers'
-        40 mm on the other, so the straight open fingers frame a 90 mm aperture.
+        Bases (m, palm frame): the thumb's at (0, -0.05, -0.01), 10 mm behind the palm face, so that the
+        longer thumb's straight tip is level with the fingers' curled tips (as Gifu Hand III's thumb base is
+        mounted below the fingers'); the fingers' at (+-0.03, 0.04, 0), 60 mm apart, so that their links pass
+        outside a 35 mm box's faces. The straight open fingers frame a 90 mm aperture. Why these placements:
+        ``docs/hand-notes.md``.
         """
         fingers = (
             _finger("thumb", (0.0, -0.05, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009),
@@ -210,10 +203,8 @@ class HandSpec:
     def five_finger(cls) -> HandSpec:
         """The paper's future work: a thumb opposing four fingers on a wider palm (same phalanx sizes).
 
-        The four fingers are identical, as Gifu Hand III's are (an earlier version had the ring and little
-        fingers 10% shorter, human-like: the contact search then put their contacts near the palm and the
-        palm 72 mm from the object's centre, where the open fingers reached the table: 12 of 20 boxes,
-        15 of 20 cylinders and 5 of 20 balls planned, seeds 40000-40019; identical fingers: 18, 20, 20).
+        The four fingers are identical, as Gifu Hand III's are (why not human-like: ``docs/hand-notes.md``);
+        their bases are 22 mm apart on a 100 x 110 mm palm, their open abductions spread from +10 to -10 deg.
         """
         fingers = [_finger("thumb", (0.0, -0.045, -0.01), math.pi / 2, (0.040, 0.030, 0.025), 10 * DEG, 0.0, 0.009)]
         for i, (name, x) in enumerate((("index", 0.033), ("middle", 0.011), ("ring", -0.011), ("little", -0.033))):
@@ -387,11 +378,18 @@ class HandSpec:
         parts = [ik.solve_many(local[k : k + 4096], tol) for k in range(0, max(len(local), 1), 4096)]  # bounded
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
-    def workspace(self, finger: int | str, spacing: float = 0.005, cache: bool = True) -> Workspace:
-        """The finger's reachable fingertip region as a voxel mask in the palm frame (see :class:`Workspace`)."""
-        from fm2gym.workspace import finger_workspace
 
-        return finger_workspace(self, self.finger_index(finger), spacing, cache=cache)
+HANDS: dict[str, Callable[[], HandSpec]] = {"three_finger": HandSpec.three_finger, "five_finger": HandSpec.five_finger}
+"""The stock hands by name (the environments' ``hand=`` strings, the command line's ``--hand``): name -> factory."""
+
+
+def resolve_hand(hand: str | HandSpec) -> HandSpec:
+    """The spec of ``hand``: a name of :data:`HANDS`, or a :class:`HandSpec` as it is."""
+    if isinstance(hand, HandSpec):
+        return hand
+    if isinstance(hand, str) and hand in HANDS:
+        return HANDS[hand]()
+    raise ValueError(f"hand must be one of {tuple(HANDS)} or a fm2gym.hand.HandSpec, got {hand!r}")
 
 
 @dataclass(frozen=True)

@@ -106,9 +106,8 @@ EDGE_MARGIN = 0.002
 
 
 class BoxKind(ObjectKind):
-    """A box. Its spread search (hands of more than three fingers) is the wider one: on its flat faces the
-    default found no set 2 mm clear of the phalanges for 5 of 30 five-finger boxes, and the expert
-    succeeded on 25 of 30 (FiveFingerGrasp-v1, seeds 0-29), against 28 of 30 with the wider search."""
+    """A box. Its spread search (hands of more than three fingers) is the wider one, since on its flat faces
+    the default leaves few sets clear of the phalanges (measured: docs/notes.md, ``fm2gym/objects.py``)."""
 
     name = "box"
     size_names = ("hx", "hy", "hz")

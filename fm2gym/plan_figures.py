@@ -17,6 +17,7 @@ from fm2gym.figures import FINGER_COLOURS, draw_box, draw_sphere, pyplot
 from fm2gym.grid import Box, Sphere, VoxelGrid
 from fm2gym.metrics import arc_lengths
 from fm2gym.planner import Plan
+from fm2gym.workspace import finger_workspace
 
 __all__ = ["write_plan_figures"]
 
@@ -214,7 +215,7 @@ def fig8_workspace_walls(plan: Plan, out: Path) -> Path:
     ax = fig.add_subplot(projection="3d")
     _draw_object(ax, plan, alpha=0.15)
     for f, finger in enumerate(spec.fingers):
-        ws = spec.workspace(f, 0.004)
+        ws = finger_workspace(spec, f, 0.004)
         wall = ws.mask & ~ndimage.binary_erosion(ws.mask)  # the workspace's surface: the grasp phase's wall
         pts = ws.grid.cell_centres()[wall] @ rot.T + palm
         near = np.linalg.norm(pts - plan.contacts[f], axis=1) < 0.035

@@ -1,13 +1,15 @@
 """The physics world: the only module that imports pybullet.
 
 A :class:`World` owns one ``BulletClient`` (DIRECT, or GUI for ``render_mode="human"``). It loads the hand
-from the URDF generated from its :class:`~fm2gym.hand.HandSpec`, moves the palm with a fixed constraint
+from the URDF generated from its :class:`~fm2gym.hand.HandSpec` (:func:`fm2gym.urdf.urdf_path`: the committed
+file of a stock hand, a generated one for any other), moves the palm with a fixed constraint
 whose pivot follows a commanded pose, and position-controls the joints, commanding each distal joint to
 ``coupling * alpha`` (PyBullet ignores URDF mimic joints); the phalanges are convex hulls or exact
 cylinders as ``HandSpec.link_hulls`` says. The object, table and clutter are built from the planner's
 :class:`~fm2gym.scene.Scene`, so planning and physics share one geometry.
 
 Units: metres, seconds, radians, newtons. Control runs at ``dt = substeps * time_step`` seconds a step.
+Why the contact and solver constants have their values: ``docs/hand-notes.md``.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 from fm2gym.grid import Box, Cylinder, Sphere
 from fm2gym.hand import HandSpec
 from fm2gym.scene import Scene
-from fm2gym.urdf import asset_path, cylinder_hull_path, joint_names
+from fm2gym.urdf import cylinder_hull_path, joint_names, urdf_path
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -60,24 +62,21 @@ class _Client(BulletClient):
         self._client = pybullet.connect(connection_mode)
 
 
-# Contact and control parameters of the physics (the env's behaviour depends on them; see the comments).
+# Contact and control parameters of the physics (the env's behaviour depends on them; the measurements that
+# chose them: docs/hand-notes.md, "Physics constants").
 ROLLING_RESISTANCE = 1e-3  # Bullet's rolling-friction coefficient of the table and the clutter (m)
 HAND_FRICTION = 1.0  # the hand links' Coulomb coefficient (Bullet multiplies it by the object's)
 HAND_ROLLING = 0.0
 HAND_SPINNING = 0.001
 FINGER_GAIN = 0.3  # Bullet's position gain of the finger joints: the joints behave as springs, stiffer with it
-# Soft finger links, as the Gifu hand's skin: a compliant contact (N/m, N s/m) holds where a rigid one slips. Measured
-# with the expert lifting cylinders of seeds 0-19: 20 lifted with these values, 17 with 30000 and 100, 7 rigid.
+# Soft finger links, as the Gifu hand's skin: a compliant contact (N/m, N s/m) holds where a rigid one slips.
 TIP_STIFFNESS = 3000.0
 TIP_DAMPING = 30.0
-# Bullet's solver iterations per step: at 50 the last finger's alpha joint oscillated by +-10 deg about its
-# target (alone in the air as well as on an object; the first two fingers, identical, held still), at 100 it
-# settles; fewer (20 or 10) also lose the grip (none of 20 cylinders lifted).
-SOLVER_ITERATIONS = 100
+SOLVER_ITERATIONS = 100  # Bullet's solver iterations per step (at 50 a finger oscillates: docs/hand-notes.md)
 
 
 # The hand is loaded once and the other bodies swapped at each build; Bullet keeps the shapes of removed bodies
-# (about 11 kB an episode, measured over 550 resets), so every this many builds the simulation starts afresh.
+# (docs/hand-notes.md), so every this many builds the simulation starts afresh.
 RELOAD_EVERY = 100
 #: Each link's inertia (diagonal) as Bullet gives the hand's URDF loaded as hulls, per URDF path: a hand
 #: simulated with exact cylinders keeps it (HandSpec.link_hulls).
@@ -139,7 +138,7 @@ class World:
         c.setTimeStep(self.time_step)
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
-        path = str(asset_path(self.hand))
+        path = str(urdf_path(self.hand))
         if self.hand.link_hulls:
             self.body = c.loadURDF(path, [0, 0, 0.5], [0, 0, 0, 1], useFixedBase=False)
         else:  # exact cylinders, with the hulls' inertia: see HandSpec.link_hulls
@@ -185,8 +184,8 @@ class World:
             vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=list(prim.half_extents), rgbaColor=colour)
         elif isinstance(prim, Cylinder):
             # A 48-sided convex hull rather than Bullet's cylinder primitive: its contacts with the fingertips
-            # persist from step to step, and the grip holds (measured: lifts of 4.2-5.1 cm of 6 cm, against
-            # 0-4.9 cm with the primitive). Loaded from a file: a hull given as vertices leaks (urdf.py).
+            # persist from step to step, and the grip holds (docs/hand-notes.md). Loaded from a file: a hull
+            # given as vertices leaks (urdf.py).
             h = 2 * prim.half_height
             col = c.createCollisionShape(
                 pybullet.GEOM_MESH,
@@ -200,8 +199,8 @@ class World:
         else:
             raise ValueError(f"cannot build {prim!r} in physics")
         quat = quaternion_from_matrix(prim._rot) if hasattr(prim, "_rot") else (0, 0, 0, 1)
-        # Bullet's multibody, not a maximal-coordinate rigid body: that one made Grasp-v0 18% faster, but the
-        # expert then lifted 93 boxes of 100 in ApproachGrasp-v0 (seeds 0-99), against 95 with this one.
+        # Bullet's multibody, not a maximal-coordinate rigid body: the expert grasps more often with it
+        # (docs/hand-notes.md).
         body = c.createMultiBody(mass, col, vis, list(prim.centre), quat)
         c.changeDynamics(
             body, -1, lateralFriction=friction, spinningFriction=0.001, rollingFriction=rolling, frictionAnchor=1
@@ -236,7 +235,7 @@ class World:
         if scene.table_height is not None:
             top = Box((0.0, 0.0, scene.table_height - 0.02), (0.4, 0.4, 0.02))
             # Some rolling resistance: without it Bullet's sphere-box contact sets a ball at rest rolling by itself
-            # (measured: 16 mm in 2 s, accelerating, with nothing touching it; none with 1e-4).
+            # (docs/hand-notes.md).
             self.table = self._shape(top, 0.0, 0.8, [0.6, 0.6, 0.6, 1], rolling=ROLLING_RESISTANCE)
         self.obstacles = [
             self._shape(p, 0.0, 0.8, [0.4, 0.45, 0.6, 1], rolling=ROLLING_RESISTANCE) for p in scene.obstacles

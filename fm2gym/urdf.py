@@ -1,6 +1,10 @@
 """The hand's URDF, generated from a :class:`~fm2gym.hand.HandSpec` so that physics and planning share one
-description. ``scripts/make_urdf.py`` writes ``fm2gym/assets/<spec.name>.urdf``; a test fails when a
-committed file differs from what the spec generates.
+description (lengths in metres, angles in radians, masses in kilograms).
+
+:func:`urdf_path` is the file the physics loads: for a stock hand (:data:`fm2gym.hand.HANDS`, equal by
+content) the committed ``fm2gym/assets/<spec.name>.urdf`` that ``scripts/make_urdf.py`` writes (a test fails
+when it differs from what the spec generates); for any other spec the generated text, written once into
+the cache directory (:func:`fm2gym.workspace.cache_dir`) under a name keyed by the text's hash.
 
 Structure: the root link ``palm`` (a box whose top face is the palm plane z = 0; its frame, and its inertial
 frame, at the palm centre, so the pose PyBullet reports for the base is the palm frame). Per finger, four
@@ -15,14 +19,22 @@ the same way.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fm2gym.hand import HandSpec
+from fm2gym.hand import HANDS, HandSpec
+from fm2gym.workspace import cache_dir
 
-__all__ = ["hand_urdf", "joint_names", "DISTAL_COLLISION_RADIUS"]
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+
+__all__ = ["hand_urdf", "joint_names", "asset_path", "urdf_path", "stock_name", "DISTAL_COLLISION_RADIUS"]
 
 DISTAL_COLLISION_RADIUS = 0.8  # the distal phalanx's collision radius, in fingertip radii
 
@@ -157,11 +169,39 @@ def hand_urdf(spec: HandSpec) -> str:
     return "".join(parts)
 
 
-def asset_path(spec: HandSpec):
-    """Where the committed URDF of ``spec`` lives in the package."""
+def stock_name(spec: HandSpec) -> str | None:
+    """The name in :data:`fm2gym.hand.HANDS` of the stock hand that ``spec`` equals field for field, or None."""
+    return next((name for name, make in HANDS.items() if make() == spec), None)
+
+
+def asset_path(spec: HandSpec) -> Traversable:
+    """Where the committed URDF of a stock hand lives in the package (ValueError for any other spec:
+    :func:`urdf_path` generates theirs)."""
     from importlib.resources import files
 
+    if stock_name(spec) is None:
+        raise ValueError(f"no committed URDF for HandSpec {spec.name!r}: it is none of {tuple(HANDS)}; see urdf_path")
     return files("fm2gym") / "assets" / f"{spec.name}.urdf"
+
+
+def urdf_path(spec: HandSpec) -> Traversable | Path:
+    """The URDF file of ``spec`` for PyBullet to load: the committed one of a stock hand, else the generated
+    text in ``cache_dir()/urdf/hand_<hash of the text>.urdf``, written atomically once and reused (rewritten
+    if its content differs)."""
+    if stock_name(spec) is not None:
+        return asset_path(spec)
+    text = hand_urdf(spec)
+    path = cache_dir() / "urdf" / f"hand_{hashlib.sha1(text.encode()).hexdigest()[:16]}.urdf"
+    try:
+        if path.read_text() == text:
+            return path
+    except OSError:
+        pass  # missing or unreadable: written below
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
 
 
 CYLINDER_SIDES = 48
@@ -169,9 +209,8 @@ CYLINDER_SIDES = 48
 
 def cylinder_hull_obj(sides: int = CYLINDER_SIDES) -> str:
     """The OBJ text of a ``sides``-gon prism of unit radius and unit half-height: the collision hull that
-    :class:`fm2gym.sim.World` scales to each cylinder. Loaded from a file because PyBullet 3.2.7 never frees
-    a hull passed as ``vertices=`` (measured: 27 KiB per cylinder, through ``resetSimulation`` and even a new
-    client), while one loaded from a file is freed with the simulation."""
+    :class:`fm2gym.sim.World` scales to each cylinder. A file, because PyBullet leaks a hull passed as
+    ``vertices=`` (``docs/hand-notes.md``)."""
     theta = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
     lines = [
         f"# fm2gym's cylinder collision hull: a {sides}-sided prism, unit radius and half-height",

@@ -1,5 +1,9 @@
 """Off-line analysis of the fingers' workspaces (the paper's section III-B), cached in memory and on disk.
 
+A :class:`Workspace` is one finger's reachable fingertip region as a voxel mask in the palm frame (m), made
+by :func:`finger_workspace` for any :class:`~fm2gym.hand.HandSpec` and keyed on disk by the spec's content
+(:meth:`~fm2gym.hand.HandSpec.key`), so a changed spec gets workspaces of its own.
+
 A finger's reachable fingertip set is its planar chain's reach ``P`` (the (u, v) points of all beta, alpha
 within limits, in the finger plane) swept about the closing direction ``c`` by gamma. The distance from a
 point to that set is therefore the smallest, over gamma, of the point's distance off the finger plane and
@@ -25,7 +29,7 @@ from scipy import ndimage
 
 from fm2gym.grid import VoxelGrid
 
-if TYPE_CHECKING:  # the hand's module imports this one; at run time a spec is only called
+if TYPE_CHECKING:  # at run time a spec is only called: no import of fm2gym.hand needed
     from importlib.resources.abc import Traversable
 
     from numpy.typing import ArrayLike
@@ -114,8 +118,9 @@ def file_name(spec: HandSpec, index: int, spacing: float) -> str:
 
 
 def shipped_dir() -> Traversable:
-    """Where the package ships precomputed masks (the three-finger hand's at the planner's grasp spacing, made by
-    ``scripts/make_workspaces.py``), so that no first reset spends up to a minute computing them."""
+    """Where the package ships precomputed masks (the stock hands' at the planner's grasp spacing, made by
+    ``scripts/make_workspaces.py``), so that a stock hand's first reset does not compute them (any other
+    spec's are computed once, then read from :func:`cache_dir`)."""
     from importlib.resources import files
 
     return files("fm2gym") / "assets" / "workspaces"

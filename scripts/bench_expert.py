@@ -24,12 +24,13 @@ import numpy as np
 
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert, run_episode
+from fm2gym.hand import HANDS
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
 
 TASK_NAMES = ("Approach", "Grasp", "ApproachGrasp")
-HAND_PREFIX = {"three_finger": "", "five_finger": "FiveFinger"}
+HAND_PREFIX = {"three_finger": "", "five_finger": "FiveFinger"}  # per name of fm2gym.hand.HANDS: its ids' prefix
 OBJECTS = ("box", "cylinder", "sphere")
 
 
@@ -62,7 +63,7 @@ def _run(args: tuple) -> dict:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--hand", choices=tuple(HAND_PREFIX), default="three_finger")
+    parser.add_argument("--hand", choices=tuple(HANDS), default="three_finger")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--first-seeds", type=int, nargs="+", default=[0, 10000])
     parser.add_argument("--jobs", type=int, default=1)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fm2gym.hand import HandSpec
+from fm2gym.hand import HANDS, HandSpec
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
@@ -67,7 +67,7 @@ def main():
         "| IK per call, unreachable: closest configuration (ms) |",
         "|---|---:|---:|---:|---:|",
     ]
-    for spec in (HandSpec.three_finger(), HandSpec.five_finger()):
+    for spec in (make() for make in HANDS.values()):
         r = bench(spec, args.repeats)
         lines.append(
             f"| {spec.name} | {r['fingertips (batch 10,000)']:,.0f} "

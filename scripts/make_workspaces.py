@@ -7,19 +7,19 @@ python scripts/make_workspaces.py
 
 from pathlib import Path
 
-from fm2gym.hand import HandSpec
+from fm2gym.hand import HANDS
 from fm2gym.planner import PlannerConfig
-from fm2gym.workspace import file_name, save
+from fm2gym.workspace import file_name, finger_workspace, save
 
 OUT = Path(__file__).resolve().parents[1] / "fm2gym" / "assets" / "workspaces"
 
 if __name__ == "__main__":
     spacing = PlannerConfig().grasp_spacing
     written = []
-    for spec in (HandSpec.three_finger(), HandSpec.five_finger()):
+    for spec in (make() for make in HANDS.values()):
         for f in range(spec.n_fingers):
             path = OUT / file_name(spec, f, spacing)
-            save(spec.workspace(f, spacing, cache=False), path)
+            save(finger_workspace(spec, f, spacing, cache=False), path)
             written.append(path)
             print(path)
     for old in set(OUT.glob("*.npz")) - set(written):

@@ -140,7 +140,7 @@ def test_same_episode_across_a_fresh_simulation(monkeypatch):
 def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert(monkeypatch):
     """Rare: with heavy clutter a fingertip's path can be walled off (seed 170 with clutter=5 did, before the
     hand's placements changed); here the fingertip planner is made to find no path."""
-    import fm2gym.fields
+    import fm2gym.planning.grasp_phase
     from fm2gym.expert import FM2Expert
 
     env = gym.make("fm2gym/ApproachGrasp-v0", features="none")
@@ -152,7 +152,7 @@ def test_a_scene_without_a_whole_plan_gives_none_and_a_still_expert(monkeypatch)
             raise fm2gym.fm2.NoPathError("goal is unreachable from start: no free corridor joins them")
 
         with monkeypatch.context() as m:
-            m.setattr(fm2gym.fields, "finger_wave", walled_off)
+            m.setattr(fm2gym.planning.grasp_phase, "finger_wave", walled_off)
             assert u.plan is None and isinstance(u.plan_error, fm2gym.fm2.NoPathError)
         with pytest.warns(UserWarning, match="no plan for this episode"):
             action, _ = FM2Expert(env).predict(obs)
@@ -491,7 +491,11 @@ def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):
 
 def test_the_version_option_names_a_bad_value():
     for bad in (3, 1.0, True, np.array([1, 0])):
-        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2\).*got"):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2\) for task 'approach'.*got"):
+            gym.make("fm2gym/ApproachDense-v2", version=bad)
+    # A version a task does not have is refused (before the frozen-version classes, Grasp's v2 built v1).
+    for bad in (2, 3, 1.0):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1\) for task 'grasp'.*got"):
             gym.make("fm2gym/GraspDense-v1", version=bad)
 
 

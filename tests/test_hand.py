@@ -128,7 +128,7 @@ def test_workspace_holds_every_reachable_point_and_nothing_farther_than_a_voxel(
     rng = np.random.default_rng(2)
     fingers = range(spec.n_fingers) if name == "three" else (0, 4)
     for f in fingers:
-        ws = spec.workspace(f, spacing)
+        ws = finger_workspace(spec, f, spacing)
         tips = spec.fingertips(spec.sample_angles(rng, 20000))[:, f]
         assert ws.contains(tips).all(), "a reachable fingertip point falls outside the mask"
         centres = ws.grid.cell_centres()[ws.mask]
@@ -315,3 +315,29 @@ def test_link_hulls_is_physics_only_and_checked():
     assert dataclasses.replace(five, link_hulls=True).key() == five.key()
     with pytest.raises(ValueError, match="link_hulls must be True or False, got 'yes'"):
         dataclasses.replace(three, link_hulls="yes")
+
+
+def test_the_stock_hands_by_name_and_resolve_hand():
+    from fm2gym.hand import HANDS, resolve_hand
+
+    assert tuple(HANDS) == ("three_finger", "five_finger")
+    assert resolve_hand("five_finger") == HandSpec.five_finger()
+    custom = dataclasses.replace(HandSpec.three_finger(), name="my_hand")
+    assert resolve_hand(custom) is custom
+    for bad in ("six_finger", 3, None):
+        message = f"hand must be one of ('three_finger', 'five_finger') or a fm2gym.hand.HandSpec, got {bad!r}"
+        with pytest.raises(ValueError) as err:
+            resolve_hand(bad)
+        assert str(err.value) == message
+
+
+def test_the_hand_module_does_not_import_the_workspaces():
+    import ast
+    from pathlib import Path
+
+    import fm2gym.hand
+
+    tree = ast.parse(Path(fm2gym.hand.__file__).read_text())
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert "fm2gym.workspace" not in imported and not hasattr(HandSpec, "workspace")

@@ -1,4 +1,5 @@
-"""The package's import structure: no circle between its modules (ARCHITECTURE.md's one-way data flow)."""
+"""The package's import structure: no circle between its modules, type-only imports included (ARCHITECTURE.md's
+one-way data flow)."""
 
 import ast
 from pathlib import Path
@@ -8,37 +9,31 @@ SOURCES = {"fm2gym": ROOT / "fm2gym", "fm2gym.envs": ROOT / "envs", "fm2gym.base
 
 
 def _modules() -> dict[str, Path]:
+    """Every module of the three packages (subpackages such as ``fm2gym.planning`` included) by its name."""
     found = {}
     for package, folder in SOURCES.items():
-        for f in folder.glob("*.py"):
-            found[package if f.stem == "__init__" else f"{package}.{f.stem}"] = f
+        for f in folder.rglob("*.py"):
+            parts = list(f.relative_to(folder).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join([package, *parts])] = f
     return found
 
 
-def _is_type_checking(node: ast.If) -> bool:
-    return isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
-
-
 def _imports(path: Path, package: str, modules: set[str]) -> set[str]:
-    """The package's modules that ``path`` imports at run time (at its top or inside its functions); imports
-    under ``if TYPE_CHECKING:`` are for annotations only and left out."""
+    """The package's modules that ``path`` imports: at its top, inside its functions, and under
+    ``if TYPE_CHECKING:`` (a type-only import that runs back up the data flow is a circle too)."""
     found: set[str] = set()
-
-    def visit(node):
-        for child in ast.iter_child_nodes(node):
-            if isinstance(child, ast.If) and _is_type_checking(child):
-                continue
-            if isinstance(child, ast.Import):
-                found.update(a.name for a in child.names)
-            elif isinstance(child, ast.ImportFrom):
-                base = child.module or ""
-                if child.level:  # relative: from the importing module's package
-                    base = ".".join(package.split(".")[: len(package.split(".")) - child.level + 1] + [base])
-                found.add(base)
-                found.update(f"{base}.{a.name}" for a in child.names)
-            visit(child)
-
-    visit(ast.parse(path.read_text()))
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: from the importing module's package
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1] + ([base] if base else []))
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names)
     return {m for m in found if m in modules}
 
 
@@ -48,7 +43,7 @@ def test_no_import_circle_between_the_packages_modules():
     for name, path in modules.items():
         package = name if path.stem == "__init__" else name.rsplit(".", 1)[0]
         graph[name] = _imports(path, package, set(modules)) - {name}
-    # A package's __init__ is imported by each of its modules' imports; it is not an edge of the data flow.
+    # A top package's __init__ is imported by each of its modules' imports; it is not an edge of the data flow.
     inits = set(SOURCES)
     graph = {m: {d for d in deps if d not in inits} for m, deps in graph.items()}
     circles, state = [], {}
@@ -66,6 +61,15 @@ def test_no_import_circle_between_the_packages_modules():
         if m not in state:
             walk(m, [m])
     assert not circles, " ; ".join(" -> ".join(c) for c in circles)
+
+
+def test_type_only_and_function_level_imports_are_edges(tmp_path):
+    source = tmp_path / "m.py"
+    source.write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from fm2gym.a import X\n"
+        "def f():\n    from . import b\n"
+    )
+    assert _imports(source, "fm2gym", {"fm2gym.a", "fm2gym.b", "fm2gym.c"}) == {"fm2gym.a", "fm2gym.b"}
 
 
 def _run(code: str) -> str:

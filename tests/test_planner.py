@@ -319,3 +319,42 @@ def test_the_batched_laws_give_the_step_by_step_rows(kind, seed, hand):
     # Bit for bit: the batched queries keep each point's (and each angle set's) products as a step's.
     for k, got in enumerate((app.palm_positions, app.angles, app.leader_grey, app.leader_grey_gradient, app.tip_grey)):
         np.testing.assert_array_equal(got, np.array([r[k] for r in rows]))
+
+
+def _imported_modules(path) -> set[str]:
+    """Every module ``path`` imports, at its top, inside functions and under ``if TYPE_CHECKING:`` alike."""
+    import ast
+
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return found
+
+
+def test_the_planning_package_has_no_import_circle_and_imports_neither_fields_nor_planner():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "fm2gym"
+    modules = {f"fm2gym.planning.{f.stem}": f for f in (root / "planning").glob("*.py") if f.stem != "__init__"}
+    graph = {name: _imported_modules(path) for name, path in modules.items()}
+    for name, deps in graph.items():
+        assert not deps & {"fm2gym.fields", "fm2gym.planner", "fm2gym.planning"}, f"{name} imports {deps}"
+    graph = {name: deps & set(modules) - {name} for name, deps in graph.items()}
+    done: set[str] = set()
+
+    def walk(name, stack):  # depth first: a module met again on the stack closes a circle
+        for dep in sorted(graph[name]):
+            assert dep not in stack, "import circle: " + " -> ".join([*stack, dep])
+            if dep not in done:
+                walk(dep, [*stack, dep])
+        done.add(name)
+
+    for name in sorted(graph):
+        walk(name, [name])
+    # fields builds on the planner at run time: no annotation-only import of it.
+    fields = _imported_modules(root / "fields.py")
+    assert "fm2gym.planning.grasp_phase" in fields and "fm2gym.planner" not in fields

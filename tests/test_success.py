@@ -38,14 +38,14 @@ def grasp():
 
 def test_the_expert_grasp_is_a_precision_grasp(grasp):
     u, tips, on_object = grasp
-    grasped, error, epsilon = precision_grasp(u, on_object)
+    grasped, error, epsilon = precision_grasp(u.task_context(), on_object)
     assert grasped and error <= u.contact_tolerance and epsilon > 1e-6
 
 
 def test_fingertips_all_pushing_one_way_are_no_grasp(grasp):
     u, tips, on_object = grasp
     same = [dataclasses.replace(c, normal=on_object[0].normal.copy()) for c in on_object]
-    grasped, _, epsilon = precision_grasp(u, same)
+    grasped, _, epsilon = precision_grasp(u.task_context(), same)
     assert epsilon == pytest.approx(0.0, abs=1e-9) and not grasped  # no force closure
 
 
@@ -53,7 +53,7 @@ def test_another_link_on_the_object_is_no_precision_grasp(grasp):
     u, tips, on_object = grasp
     distal = next(name for name in u.world.link_names.values() if name.endswith("_distal"))
     extra = dataclasses.replace(on_object[0], link=distal, force=0.1)
-    assert not precision_grasp(u, [*on_object, extra])[0]
+    assert not precision_grasp(u.task_context(), [*on_object, extra])[0]
 
 
 def test_a_contact_off_its_target_is_no_grasp(grasp):
@@ -62,13 +62,13 @@ def test_a_contact_off_its_target_is_no_grasp(grasp):
         dataclasses.replace(c, position=c.position + (2 * u.contact_tolerance, 0.0, 0.0)) if c.link == tips[0] else c
         for c in on_object
     ]
-    grasped, error, _ = precision_grasp(u, moved)
+    grasped, error, _ = precision_grasp(u.task_context(), moved)
     assert error > u.contact_tolerance and not grasped
 
 
 def test_a_fingertip_off_the_object_is_no_grasp(grasp):
     u, tips, on_object = grasp
-    grasped, error, epsilon = precision_grasp(u, [c for c in on_object if c.link != tips[-1]])
+    grasped, error, epsilon = precision_grasp(u.task_context(), [c for c in on_object if c.link != tips[-1]])
     assert not grasped and error == float("inf") and epsilon == 0.0
 
 
