@@ -87,7 +87,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         finger's workspace with the palm at the pre-grasp pose, toward its contact; elsewhere its arrival
         time grows with the distance to the cells the wave reached, so the descent direction leads back
         into the workspace.
-        ``features="none"`` leaves the FM2 features out. ``env.obs_layout`` maps each part's name
+        ``features="none"`` leaves the FM2 features out. The terms are declared once (:attr:`obs_terms`,
+        ``envs/observations.py``); ``env.obs_layout`` maps each term's name
         (``palm_position``, ``palm_quaternion``, ``joint_angles``, ``joint_velocities``, ``fingertips``,
         ``object_position``, ``object_quaternion``, ``tip_contacts``, ``fm2_points``, ``fm2_patch``) to its
         slice of ``observation``.

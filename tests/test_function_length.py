@@ -6,11 +6,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MAX_LINES = 80
-#: The files held to MAX_LINES now (globs relative to the repository's root).
-CHECKED = ("fm2gym/planner.py", "fm2gym/planning/*.py")
-#: TODO(lead): files to hold to MAX_LINES too once their long functions are split; not asserted yet (add
-#: them to CHECKED to enable).
-ALSO_CHECKED = ("envs/grasp_env.py", "baselines/train.py")
+#: The files held to MAX_LINES (globs relative to the repository's root): the planner, the env and training.
+CHECKED = ("fm2gym/planner.py", "fm2gym/planning/*.py", "envs/*.py", "baselines/train.py")
 
 
 def long_functions(source: str, limit: int = MAX_LINES) -> list[tuple[str, int, int]]:
