@@ -43,6 +43,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from fm2gym.baselines import config
+from fm2gym.envs.rewards import REWARDS
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
@@ -68,9 +69,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--conf-file", default=None, help="hyperparameter file (default: baselines/hyperparams/<algo>.yml)")
     p.add_argument("--features", choices=["fm2", "none"], default=None, help="the FM2 features (default: fm2)")
     p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
-    p.add_argument(
-        "--reward-type", choices=["sparse", "dense", "fm2"], default=None, help="the env's reward (default: the id's)"
-    )
+    p.add_argument("--reward-type", choices=list(REWARDS), default=None, help="the env's reward (default: the id's)")
     p.add_argument(
         "--hyperparams",
         type=json.loads,
@@ -402,7 +401,7 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
     if model.n_envs != 1:
         raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
     added = 0
-    from fm2gym.envs.grasp_env import REWARD_INFO_KEYS
+    from fm2gym.envs.rewards import REWARD_INFO_KEYS
 
     from fm2gym import demos
 

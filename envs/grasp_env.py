@@ -205,6 +205,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.plan_error: Exception | None = None  # why the episode has no whole plan, if it has none
         self.plan_id = 0
         self.step_count = 0
+        self._ready, self._closed = False, False  # reset and not closed since: what step() needs
         self._fields = None
         self._context: TaskContext | None = None  # the episode's, for the task; set at reset
         self._reward_context = self._reward_context_for(None)
@@ -246,6 +247,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict[str, np.ndarray], dict]:
         if options:  # none is supported: a silently ignored option would be a wrong episode
             raise ValueError(f"reset options are not supported by this environment, got {sorted(options)!r}")
+        self._check_open("reset")
+        self._ready = False  # until this reset has finished: a reset that raises leaves the env to be reset
         super().reset(seed=seed)
         scene, pre = self._sample_plannable_scene()
         self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
@@ -262,7 +265,12 @@ class FM2GraspEnv(gym.Env, EzPickle):
         obs = self._observation()
         self._prev_achieved = obs["achieved_goal"].copy()  # not the last episode's: reset infos repeat too
         info = self._info(obs)
+        self._ready = True
         return obs, info
+
+    def _check_open(self, call: str) -> None:
+        if self._closed:
+            raise RuntimeError(f"{call}() after close(): this env's physics is gone; make a new env")
 
     def _sample_plannable_scene(self):
         """The next sampled scene with the first stage of its plan (a scene the planner cannot grasp is
@@ -336,13 +344,16 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     # --- stepping ------------------------------------------------------------------------------------------
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
+        self._check_open("step")
+        if np.iscomplexobj(action):
+            raise ValueError(f"action must be real, got the complex values {np.asarray(action).tolist()}")
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
-        if self.pregrasp is None:
-            raise RuntimeError("call reset() before step()")
+        if not self._ready:
+            raise RuntimeError("call reset() before step() (no reset yet, or the last one raised)")
         self.robot.set_action(a)
         self.step_count += 1
         obs = self._observation()
@@ -395,6 +406,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     # --- rendering and closing -----------------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
+        self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
         c = self.camera
@@ -413,4 +425,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         return self.robot.joint_targets
 
     def close(self) -> None:
-        self.robot.close()
+        """Disconnect the physics; the env can no longer be reset, stepped or rendered (closing again is fine)."""
+        if not self._closed:
+            self.robot.close()
+        self._closed = True

@@ -4,7 +4,7 @@
 ``seed, seed + 1, ...`` and writes a Minari dataset under ``out_dir`` (never the hub). Each episode holds
 ``observations`` (a Dict of float32 arrays, one row per step plus the reset one), ``actions``, ``rewards``,
 ``terminations``, ``truncations`` and ``infos`` (reset plus every step): ``is_success`` and what the rewards
-read (``fm2gym.envs.grasp_env.REWARD_INFO_KEYS``, so that HER can recompute them on relabelled goals); its
+read (``fm2gym.envs.rewards.REWARD_INFO_KEYS``, so that HER can recompute them on relabelled goals); its
 reset seed is in its episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env
 spec, keyword arguments included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not
 even needed: the spec names the entry point). How the data was collected is in the dataset metadata
@@ -105,7 +105,7 @@ def _episode(env, expert, seed: int):
     observations = {key: [np.array(value)] for key, value in obs.items()}
     actions, rewards, terminations, truncations = [], [], [], []
     success = [bool(info["is_success"])]
-    from fm2gym.envs.grasp_env import REWARD_INFO_KEYS
+    from fm2gym.envs.rewards import REWARD_INFO_KEYS
 
     reward_infos = {key: [np.array(info[key])] for key in REWARD_INFO_KEYS}
     done = False

@@ -145,3 +145,55 @@ def test_any_fm2_input_plans_or_is_refused_by_name(seed, ndim, step, saturation)
     assert np.isfinite(path.points).all() and (path.clearance > 0).all()
     np.testing.assert_allclose(path.points[0], start, atol=1e-9)
     np.testing.assert_allclose(path.points[-1], goal, atol=1e-9)
+
+
+def test_a_closed_env_refuses_reset_step_and_render_by_name():
+    env = gym.make("fm2gym/Grasp-v1", render_mode="rgb_array").unwrapped
+    env.reset(seed=0)
+    env.close()
+    env.close()  # closing twice is fine
+    for call in (lambda: env.reset(seed=0), lambda: env.step(np.zeros(9)), env.render):
+        with pytest.raises(RuntimeError, match=r"after close\(\)"):
+            call()
+
+
+def test_a_reset_that_raises_leaves_the_env_to_be_reset():
+    from fm2gym.envs.tasks import Grasp
+
+    class Failing(Grasp):
+        name = "failing"
+        fail = True
+
+        def start(self, ctx):
+            if self.fail:
+                raise RuntimeError("the task could not start")
+            return super().start(ctx)
+
+    env = gym.make("fm2gym/Grasp-v1").unwrapped
+    try:
+        env.reset(seed=0)
+        env.step(np.zeros(9))
+        env._task.__class__ = Failing
+        with pytest.raises(RuntimeError, match="could not start"):
+            env.reset(seed=1)
+        with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+            env.step(np.zeros(9))
+        Failing.fail = False
+        env.reset(seed=1)
+        env.step(np.zeros(9))
+    finally:
+        env.close()
+
+
+def test_a_complex_action_is_refused(grasp_env):
+    with pytest.raises(ValueError, match="action must be real"):
+        grasp_env.step(np.zeros(9) + 0.1j)
+
+
+@pytest.mark.parametrize(
+    "option", ["palm_speed", "patch_spacing", "joint_step", "distance_threshold", "contact_tolerance"]
+)
+@pytest.mark.parametrize("value", ["fast", True, None])
+def test_float_options_given_as_other_types_are_named(option, value):
+    with pytest.raises(ValueError, match=f"{option} must be positive, got {value!r}"):
+        gym.make("fm2gym/Grasp-v1", **{option: value})
