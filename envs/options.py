@@ -142,24 +142,23 @@ class EnvOptions:
         """A fresh task of ``version`` (an instance given as ``task`` is used as it is, whatever the version)."""
         if isinstance(self.task, Task):
             return self.task
-        versions = TASKS[self.task]
-        if not (_whole(version) and version in versions):
-            raise ValueError(
-                f"version must be one of {tuple(versions)} for task {self.task!r} (the env's Versions), got {version!r}"
-            )
-        return versions[version]()
+        return _of_version(TASKS, "task", self.task, version)()
 
     def reward_for(self, version: int) -> Reward:
         """The reward of ``version`` (an instance given as ``reward_type`` is used as it is)."""
         if isinstance(self.reward_type, Reward):
             return self.reward_type
-        versions = REWARDS[self.reward_type]
-        if not (_whole(version) and version in versions):
-            raise ValueError(
-                f"version must be one of {tuple(versions)} for reward_type {self.reward_type!r} (the env's "
-                f"Versions), got {version!r}"
-            )
-        return versions[version]()
+        return _of_version(REWARDS, "reward_type", self.reward_type, version)()
+
+
+def _of_version(registry: dict[str, dict[int, type]], option: str, name: str, version) -> type:
+    """The class of ``registry[name]`` for env ``version``; a version it does not have is a ValueError."""
+    versions = registry[name]
+    if not (_whole(version) and version in versions):
+        raise ValueError(
+            f"version must be one of {tuple(versions)} for {option} {name!r} (the env's Versions), got {version!r}"
+        )
+    return versions[version]
 
 
 def _whole(v) -> bool:
