@@ -16,6 +16,9 @@ the environment id and keyword arguments it was trained on (``policy.make_env()`
 from __future__ import annotations
 
 import argparse
+import math
+import numbers
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -29,7 +32,7 @@ if TYPE_CHECKING:
     import gymnasium as gym
     from minari import MinariDataset
 
-__all__ = ["OBS_KEYS", "BCPolicy", "dataset_arrays", "flatten_observation", "main", "train_bc"]
+__all__ = ["OBS_KEYS", "BCPolicy", "dataset_arrays", "flatten_observation", "load_dataset", "main", "train_bc"]
 
 OBS_KEYS = ("observation", "desired_goal")  # the order in which the Dict observation is concatenated
 _FORMAT = "fm2gym-bc-v1"  # written into every saved policy, checked on load
@@ -128,8 +131,15 @@ class BCPolicy(nn.Module):
         return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
     def save(self, path: str | Path) -> Path:
-        """Write the weights, normalisation, architecture and training env id + kwargs to ``path``; returns it."""
+        """Write the weights, normalisation, architecture and training env id + kwargs to ``path``; returns it.
+        A policy whose weights are not all finite (its training diverged) is refused with a ValueError."""
         path = Path(path)
+        broken = [name for name, t in self.state_dict().items() if t.is_floating_point() and not t.isfinite().all()]
+        if broken:
+            raise ValueError(
+                f"not saving {path}: the policy's {', '.join(broken)} are not finite (NaN or infinite): its training "
+                "diverged; try a smaller learning rate"
+            )
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(
             {
@@ -148,15 +158,50 @@ class BCPolicy(nn.Module):
 
     @classmethod
     def load(cls, path: str | Path) -> BCPolicy:
-        """A policy written by :meth:`save` (on the CPU, in evaluation mode)."""
-        saved = torch.load(path, map_location="cpu", weights_only=True)
+        """A policy written by :meth:`save` (on the CPU, in evaluation mode); a ValueError naming ``path`` and
+        what is wrong for a file that is none (empty, truncated, another format)."""
+        if Path(path).is_file() and Path(path).stat().st_size == 0:
+            raise ValueError(f"{path} is empty (0 bytes), not a behaviour-cloning policy saved by fm2gym")
+        try:
+            saved = torch.load(path, map_location="cpu", weights_only=True)
+        except FileNotFoundError:
+            raise ValueError(f"{path} does not exist") from None
+        except Exception as err:  # torch's errors for a file of another kind: EOFError, UnpicklingError, ...
+            raise ValueError(f"{path} cannot be read as a behaviour-cloning policy: {_first_line(err)}") from None
         if not isinstance(saved, dict) or saved.get("format") != _FORMAT:
             raise ValueError(f"{path} is not a behaviour-cloning policy saved by fm2gym (expected format {_FORMAT})")
-        if tuple(saved["obs_keys"]) != OBS_KEYS:
-            raise ValueError(f"{path} flattens observations as {saved['obs_keys']}, this code as {list(OBS_KEYS)}")
-        policy = cls(saved["obs_dim"], saved["act_dim"], saved["hidden"], saved["env_id"], saved["env_kwargs"])
-        policy.load_state_dict(saved["state_dict"])
+        try:
+            if tuple(saved["obs_keys"]) != OBS_KEYS:
+                raise ValueError(f"{path} flattens observations as {saved['obs_keys']}, this code as {list(OBS_KEYS)}")
+            policy = cls(saved["obs_dim"], saved["act_dim"], saved["hidden"], saved["env_id"], saved["env_kwargs"])
+            policy.load_state_dict(saved["state_dict"])
+        except (KeyError, TypeError, RuntimeError) as err:  # a key missing, or weights of another shape
+            raise ValueError(f"{path}: a damaged behaviour-cloning policy ({type(err).__name__}: {err})") from None
         return policy.eval()
+
+
+def _first_line(err: BaseException) -> str:
+    """``err``'s type and the first line of its message (torch's run on for a page)."""
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def load_dataset(dataset_id: str, dataset_dir: str | Path) -> MinariDataset:
+    """:func:`fm2gym.demos.load`, with a ValueError naming the dataset's files and what is wrong when they
+    cannot be read (a truncated or foreign ``main_data.hdf5``, a ``metadata.json`` that is not Minari's) in place
+    of h5py's, json's or Minari's own error; a missing dataset stays a FileNotFoundError."""
+    from fm2gym import demos
+
+    data = demos.dataset_path(dataset_id, dataset_dir) / "data"  # a malformed id: demos' own ValueError
+    try:
+        return demos.load(dataset_id, dataset_dir)
+    except FileNotFoundError:
+        raise
+    except Exception as err:
+        name = "main_data.hdf5" if isinstance(err, OSError) else "metadata.json"  # h5py fails with OSError
+        raise ValueError(
+            f"dataset {dataset_id!r}: {data / name} cannot be read ({_first_line(err)}); collect it again"
+        ) from None
 
 
 def _env_of(dataset) -> tuple[str | None, dict]:
@@ -188,8 +233,8 @@ def train_bc(
     for name, value in (("epochs", epochs), ("batch_size", batch_size)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be a positive whole number, got {value!r}")
-    if not lr > 0:
-        raise ValueError(f"lr must be a positive learning rate, got {lr!r}")
+    if not (isinstance(lr, numbers.Real) and math.isfinite(lr) and lr > 0):
+        raise ValueError(f"lr must be a positive, finite learning rate, got {lr!r}")
     inputs, actions = dataset_arrays(dataset)
     env_id, env_kwargs = _env_of(dataset)
     with torch.random.fork_rng(devices=[]):
@@ -217,8 +262,6 @@ def train_bc(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Train a BC policy on a local Minari dataset and save it; prints the loss of each epoch."""
-    from fm2gym import demos
-
     parser = argparse.ArgumentParser(prog="python -m fm2gym.baselines.bc", description=__doc__.splitlines()[0])
     parser.add_argument("--dataset-dir", type=Path, required=True, help="the Minari storage root of the dataset")
     parser.add_argument("--dataset-id", required=True, help="e.g. fm2gym/grasp/expert-v1")
@@ -232,10 +275,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--epochs must be at least 1, got {args.epochs}")
     if args.batch_size < 1:
         parser.error(f"--batch-size must be at least 1, got {args.batch_size}")
-    if not args.lr > 0:
-        parser.error(f"--lr must be positive, got {args.lr}")
+    if not (math.isfinite(args.lr) and args.lr > 0):
+        parser.error(f"--lr must be a positive, finite learning rate, got {args.lr}")
+    problem = _out_problem(args.out)
+    if problem:
+        parser.error(f"--out {str(args.out)!r}: {problem}")
     try:
-        dataset = demos.load(args.dataset_id, args.dataset_dir)
+        dataset = load_dataset(args.dataset_id, args.dataset_dir)
     except (FileNotFoundError, ValueError) as err:
         parser.error(str(err))
     print(f"{dataset.total_episodes} episodes, {dataset.total_steps} steps of {args.dataset_id}", file=sys.stderr)
@@ -247,8 +293,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         seed=args.seed,
         log=lambda epoch, loss: print(f"epoch {epoch + 1}/{args.epochs}: loss {loss:.5f}", file=sys.stderr),
     )
-    print(policy.save(args.out))
+    try:
+        print(policy.save(args.out))
+    except ValueError as err:  # the training diverged
+        sys.exit(f"bc: {err}")
     return 0
+
+
+def _out_problem(out: Path) -> str | None:
+    """Why the policy cannot be written to ``out`` (a folder there, a file or an unwritable folder above it),
+    or None."""
+    if out.is_dir():
+        return "is a folder; give the .pt file to write"
+    existing = next((p for p in out.parents if p.exists()), Path("."))
+    if not existing.is_dir():
+        return f"{str(existing)!r} is a file, not a folder"
+    if not os.access(existing, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        return f"{str(out if out.exists() else existing)!r} is not writable"
+    return None
 
 
 if __name__ == "__main__":

@@ -6,9 +6,12 @@
 
 An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform actions, seeded), an SB3
 ``model.zip`` written by ``train.py`` (its ``run.json`` beside it names the algorithm and the env options;
-``vecnormalize.pkl`` beside it is applied), or a behaviour-cloning ``.pt`` from ``bc.py``; ``LABEL=PATH``
-names it. Episode ``i`` of every agent starts from seed ``--seed + i``: the scene depends on the seed
-only, so agents that differ in their observations (``features``) still face the same episodes.
+``vecnormalize.pkl`` beside it is applied when that ``run.json`` says the run normalised, and never read
+otherwise), or a behaviour-cloning ``.pt`` from ``bc.py``; ``LABEL=PATH`` names it. An SB3 ``model.zip``
+and its ``vecnormalize.pkl`` are unpickled (SB3's format), which can run any code: only load agents you
+trust (a ``.pt`` is read with ``torch.load(weights_only=True)``). Episode ``i`` of every agent starts from
+seed ``--seed + i``: the scene depends on the seed only, so agents that differ in their observations
+(``features``) still face the same episodes.
 
 Per agent: success rate with its 95% Wilson interval; the final distance of the achieved goals from the
 desired ones (m); for the grasping tasks, how often a precision grasp was made at some step; episode
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -57,7 +61,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--agent",
         action="append",
         default=[],
-        help="expert, random, model.zip or .pt; LABEL=PATH (repeatable; default: expert)",
+        help="expert, random, model.zip or .pt; LABEL=PATH (repeatable; default: expert). A model.zip and the "
+        "vecnormalize.pkl beside it are unpickled, which can run any code: only load agents you trust",
     )
     p.add_argument("--episodes", type=int, default=20, help="episodes per agent")
     p.add_argument("--seed", type=int, default=1000, help="episode i starts from seed + i")
@@ -162,15 +167,19 @@ def load_agent(
     # A small replay buffer: evaluation needs the policy, not the hundreds of MB a HER buffer allocates.
     # On the CPU wherever it runs: sampled actions, seeded, are then the same on every machine.
     model = config.algorithm(run["algo"]).load(path, env=_vec(env), custom_objects={"buffer_size": 1}, device="cpu")
+    from fm2gym.baselines.train import wrote_vecnormalize
+
+    if not wrote_vecnormalize(run):  # a vecnormalize.pkl beside it is none of the run's: it is not unpickled
+        return model
     norm = Path(path).with_name(Path(path).stem.replace("model", "model_vecnormalize", 1) + ".pkl")
     norm = norm if norm.is_file() else _run_json(path).parent / "vecnormalize.pkl"
-    if norm.is_file():
-        from stable_baselines3.common.vec_env import VecNormalize
+    if not norm.is_file():
+        raise ValueError(f"agent {path!r}: its run.json says it trained under VecNormalize, but {norm} is missing")
+    from stable_baselines3.common.vec_env import VecNormalize
 
-        vec = VecNormalize.load(str(norm), _vec(env))
-        vec.training, vec.norm_reward = False, False
-        return NormalizedAgent(model, vec)
-    return model
+    vec = VecNormalize.load(str(norm), _vec(env))
+    vec.training, vec.norm_reward = False, False
+    return NormalizedAgent(model, vec)
 
 
 def _vec(env):
@@ -178,6 +187,18 @@ def _vec(env):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     return DummyVecEnv([lambda: env])
+
+
+def check_out_dir(option: str, folder: Path) -> None:
+    """A ValueError naming ``option`` unless ``folder`` is, or can be made as, a writable folder: it is no
+    file and the nearest part of its path that exists is a folder this process may write into."""
+    folder = Path(folder)
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        where = "" if existing == folder else f": {str(existing)!r}"
+        raise ValueError(f"{option} {str(folder)!r}{where} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {str(folder)!r}: {str(existing)!r} is not writable")
 
 
 # --- episodes and metrics -------------------------------------------------------------------------------------
@@ -357,6 +378,7 @@ def plot_curves(run_dirs: list[Path], out: Path, title: str = "", expert: float 
 def main(argv: Sequence[str] | None = None) -> dict:
     args = parse_args(argv)
     config.check_env_id(args.env)
+    check_out_dir("--out", args.out)
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     specs = [agent_spec(a) for a in args.agent or ["expert"]]

@@ -10,12 +10,20 @@ Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-baselines3-zo
 - ``evaluations.npz``, SB3's EvalCallback record (timesteps, returns, lengths, successes) for the
   learning curves of ``evaluate.py``;
 - ``monitor/`` (Monitor files with ``is_success``), ``tb/`` (TensorBoard), ``run.json`` (the settings,
-  written at the start; its ``status`` becomes ``done``, or ``interrupted`` when Ctrl-C stopped the run,
-  which still saves the agent).
+  written at the start; its ``status`` becomes ``done``, ``interrupted`` when Ctrl-C or SIGTERM (a
+  scheduler's kill, ``timeout``, Ray stopping a trial) stopped the run, or ``failed`` when a ``--vec-env
+  subproc`` worker died (its ``error`` names the worker and its pid); the agent is saved in all three, and
+  a failed run then exits non-zero).
 
 Every file of the final save is written beside its place and moved there (:func:`atomic_write`), so an
 interrupted save keeps the last good one. A run folder that already holds a run (``model.zip`` or
 ``run.json``) is refused unless ``--resume`` goes on from it or ``--overwrite`` trains afresh over it.
+
+``--resume`` goes on from a checkpoint or ``model.zip`` of a run whose ``run.json`` (beside it, or above its
+``checkpoints/``) trained the same algorithm, env id, reward type, features and normalisation; its
+``vecnormalize.pkl`` is loaded only when that ``run.json`` says the run normalised. Loading an agent unpickles
+it (SB3's format: the zip's data, the replay buffer, the normaliser), which can run any code: only load
+agents you trust.
 
 ``--demos DIR`` seeds an off-policy agent's replay buffer with a Minari dataset of expert episodes
 (``fm2gym collect``) before learning.
@@ -31,7 +39,9 @@ import argparse
 import inspect
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -43,6 +53,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from fm2gym.baselines import config
+from fm2gym.baselines.evaluate import check_out_dir
 from fm2gym.envs.rewards import REWARDS
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -90,7 +101,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=10, help="episodes per periodic evaluation")
     p.add_argument("--checkpoint-freq", type=int, default=10000, help="0: no checkpoints")
     p.add_argument(
-        "--resume", type=Path, default=None, help="a checkpoint or model .zip to continue from (with --name: same run)"
+        "--resume",
+        type=Path,
+        default=None,
+        help="a checkpoint or model .zip to continue from (with --name: same run). It and the files beside it are "
+        "unpickled, which can run any code: only load agents you trust",
     )
     p.add_argument("--overwrite", action="store_true", help="train afresh into a run folder that already holds a run")
     p.add_argument("--demos", type=Path, default=None, help="a Minari dataset directory (fm2gym collect --out)")
@@ -116,42 +131,86 @@ class Settings:
     run_dir: Path
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt: training stops and is saved."""
+
+
+class WorkerDied(RuntimeError):
+    """A ``--vec-env subproc`` worker died during training; the agent was saved before this was raised."""
+
+
+class StopSignals:
+    """While entered (in the main thread; elsewhere it does nothing), SIGTERM raises :class:`Terminated` once,
+    while ``armed``; a SIGTERM after that (during the final save) is only recorded in ``received``."""
+
+    def __init__(self):
+        self.armed, self.received, self._previous = True, None, None
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+    def _handle(self, signum: int, frame) -> None:
+        self.received = signal.Signals(signum).name
+        if self.armed:
+            self.armed = False
+            raise Terminated(self.received)
+
+
 def main(argv: Sequence[str] | None = None) -> Path:
-    """Train one agent as the command line ``argv`` asks (see the module docstring); returns its run folder."""
+    """Train one agent as the command line ``argv`` asks (see the module docstring); returns its run folder.
+    Raises :class:`WorkerDied` (after saving the agent) when a SubprocVecEnv worker died."""
     args = parse_args(argv)
     settings = resolve_settings(args)  # everything checked: a typo stops the run before an env is built
     open_run_dir(settings.run_dir, args)
     torch.set_num_threads(args.torch_threads)
-    env, eval_env = make_envs(args, settings)
-    model = make_model(args, settings, env)
-    callbacks = make_callbacks(args, settings, model, env, eval_env)
-    run = run_record(args, settings)
-    _write_json(settings.run_dir / "run.json", run)
-    start = time.perf_counter()
-    run["status"] = learn(args, settings, model, callbacks)
-    wall = time.perf_counter() - start
-    save(settings.run_dir, model, env, run, wall)
-    env.close()
-    eval_env.close()
-    print(f"saved {settings.run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s", file=sys.stderr)
+    with StopSignals() as stop:
+        env, eval_env = make_envs(args, settings)
+        model = make_model(args, settings, env)
+        callbacks = make_callbacks(args, settings, model, env, eval_env)
+        run = run_record(args, settings)
+        start = time.perf_counter()
+        run.update(learn(args, settings, model, callbacks, run, stop))
+        stop.armed = False  # a SIGTERM from here on lets the save finish
+        wall = time.perf_counter() - start
+        save(settings.run_dir, model, env, run, wall)
+        close_envs(env, eval_env, force=run["status"] != "done")
+    saved = f"saved {settings.run_dir / 'model.zip'} after {model.num_timesteps} steps in {wall:.0f} s"
+    if run["status"] == "failed":
+        raise WorkerDied(f"{run['error']}; {saved}")
+    print(saved + (f" ({run['status']} by {run['signal']})" if run.get("signal") else ""), file=sys.stderr)
     return settings.run_dir
 
 
 def resolve_settings(args: argparse.Namespace) -> Settings:
     """The run's settings from the hyperparameter file, its overrides and the command line, every one checked
     (a ValueError names what is wrong); nothing is built or written yet."""
+    _check_options(args)  # the command line's own values first: a count of 0 stops before any arithmetic on it
     cls = config.algorithm(args.algo)
     config.check_env_id(args.env)
     params = config.with_overrides(
         args.algo, config.read_hyperparams(args.algo, args.env, args.conf_file), args.hyperparams
     )
     kwargs = config.model_kwargs(params)
+    _check_values(kwargs)
     n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
+    for key, value in (("n_timesteps", n_timesteps), ("n_envs", n_envs)):  # the file's, where the line gave none
+        if value < 1:
+            raise ValueError(f"{key} must be at least 1, got {value}")
     n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
     env_kwargs = _env_kwargs(args, params, kwargs)
-    _check_options(args)
+    if args.resume is not None:
+        _check_resume(args, params, env_kwargs)
     name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"
+    check_out_dir("--log-dir", args.log_dir)
+    if (args.log_dir / name).exists() and not (args.log_dir / name).is_dir():
+        raise ValueError(f"--name {name!r}: {str(args.log_dir / name)!r} is a file, not a run folder")
     return Settings(cls, params, kwargs, n_timesteps, n_envs, env_kwargs, name, args.log_dir / name)
 
 
@@ -168,18 +227,78 @@ def _env_kwargs(args: argparse.Namespace, params: dict, kwargs: dict) -> dict:
     return env_kwargs
 
 
+# The command line's counts and their least values (0: never, for the frequencies).
+_LEAST = {"n_timesteps": 1, "n_envs": 1, "eval_episodes": 1, "torch_threads": 1, "eval_freq": 0, "checkpoint_freq": 0}
+_UNIT_INTERVAL = ("gamma", "gae_lambda", "tau")  # hyperparameters that are fractions
+
+
 def _check_options(args: argparse.Namespace) -> None:
-    """A ValueError for a command-line count under 1, or a ``--demos`` or ``--resume`` that cannot be used."""
-    for name in ("n_timesteps", "n_envs", "eval_episodes"):
+    """A ValueError for a command-line count under its least value, or a ``--demos`` or ``--resume`` that cannot
+    be used."""
+    for name, least in _LEAST.items():
         value = getattr(args, name)
-        if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
+        if value is not None and value < least:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least {least}, got {value}")
     if args.demos is not None and args.algo == "ppo":
         raise ValueError("--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc)")
     if args.demos is not None and not args.demos.is_dir():
         raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
+
+
+def _check_values(kwargs: dict) -> None:
+    """A ValueError naming a hyperparameter that must be a fraction (``gamma``, ...) and is not one in [0, 1]."""
+    for key in _UNIT_INTERVAL:
+        value = kwargs.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+            raise ValueError(f"hyperparameter {key} must be a number in [0, 1], got {value!r}")
+
+
+def _check_resume(args: argparse.Namespace, params: dict, env_kwargs: dict) -> None:
+    """A ValueError unless the ``--resume`` checkpoint's run trained what this run asks for: the same algorithm,
+    env id, reward type, features and normalisation (another would fail inside SB3's loader, or go on silently
+    with a replay buffer of the old reward's transitions or a normaliser the agent never saw)."""
+    where, record = checkpoint_run(args.resume)
+    theirs = {"--algo": record.get("algo"), "--env": record.get("env_id")}
+    ours = {"--algo": args.algo, "--env": args.env}
+    if theirs == ours:  # the same id: the reward types default alike
+        default = gym.spec(args.env).kwargs.get("reward_type")
+        their_env = record.get("env_kwargs") or {}
+        theirs |= {"--reward-type": their_env.get("reward_type", default), "--features": their_env.get("features")}
+        ours |= {"--reward-type": env_kwargs.get("reward_type", default), "--features": env_kwargs["features"]}
+        theirs["normalize"], ours["normalize"] = wrote_vecnormalize(record), config.normalize_kwargs(params) is not None
+    differ = [f"{key} {theirs[key]!r} (this run: {ours[key]!r})" for key in theirs if theirs[key] != ours[key]]
+    if differ:
+        raise ValueError(
+            f"--resume {str(args.resume)!r} was trained with {', '.join(differ)} ({where}): resume it with the "
+            "same settings, or train afresh"
+        )
+
+
+def checkpoint_run(checkpoint: Path) -> tuple[Path, dict]:
+    """The ``run.json`` of the run that wrote ``checkpoint`` (beside a final model.zip, one folder above a
+    checkpoint) and what it holds; a ValueError when there is none or it cannot be read."""
+    for folder in (checkpoint.parent, checkpoint.parent.parent):
+        path = folder / "run.json"
+        if path.is_file():
+            try:
+                record = json.loads(path.read_text())
+            except (OSError, ValueError) as err:
+                raise ValueError(f"{path}: not a readable run record ({err})") from None
+            if not isinstance(record, dict):
+                raise ValueError(f"{path}: not a run record (a {type(record).__name__}, not a mapping)")
+            return path, record
+    raise ValueError(f"{str(checkpoint)!r}: no run.json beside it (or above its checkpoints) to say how it was trained")
+
+
+def wrote_vecnormalize(record: dict) -> bool:
+    """Whether the run of ``record`` (its ``run.json``) trained under VecNormalize, and so saved a
+    ``vecnormalize.pkl``: its hyperparameters' ``normalize``. Only then is such a file unpickled."""
+    params = record.get("hyperparams")
+    return isinstance(params, dict) and config.normalize_kwargs(params) is not None
 
 
 def open_run_dir(run_dir: Path, args: argparse.Namespace) -> None:
@@ -304,19 +423,76 @@ def run_record(args: argparse.Namespace, settings: Settings) -> dict:
     }
 
 
-def learn(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm, callbacks: list[BaseCallback]) -> str:
-    """Train for the run's steps; the run's status: ``done``, or ``interrupted`` when Ctrl-C stopped it."""
+def learn(
+    args: argparse.Namespace,
+    settings: Settings,
+    model: BaseAlgorithm,
+    callbacks: list[BaseCallback],
+    run: dict,
+    stop: StopSignals,
+) -> dict:
+    """Write ``run`` as ``run.json`` and train for the run's steps. Returns what ``run.json`` adds: the status
+    ``done``; ``interrupted`` (with the ``signal``) when Ctrl-C or SIGTERM stopped it; or ``failed`` (with the
+    ``error``) when a SubprocVecEnv worker died, the learner's agent being the last good one."""
     try:
-        model.learn(
-            total_timesteps=settings.n_timesteps,
-            callback=callbacks,
-            progress_bar=not args.no_progress_bar,
-            reset_num_timesteps=args.resume is None,
-            tb_log_name=settings.name,
-        )
-    except KeyboardInterrupt:  # as in the zoo: Ctrl-C stops training and keeps what was learnt
-        return "interrupted"
-    return "done"
+        try:
+            _write_json(settings.run_dir / "run.json", run)
+            model.learn(
+                total_timesteps=settings.n_timesteps,
+                callback=callbacks,
+                progress_bar=not args.no_progress_bar,
+                reset_num_timesteps=args.resume is None,
+                tb_log_name=settings.name,
+            )
+        except (EOFError, ConnectionError):  # a worker's pipe closed: which worker, if one died
+            dead = dead_workers(model.get_env())
+            if not dead:
+                raise
+            # Ctrl-C reaches the workers too, which then exit with 0; SIGTERM to the whole group kills them.
+            if stop.received is None and any(code != 0 for _, _, code in dead):
+                ended = "; ".join(f"worker {i} (pid {pid}) {_ended(code)}" for i, pid, code in dead)
+                return {"status": "failed", "error": f"SubprocVecEnv {ended}"}
+            return {"status": "interrupted", "signal": stop.received or "SIGINT"}
+    except KeyboardInterrupt as err:  # as in the zoo: Ctrl-C (and SIGTERM) stops training and keeps what was learnt
+        return {"status": "interrupted", "signal": "SIGTERM" if isinstance(err, Terminated) else "SIGINT"}
+    return {"status": "done"}
+
+
+def dead_workers(env: VecEnv | None) -> list[tuple[int, int, int | None]]:
+    """(index, pid, exit code) of each dead worker of a SubprocVecEnv ``env``, waiting up to 2 s for the
+    process whose pipe closed to be seen ended; [] for other vector envs."""
+    processes = getattr(env.unwrapped, "processes", []) if env is not None else []
+    deadline = time.monotonic() + 2.0
+    while processes and all(p.is_alive() for p in processes) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return [(i, p.pid, p.exitcode) for i, p in enumerate(processes) if not p.is_alive()]
+
+
+def _ended(exitcode: int | None) -> str:
+    """How a process ended, from its exit code (negative: the signal that killed it)."""
+    if exitcode is not None and exitcode < 0:
+        try:
+            return f"was killed by {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"was killed by signal {-exitcode}"
+    return f"exited with code {exitcode}"
+
+
+def close_envs(*envs: VecEnv, force: bool = False) -> None:
+    """Close ``envs``; with ``force`` (a run stopped mid-step, or one whose worker died), a SubprocVecEnv's
+    workers are ended rather than asked to close, since a step they may still owe would block ``close``."""
+    for env in envs:
+        venv = env.unwrapped
+        if force and isinstance(venv, SubprocVecEnv):
+            for process in venv.processes:
+                process.terminate()
+            for process in venv.processes:
+                process.join(timeout=5)
+            for remote in venv.remotes:
+                remote.close()
+            venv.closed = True
+        else:
+            env.close()
 
 
 def save(run_dir: Path, model: BaseAlgorithm, env: VecEnv, run: dict, wall: float) -> None:
@@ -444,5 +620,8 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
 if __name__ == "__main__":
     try:
         main()
-    except ValueError as err:
+    except (ValueError, WorkerDied) as err:
         sys.exit(f"train.py: {err}")
+    except Terminated:  # before training began: nothing to save
+        print("train.py: stopped by SIGTERM before training began", file=sys.stderr)
+        sys.exit(128 + signal.SIGTERM)

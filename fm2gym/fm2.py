@@ -16,6 +16,7 @@ paper's completeness). ``method="fm"`` is plain Fast Marching (binary speed) for
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import dataclass, field
 from itertools import product
@@ -43,11 +44,23 @@ __all__ = [
     "Waves",
     "DISTANCE_METHODS",
     "MAX_CELLS",
+    "MAX_COORDINATE_CELLS",
     "MIN_STEP",
+    "SPACING_RANGE",
 ]
 
 MAX_CELLS = 2**26  # cells a grid may hold: the waves keep several float arrays of its size (64 Mi cells: GiBs)
 MIN_STEP = 0.01  # the descent's smallest step (cells); its step count grows as 1 / step
+# The cell sizes (m) the waves are exact for: the edt package works in float32 and the goal's front squares
+# distances, so cells much below 1e-19 m or grids much beyond 1e19 m underflow or overflow (a spacing of 1e-200
+# planned a one-point "path"); a nanometre to a million kilometres leaves orders of magnitude on both sides.
+SPACING_RANGE = (1e-9, 1e9)
+# How far (in cells of the finest axis) a grid's cell centres may lie from 0: float64 then places a coordinate
+# to better than 1e-3 of a cell (measured: 4e-4 cells at 1e12; at 1e14 the descent took another path).
+MAX_COORDINATE_CELLS = 1e12
+# A velocity map's largest speed, at least: its arrival times (distance / speed) and the descent's squares of
+# their gradients stay within float64 (at 1e-200 the descent's gradients overflowed to a cell-by-cell path).
+_MIN_TOP_SPEED = 1e-100
 
 DISTANCE_METHODS = ("edt", "scipy", "fmm")
 
@@ -56,9 +69,94 @@ class NoPathError(ValueError):
     """No path exists: the start or goal is outside the grid or in an obstacle, or the goal is unreachable."""
 
 
-def _check_step(step) -> None:
+def _got(value) -> str:
+    """A value for an error message, with its type where its repr does not show it: ``'0.1' (a str)``."""
+    shown = repr(value)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return shown
+    return f"{shown[:80]}{'...' if len(shown) > 80 else ''} (a {type(value).__name__})"
+
+
+def _real(value, name: str, allowed: str) -> float:
+    """A real scalar argument as a float (an int, a float, a NumPy number or a 0-d array of one); a string, a
+    bool, a complex number or an array is a ValueError naming ``name``, the value and what is ``allowed``."""
+    if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        return float(value)
+    raise ValueError(f"{name} must be {allowed}, got {_got(value)}")
+
+
+def _real_array(value, name: str, allowed: str) -> np.ndarray:
+    """A numeric argument (a scalar, a sequence or an array of real numbers) as a float array; strings, bools,
+    complex numbers and ragged or non-numeric sequences are a ValueError naming ``name``, the value and
+    what is ``allowed`` (``np.asarray(..., dtype=float)`` would take ``'0.1'`` and ``True`` as numbers)."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be {allowed}, got {_got(value)}")
+    try:
+        arr = np.asarray(value)
+    except ValueError:  # a ragged sequence
+        raise ValueError(f"{name} must be {allowed}, got {_got(value)}") from None
+    if arr.dtype.kind == "O" and all(
+        isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in arr.flat
+    ):
+        arr = arr.astype(float)
+    if arr.dtype.kind not in "iuf":
+        kind = f"an array of dtype {arr.dtype}" if isinstance(value, np.ndarray) else _got(value)
+        raise ValueError(f"{name} must be {allowed}, got {kind}")
+    return arr.astype(float, copy=False)
+
+
+def _spacing(spacing, ndim: int) -> np.ndarray:
+    """``spacing`` (a cell size in metres, or one per axis) as a float array, within :data:`SPACING_RANGE`."""
+    lo, hi = SPACING_RANGE
+    allowed = f"a cell size in metres in [{lo:g}, {hi:g}] (SPACING_RANGE), or one per axis"
+    spacing = as_spacing(_real_array(spacing, "spacing", allowed), ndim)
+    if np.any(spacing < lo) or np.any(spacing > hi):
+        raise ValueError(f"spacing must be {allowed}, got {fmt_point(spacing)}")
+    return spacing
+
+
+def _grid(origin, spacing: np.ndarray, shape: tuple[int, ...]) -> VoxelGrid:
+    """The grid of cell size ``spacing`` and ``shape`` whose cell 0 is at ``origin`` (zeros for None)."""
+    ndim = len(shape)
+    if origin is None:
+        origin = np.zeros(ndim)
+    else:
+        origin = _real_array(origin, "origin", f"the {ndim} finite world coordinates (m) of cell 0's centre")
+    grid = VoxelGrid(origin, spacing, shape)
+    far = float(np.max(np.maximum(np.abs(grid.lower), np.abs(grid.upper)) / spacing))
+    if far > MAX_COORDINATE_CELLS:
+        raise ValueError(
+            f"origin {fmt_point(grid.origin)} puts the grid's cells up to {far:.3g} cells from 0; at most "
+            f"{MAX_COORDINATE_CELLS:g} (MAX_COORDINATE_CELLS), where float64 still places a point within a "
+            "small fraction of a cell: plan in coordinates nearer the grid"
+        )
+    return grid
+
+
+def _check_step(step) -> float:
+    step = _real(step, "step", f"a number of cells in [{MIN_STEP}, 1]")
     if not MIN_STEP <= step <= 1:
         raise ValueError(f"step must be in [{MIN_STEP}, 1] cells, got {step!r}")
+    return step
+
+
+def _check_saturation(saturation) -> float | None:
+    if saturation is None:
+        return None
+    allowed = "a positive, finite distance in metres, or None"
+    value = _real(saturation, "saturation", allowed)
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"saturation must be {allowed}, got {saturation!r}")
+    return value
+
+
+def _check_method(value, name: str, allowed: tuple[str, ...]) -> str:
+    if not (isinstance(value, str) and value in allowed):
+        shown = repr(value) if isinstance(value, str) else _got(value)
+        raise ValueError(f"{name} must be one of {allowed}, got {shown}")
+    return value
 
 
 def _check_occupancy(occupancy) -> np.ndarray:
@@ -84,9 +182,8 @@ def distance_map(occupancy: np.ndarray, spacing: ArrayLike = 1.0, method: str = 
     the obstacle boundary, as the paper computes its first wave; half a cell smaller than the exact ones).
     """
     occupancy = _check_occupancy(occupancy)
-    spacing = as_spacing(spacing, occupancy.ndim)
-    if method not in DISTANCE_METHODS:
-        raise ValueError(f"method must be one of {DISTANCE_METHODS}, got {method!r}")
+    spacing = _spacing(spacing, occupancy.ndim)
+    _check_method(method, "method", DISTANCE_METHODS)
     if not occupancy.any():
         return np.full(occupancy.shape, np.inf)
     free = ~occupancy
@@ -118,14 +215,19 @@ def velocity_map(
     ``saturation`` (m): the distance beyond which the speed is 1, ``W = min(d / saturation, 1)``; ``None``
     normalises by the largest distance in the grid. With no obstacle at all, ``W`` is 1 everywhere.
     """
-    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
-        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+    saturation = _check_saturation(saturation)
     return _normalise(distance_map(occupancy, spacing, method), saturation)
 
 
 def grey_level(distance: ArrayLike, saturation: float) -> np.ndarray:
     """The velocity map's grey level at distances (m) from the obstacles: ``min(1, d / saturation)``, and 0
     at or inside them (a negative distance). The one place the formula is written."""
+    if type(saturation) is not float or not 0 < saturation < np.inf:  # the common case checked in one line
+        allowed = "a positive, finite distance in metres"
+        value = _real(saturation, "saturation", allowed)
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"saturation must be {allowed}, got {saturation!r}")
+        saturation = value
     with np.errstate(over="ignore"):  # a tiny saturation: the quotient overflows to inf, clipped to 1
         return np.clip(np.asarray(distance, dtype=float) / saturation, 0.0, 1.0)
 
@@ -146,7 +248,7 @@ def fmt_point(values: ArrayLike) -> str:
 
 def _check_point(grid: VoxelGrid, point, name: str, occupancy: np.ndarray | None = None) -> np.ndarray:
     """A world point as an array; NoPathError when it is outside the grid or in an obstacle cell."""
-    p = np.asarray(point, dtype=float)
+    p = _real_array(point, name, f"{grid.ndim} world coordinates (m), like the grid")
     if p.shape != (grid.ndim,):
         raise ValueError(f"{name} must have {grid.ndim} coordinates, like the grid, got {point!r}")
     if not np.all(np.isfinite(p)):
@@ -185,16 +287,26 @@ def arrival_time(
     Cells with zero speed (obstacles) and cells the wave cannot reach are masked. ``T`` is 0 at the goal and
     equals the distance to the goal divided by the speed where the speed is uniform.
     """
-    velocity = np.asarray(velocity, dtype=float)
+    allowed = "a finite, non-negative array of speeds (a velocity map in [0, 1]; occupancy goes to velocity_map)"
+    velocity = _real_array(velocity, "velocity", allowed)
     if velocity.ndim < 1 or not np.all(np.isfinite(velocity)) or np.any(velocity < 0):
-        raise ValueError("velocity must be a finite, non-negative array (a velocity map in [0, 1])")
-    spacing = as_spacing(spacing, velocity.ndim)
-    grid = VoxelGrid(np.zeros(velocity.ndim) if origin is None else origin, spacing, velocity.shape)
+        raise ValueError(f"velocity must be {allowed}")
+    grid = _grid(origin, _spacing(spacing, velocity.ndim), velocity.shape)
+    spacing = np.asarray(grid.spacing)
     goal = _check_point(grid, goal, "goal", velocity <= 0)
     blocked = velocity <= 0
     dist, radius = goal_front(grid, goal)
-    speed = np.where(blocked, 1.0, velocity)
-    v_goal = max(grid.sample(velocity, goal), 1e-12)
+    # T scales as 1 / speed, so a map of tiny speeds (a saturation far beyond the grid's distances) is marched
+    # at unit top speed and its times divided back: skfmm and the goal's floor below lose speeds under 1e-12.
+    top = float(velocity.max())
+    scale = top if 0 < top < 1e-6 else 1.0
+    if top > 0 and top < _MIN_TOP_SPEED:
+        raise ValueError(
+            f"velocity must be {allowed}; its largest speed is {top:.3g}, below {_MIN_TOP_SPEED:g}, where the "
+            "arrival times' gradients overflow (a saturation far beyond the grid's distances?)"
+        )
+    speed = np.where(blocked, 1.0, velocity / scale)
+    v_goal = max(grid.sample(velocity, goal) / scale, 1e-12)
     inside = dist < radius
     try:
         travel = skfmm.travel_time(np.ma.MaskedArray(dist - radius, mask=blocked), speed, dx=spacing)
@@ -205,6 +317,8 @@ def arrival_time(
     unreached = np.ma.getmaskarray(travel) | blocked
     # skfmm measures from the initial front; add the front's own travel time so T(goal) = 0.
     out = np.where(inside, dist / v_goal, np.ma.getdata(travel) + radius / v_goal)
+    if scale != 1.0:
+        out = out / scale
     # Obstacles stay masked even inside the initial front (in 4-D a whole-cell neighbour of a goal on a cell
     # centre lies in it, and a path descended through one).
     return np.ma.MaskedArray(out, mask=(unreached & ~inside) | blocked)
@@ -238,9 +352,15 @@ def descend(
     """
     arrival = np.ma.asarray(arrival)
     ndim = arrival.ndim
-    spacing = as_spacing(spacing, ndim)
-    _check_step(step)
-    grid = VoxelGrid(np.zeros(ndim) if origin is None else origin, spacing, arrival.shape)
+    step = _check_step(step)
+    if max_steps is not None and (
+        isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, numbers.Integral) or max_steps < 1
+    ):
+        raise ValueError(f"max_steps must be a whole number of steps of at least 1, or None, got {_got(max_steps)}")
+    if stats is not None and not isinstance(stats, dict):
+        raise ValueError(f"stats must be a dict to receive the descent's counts, or None, got {_got(stats)}")
+    grid = _grid(origin, _spacing(spacing, ndim), arrival.shape)
+    spacing = np.asarray(grid.spacing)
     blocked = np.ma.getmaskarray(arrival)
     finite = np.asarray(arrival.filled(np.inf), dtype=float)
     start = _check_point(grid, start, "start", blocked)
@@ -376,6 +496,7 @@ class Waves:
     def path(self, start: ArrayLike, step: float = 0.5) -> PlannedPath:
         """The path from ``start`` down the arrival time to the goal (see :func:`descend`)."""
         start = self.check_start(start)
+        step = _check_step(step)
         grid = self.grid
         t0 = time.perf_counter()
         points = descend(self.arrival, start, grid.spacing, grid.origin, goal=self.goal, step=step)
@@ -392,11 +513,10 @@ class Waves:
         )
 
 
-def _check_options(method: str, saturation: float | None):
-    if method not in ("fm2", "fm"):
-        raise ValueError(f"method must be 'fm2' or 'fm', got {method!r}")
-    if saturation is not None and (not np.isfinite(saturation) or saturation <= 0):
-        raise ValueError(f"saturation must be a positive distance in metres or None, got {saturation!r}")
+def _check_options(method: str, saturation: float | None, distance: str) -> float | None:
+    _check_method(method, "method", ("fm2", "fm"))
+    _check_method(distance, "distance", DISTANCE_METHODS)
+    return _check_saturation(saturation)
 
 
 def waves(
@@ -411,14 +531,21 @@ def waves(
     """The two waves of FM2 toward ``goal`` (world point, m) on a boolean occupancy grid; the arguments
     as :func:`plan`'s. Raises :class:`NoPathError` when the goal is outside the grid or in an obstacle."""
     occupancy = _check_occupancy(occupancy)
-    spacing = as_spacing(spacing, occupancy.ndim)
-    _check_options(method, saturation)
-    grid = VoxelGrid(np.zeros(occupancy.ndim) if origin is None else origin, spacing, occupancy.shape)
+    saturation = _check_options(method, saturation, distance)
+    grid = _grid(origin, _spacing(spacing, occupancy.ndim), occupancy.shape)
+    spacing = np.asarray(grid.spacing)
     goal = _check_point(grid, goal, "goal", occupancy)
     timings = {}
     t0 = time.perf_counter()
     dist = distance_map(occupancy, spacing, distance)
     speed = _normalise(dist, saturation) if method == "fm2" else (~occupancy).astype(float)
+    top = float(speed.max())
+    if 0 < top < _MIN_TOP_SPEED:
+        raise ValueError(
+            f"saturation must be at most {1 / _MIN_TOP_SPEED:g} times the largest distance to an obstacle in the "
+            f"grid ({float(dist.max()):.6g} m), so that the velocity map's speeds stay above {_MIN_TOP_SPEED:g}; "
+            f"got {saturation!r}"
+        )
     timings["velocity_map"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     arrival = arrival_time(speed, goal, spacing, grid.origin)
@@ -447,10 +574,8 @@ def plan(
     for paths from many starts, come from :func:`waves`.
     """
     occupancy = _check_occupancy(occupancy)
-    _check_options(method, saturation)
-    grid = VoxelGrid(
-        np.zeros(occupancy.ndim) if origin is None else origin, as_spacing(spacing, occupancy.ndim), occupancy.shape
-    )
+    _check_options(method, saturation, distance)
+    grid = _grid(origin, _spacing(spacing, occupancy.ndim), occupancy.shape)
     _check_point(grid, start, "start", occupancy)  # the start's and the step's errors before the waves' cost
     _check_step(step)
     return waves(occupancy, goal, spacing, origin, saturation, method, distance).path(start, step)

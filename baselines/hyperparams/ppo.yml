@@ -69,3 +69,60 @@ fm2gym/ApproachGrasp-v2:
 fm2gym/ApproachGraspDense-v2:
   <<: *ppo
   n_timesteps: !!float 3e5
+
+# The five-finger hand's ids (FiveFinger<id>): their three-finger twins' settings, untuned for the larger
+# action and observation spaces; a starting point.
+fm2gym/FiveFingerApproach-v0:
+  <<: *ppo
+
+fm2gym/FiveFingerApproachDense-v0:
+  <<: *ppo
+
+fm2gym/FiveFingerGrasp-v0:
+  <<: *ppo
+
+fm2gym/FiveFingerGraspDense-v0:
+  <<: *ppo
+
+fm2gym/FiveFingerApproachGrasp-v0:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproachGraspDense-v0:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproach-v1:
+  <<: *ppo
+
+fm2gym/FiveFingerApproachDense-v1:
+  <<: *ppo
+
+fm2gym/FiveFingerGrasp-v1:
+  <<: *ppo
+
+fm2gym/FiveFingerGraspDense-v1:
+  <<: *ppo
+  n_timesteps: !!float 5e5
+
+fm2gym/FiveFingerApproachGrasp-v1:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproachGraspDense-v1:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproach-v2:
+  <<: *ppo
+
+fm2gym/FiveFingerApproachDense-v2:
+  <<: *ppo
+
+fm2gym/FiveFingerApproachGrasp-v2:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproachGraspDense-v2:
+  <<: *ppo
+  n_timesteps: !!float 3e5

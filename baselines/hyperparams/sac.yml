@@ -71,3 +71,65 @@ fm2gym/ApproachGrasp-v2:
 fm2gym/ApproachGraspDense-v2:
   <<: *her
   n_timesteps: !!float 1e5
+
+# The five-finger hand's ids (FiveFinger<id>): their three-finger twins' settings, untuned for the larger
+# action and observation spaces; a starting point.
+fm2gym/FiveFingerGrasp-v0:
+  <<: *her
+
+fm2gym/FiveFingerGraspDense-v0:
+  <<: *her
+
+fm2gym/FiveFingerApproach-v0:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachDense-v0:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachGrasp-v0:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerApproachGraspDense-v0:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerGrasp-v1:
+  <<: *her
+
+fm2gym/FiveFingerGraspDense-v1:
+  <<: *her
+
+fm2gym/FiveFingerApproach-v1:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachDense-v1:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachGrasp-v1:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerApproachGraspDense-v1:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerApproach-v2:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachDense-v2:
+  <<: *her
+  n_timesteps: !!float 5e4
+
+fm2gym/FiveFingerApproachGrasp-v2:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerApproachGraspDense-v2:
+  <<: *her
+  n_timesteps: !!float 1e5
