@@ -187,21 +187,35 @@ def _first_line(err: BaseException) -> str:
 
 
 def load_dataset(dataset_id: str, dataset_dir: str | Path) -> MinariDataset:
-    """:func:`fm2gym.demos.load`, with a ValueError naming the dataset's files and what is wrong when they
-    cannot be read (a truncated or foreign ``main_data.hdf5``, a ``metadata.json`` that is not Minari's) in place
-    of h5py's, json's or Minari's own error; a missing dataset stays a FileNotFoundError."""
+    """:func:`fm2gym.demos.load`, its first episode read as a check, with a ValueError naming the dataset's file
+    and what is wrong when it cannot be read (a truncated or foreign ``main_data.hdf5``, a ``metadata.json`` that
+    is not Minari's) in place of h5py's, json's or Minari's own error; a missing dataset stays a
+    FileNotFoundError."""
     from fm2gym import demos
 
-    data = demos.dataset_path(dataset_id, dataset_dir) / "data"  # a malformed id: demos' own ValueError
+    demos.dataset_path(dataset_id, dataset_dir)  # a malformed id: demos' own ValueError
     try:
-        return demos.load(dataset_id, dataset_dir)
+        dataset = demos.load(dataset_id, dataset_dir)
     except FileNotFoundError:
         raise
     except Exception as err:
-        name = "main_data.hdf5" if isinstance(err, OSError) else "metadata.json"  # h5py fails with OSError
-        raise ValueError(
-            f"dataset {dataset_id!r}: {data / name} cannot be read ({_first_line(err)}); collect it again"
-        ) from None
+        raise unreadable(dataset_id, dataset_dir, err) from None
+    try:  # Minari opens the episodes' file only when they are read
+        if dataset.total_episodes:
+            list(dataset.storage.get_episodes(dataset.episode_indices[:1]))
+    except Exception as err:
+        raise unreadable(dataset_id, dataset_dir, err) from None
+    return dataset
+
+
+def unreadable(dataset_id: str, dataset_dir: str | Path, err: BaseException) -> ValueError:
+    """The ValueError for a dataset whose files raised ``err``: h5py's OSError names the episodes' file,
+    anything else its metadata."""
+    from fm2gym import demos
+
+    name = "main_data.hdf5" if isinstance(err, OSError) else "metadata.json"
+    where = demos.dataset_path(dataset_id, dataset_dir) / "data" / name
+    return ValueError(f"dataset {dataset_id!r}: {where} cannot be read ({_first_line(err)}); collect it again")
 
 
 def _env_of(dataset) -> tuple[str | None, dict]:
@@ -285,14 +299,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as err:
         parser.error(str(err))
     print(f"{dataset.total_episodes} episodes, {dataset.total_steps} steps of {args.dataset_id}", file=sys.stderr)
-    policy, _ = train_bc(
-        dataset,
-        args.epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        seed=args.seed,
-        log=lambda epoch, loss: print(f"epoch {epoch + 1}/{args.epochs}: loss {loss:.5f}", file=sys.stderr),
-    )
+    try:
+        policy, _ = train_bc(
+            dataset,
+            args.epochs,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            seed=args.seed,
+            log=lambda epoch, loss: print(f"epoch {epoch + 1}/{args.epochs}: loss {loss:.5f}", file=sys.stderr),
+        )
+    except OSError as err:  # an episode past the first that h5py cannot read
+        sys.exit(f"bc: {unreadable(args.dataset_id, args.dataset_dir, err)}")
     try:
         print(policy.save(args.out))
     except ValueError as err:  # the training diverged

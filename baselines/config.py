@@ -8,9 +8,16 @@ baselines/hyperparams/tqc.yml`` uses the same file). Two kinds of key:
   ``env_wrapper``, ``vec_env_wrapper``, ``callback``, ``frame_stack``, ``noise_type``, ``noise_std``;
 - the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ``replay_buffer_class``, ...).
 
-``policy_kwargs``, ``replay_buffer_class``, ``replay_buffer_kwargs`` and ``monitor_kwargs`` may be Python
-expressions in strings (``"dict(net_arch=[256, 256])"``), and ``learning_rate`` may be ``"lin_<value>"``,
+``policy_kwargs``, ``replay_buffer_class``, ``replay_buffer_kwargs``, ``normalize`` and ``monitor_kwargs`` may be
+Python expressions in strings (``"dict(net_arch=[256, 256])"``), and ``learning_rate`` may be ``"lin_<value>"``,
 a linear schedule, as in the zoo. Any other key is a misspelling and stops with its name.
+
+The zoo ``eval``s those strings; fm2gym parses them and runs nothing (a sweep file, read by many machines, is
+data): an expression may hold literals, lists, tuples, dicts, ``dict(...)`` with keyword arguments and the few
+names of :data:`ACTIVATIONS` (``nn.ReLU``, ...), :data:`OPTIMIZERS` and :data:`NAMES` (``HerReplayBuffer``);
+anything else (another name or attribute, a call, a subscript, an operator, a lambda) is a ValueError naming
+the setting and the expression. :func:`check_values` checks the numbers SB3 would refuse only once training
+has begun (batch sizes, ``n_steps``, network sizes, fractions).
 """
 
 from __future__ import annotations
@@ -59,16 +66,105 @@ def check_env_id(env_id: str) -> None:
         raise ValueError(f"unknown env id {env_id!r}{hint}")
 
 
-def _eval_expression(text: str):
-    """The zoo's string-valued settings are Python expressions over a few names; evaluate them so."""
+#: What the zoo's string-valued settings may name, beside literals (numbers, strings, True/False/None, lists,
+#: tuples, dicts) and ``dict(key=value, ...)``: the activation functions of ``torch.nn`` (as ``nn.X``, ``th.nn.X``
+#: or ``torch.nn.X``), the optimisers of ``torch.optim`` (``th.optim.X``, ``torch.optim.X``) and SB3's
+#: ``HerReplayBuffer``. Nothing else is evaluated: no other name, attribute, call, subscript or operator.
+ACTIVATIONS = (
+    "CELU", "ELU", "GELU", "Hardswish", "Hardtanh", "Identity", "LeakyReLU", "LogSigmoid", "Mish", "PReLU",
+    "ReLU", "ReLU6", "SELU", "SiLU", "Sigmoid", "Softplus", "Softsign", "Tanh", "Tanhshrink",
+)  # fmt: skip
+OPTIMIZERS = ("Adam", "AdamW", "RMSprop", "SGD")
+NAMES = ("HerReplayBuffer",)
+#: The settings whose strings are evaluated so, as the zoo does.
+EVALUATED = ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "normalize", "monitor_kwargs")
+
+
+def _allowed_names() -> dict[str, object]:
+    """The dotted names an expression may use, and what each stands for."""
     import torch
     from stable_baselines3 import HerReplayBuffer
 
-    names = {"dict": dict, "HerReplayBuffer": HerReplayBuffer, "nn": torch.nn, "th": torch, "torch": torch}
+    names: dict[str, object] = {"HerReplayBuffer": HerReplayBuffer}
+    for prefix in ("nn", "th.nn", "torch.nn"):
+        names.update({f"{prefix}.{a}": getattr(torch.nn, a) for a in ACTIVATIONS})
+    for prefix in ("th.optim", "torch.optim"):
+        names.update({f"{prefix}.{o}": getattr(torch.optim, o) for o in OPTIMIZERS})
+    return names
+
+
+def _dotted(node) -> str | None:
+    """``a.b.c`` of a chain of attributes on a name; None for anything else."""
+    import ast
+
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    return ".".join([node.id, *reversed(parts)])
+
+
+def _evaluate_node(node, names: dict, refuse):
+    """The value of one node of a parsed expression, or ``refuse(node)`` for one that is not allowed."""
+    import ast
+
+    def value(n):
+        return _evaluate_node(n, names, refuse)
+
+    if isinstance(node, ast.Constant) and not isinstance(node.value, bytes):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        operand = value(node.operand)
+        if isinstance(operand, bool) or not isinstance(operand, (int, float)):
+            return refuse(node)
+        return -operand if isinstance(node.op, ast.USub) else operand
+    if isinstance(node, (ast.List, ast.Tuple)):
+        items = [value(e) for e in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if isinstance(node, ast.Dict) and None not in node.keys:  # no ``**`` unpacking
+        return {value(k): value(v) for k, v in zip(node.keys, node.values, strict=True)}
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict":
+        if node.args or any(k.arg is None for k in node.keywords):
+            return refuse(node)
+        return {k.arg: value(k.value) for k in node.keywords}
+    if isinstance(node, (ast.Name, ast.Attribute)) and _dotted(node) in names:
+        return names[_dotted(node)]
+    return refuse(node)
+
+
+def _eval_expression(text: str, key: str = "a hyperparameter"):
+    """The value of the zoo's string setting ``key`` (``"dict(net_arch=[256, 256])"``), parsed, never run:
+    literals, ``dict(...)`` with keyword arguments and the names of :data:`ACTIVATIONS`, :data:`OPTIMIZERS` and
+    :data:`NAMES` only; a ValueError naming ``key`` and the expression for anything else."""
+    import ast
+
+    def refuse(node):
+        part = ast.get_source_segment(text, node) or ast.dump(node)
+        raise ValueError(
+            f"{key} {_short(text)}: {_short(part)} is not allowed; a setting's string may hold only literals, lists, "
+            "tuples, "
+            f"dicts, dict(...) with keyword arguments, nn.<activation> ({', '.join(ACTIVATIONS)}), "
+            f"th.optim.<optimiser> ({', '.join(OPTIMIZERS)}) and {', '.join(NAMES)}"
+        )
+
+    text = text.strip()
     try:
-        return eval(text, {"__builtins__": {}}, names)  # noqa: S307 - the zoo's format; files are the user's own
-    except Exception as err:
-        raise ValueError(f"cannot evaluate {text!r}: {err}") from None
+        tree = ast.parse(text, mode="eval")
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as err:
+        raise ValueError(f"{key}: cannot evaluate {_short(text)}: {err}") from None
+    try:
+        return _evaluate_node(tree.body, _allowed_names(), refuse)
+    except RecursionError:
+        raise ValueError(f"{key}: cannot evaluate {_short(text)}: nested too deeply") from None
+    except TypeError as err:  # an unhashable dict key
+        raise ValueError(f"{key}: cannot evaluate {_short(text)}: {err}") from None
+
+
+def _short(text: str, most: int = 200) -> str:
+    """``text`` quoted as a message shows it, cut to ``most`` characters."""
+    return repr(text) if len(text) <= most else repr(text[:most]) + f"... ({len(text)} characters)"
 
 
 def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
@@ -136,7 +232,9 @@ def model_kwargs(params: dict) -> dict:
     out["policy"] = params.get("policy", "MultiInputPolicy")
     for key in ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs"):
         if isinstance(out.get(key), str):
-            out[key] = _eval_expression(out[key])
+            out[key] = _eval_expression(out[key], key)
+            if key.endswith("_kwargs") and not isinstance(out[key], dict):
+                raise ValueError(f"{key} {params[key]!r}: expected a dict(...), got {out[key]!r}")
     for key in ("learning_rate", "clip_range", "clip_range_vf", "delta_std"):  # the zoo's schedules
         value = out.get(key)
         if isinstance(value, str):
@@ -158,7 +256,7 @@ def normalize_kwargs(params: dict) -> dict | None:
     when the file asks for no normalisation."""
     value = params.get("normalize", False)
     if isinstance(value, str):
-        value = _eval_expression(value)
+        value = _eval_expression(value, "normalize")
     if isinstance(value, dict):
         return dict(value)
     return {} if value else None
@@ -167,7 +265,58 @@ def normalize_kwargs(params: dict) -> dict | None:
 def monitor_kwargs(params: dict) -> dict:
     """Monitor's keyword arguments: the file's, and always ``info_keywords=("is_success",)``."""
     value = params.get("monitor_kwargs") or {}
-    value = _eval_expression(value) if isinstance(value, str) else dict(value)
+    value = _eval_expression(value, "monitor_kwargs") if isinstance(value, str) else dict(value)
     keywords = tuple(value.get("info_keywords", ()))
     value["info_keywords"] = keywords + (("is_success",) if "is_success" not in keywords else ())
     return value
+
+
+#: Counts SB3 needs at least one of (and PPO, which normalises its advantages, two of a batch and a rollout).
+COUNTS = ("n_envs", "batch_size", "n_steps", "n_epochs", "buffer_size")
+FRACTIONS = ("gamma", "gae_lambda", "tau")
+
+
+def _whole(value, least: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= least
+
+
+def check_values(algo: str, params: dict, where: str) -> None:
+    """A ValueError (prefixed by ``where``) naming a setting of ``params`` (checked keys, overrides on top)
+    whose value SB3 would refuse only after the envs are built or training has begun: a count under 1
+    (:data:`COUNTS`), PPO's ``batch_size`` or ``n_steps * n_envs`` under 2, a negative ``learning_starts``, a
+    :data:`FRACTIONS` value outside [0, 1], ``net_arch`` sizes that are not positive whole numbers, or a string
+    setting that does not parse (:func:`_eval_expression`)."""
+
+    def refuse(key, what, value=None):
+        raise ValueError(f"{where}: {key} must be {what}, got {params.get(key) if value is None else value!r}")
+
+    for key in COUNTS:
+        if key in params and not _whole(params[key], 1):
+            refuse(key, "a whole number, at least 1")
+    if "learning_starts" in params and not _whole(params["learning_starts"], 0):
+        refuse("learning_starts", "a whole number, at least 0")
+    n = params.get("n_timesteps", 1)
+    if isinstance(n, bool) or not isinstance(n, int | float) or not 1 <= n < float("inf"):
+        refuse("n_timesteps", "a number of steps, at least 1")
+    for key in FRACTIONS:
+        value = params.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+            refuse(key, "a number in [0, 1]")
+    if algo == "ppo" and params.get("normalize_advantage", True):
+        defaults = inspect.signature(algorithm(algo).__init__).parameters
+        if params.get("batch_size", defaults["batch_size"].default) < 2:
+            refuse("batch_size", "at least 2 for PPO, which normalises advantages over a batch")
+        n_steps, n_envs = params.get("n_steps", defaults["n_steps"].default), params.get("n_envs", 1)
+        if n_steps * n_envs < 2:
+            raise ValueError(f"{where}: n_steps * n_envs must be at least 2 for PPO, got {n_steps} * {n_envs}")
+    try:
+        arch = (model_kwargs(params).get("policy_kwargs") or {}).get("net_arch")
+    except ValueError as err:  # a string setting that does not parse, named by the setting
+        raise ValueError(f"{where}: {err}") from None
+    layers = arch if not isinstance(arch, dict) else [n for sizes in arch.values() for n in _as_list(sizes)]
+    if arch is not None and not all(_whole(n, 1) for n in _as_list(layers)):
+        refuse("policy_kwargs", "a net_arch of positive whole numbers (layer sizes)", arch)
+
+
+def _as_list(value) -> list:
+    return list(value) if isinstance(value, list | tuple) else [value]

@@ -44,12 +44,14 @@ FIVE_FINGER_IDS = [i for p, _ in HAND_PREFIXES if p for i in _ids(p, lambda task
 V1_IDS = [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
 #: Version 2 of the ids whose palm moves (the palm's arrival time reaches the pre-grasp pose): their latest.
 V2_IDS = [i.replace("-v1", "-v2") for i in V1_IDS if "Approach" in i]
+#: Version 3 of the ApproachGrasp ids (rewards that pay for the lift, sparse 0 exactly on success): their latest.
+V3_IDS = [i.replace("-v2", "-v3") for i in V2_IDS if "ApproachGrasp" in i]
 
 
 def latest_ids() -> list[str]:
     """Each id's newest version (both hands): what a benchmark should report."""
     newest = {}
-    for i in ENV_IDS + FIVE_FINGER_IDS + V1_IDS + V2_IDS:
+    for i in ENV_IDS + FIVE_FINGER_IDS + V1_IDS + V2_IDS + V3_IDS:
         newest[i.rsplit("-v", 1)[0]] = i
     return list(newest.values())
 
@@ -68,4 +70,4 @@ def register_envs() -> list[str]:
                         kwargs = {"task": task, "reward_type": reward, "version": version}
                         kwargs |= {"hand": hand} if prefix else {}
                         register(env_id, entry_point=ENTRY_POINT, max_episode_steps=steps, kwargs=kwargs)
-    return ENV_IDS + FIVE_FINGER_IDS + V1_IDS + V2_IDS
+    return ENV_IDS + FIVE_FINGER_IDS + V1_IDS + V2_IDS + V3_IDS

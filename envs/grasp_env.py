@@ -140,6 +140,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     Versions (``version``: 1 unless a registered id passes 0 or 2; each its own task and reward classes, the
     findings behind each change in docs/versions.md; a version a task does not have is a ``ValueError``)
+        - v3 (the ApproachGrasp ids): rewards that pay for the lift: sparse 0 exactly on the steps that succeed,
+          dense staged (grasping, then the object's height); ``info`` reports ``grasped_once`` and
+          ``lift_held``.
         - v2 (the ids whose palm moves): the palm's arrival time (features; approach's "fm2" potential) leads
           to the pre-grasp pose, not to the approach wave's goal above it.
         - v1 (every id): the dense contact term a penalty; the sparse and "fm2" goals reached only with the
@@ -186,6 +189,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self._task = copy.deepcopy(opts.task_for(opts.version))
         self._reward = copy.deepcopy(opts.reward_for(opts.version))
         self.hand = opts.hand_spec
+        #: What each step's ``info`` carries for the rewards (HER's buffer and the demonstrations keep them).
+        self.reward_info_keys = tuple(dict.fromkeys(REWARD_INFO_KEYS + tuple(self._reward.info_keys)))
         self._set_option_attributes(opts)
         self.planner_config = PlannerConfig()
         self.robot = HandRobot(

@@ -30,12 +30,17 @@ __all__ = [
     "DenseV0",
     "FM2Shaped",
     "FM2ShapedV0",
+    "LiftSparse",
+    "LiftDense",
+    "FM2ShapedLift",
     "REWARDS",
     "CONTACT_INFO_KEYS",
     "REWARD_INFO_KEYS",
     "goal_distances",
 ]
 
+#: The height (m) above its start that ``approach_grasp`` lifts the object to, for its success and rewards.
+LIFT_HEIGHT = 0.05
 #: The contacts a step's ``info`` reports: fingertips on the object, another link on it, the hand on
 #: anything else.
 CONTACT_INFO_KEYS = ("tip_contacts", "other_contact", "collision")
@@ -175,6 +180,41 @@ class FM2Shaped(FM2ShapedV0):
     sparse = Sparse
 
 
+class LiftSparse(Reward):
+    """Version 3's sparse reward, for ``approach_grasp``: 0 exactly on the steps that succeed (the object held
+    up after a precision grasp, ``info["lift_held"]``), else -1, whatever the goals."""
+
+    name = "sparse"
+    id_suffix = ""
+    info_keys = ("lift_held",)
+
+    def __call__(self, achieved, desired, infos, ctx):
+        return np.array([i["lift_held"] for i in infos], dtype=float) - 1.0
+
+
+class LiftDense(Dense):
+    """Version 3's dense reward, for ``approach_grasp``: staged, rising through the approach, the grasp and
+    the lift. Until a precision grasp has been made, version 1's dense reward less 1 (at most -1); from then
+    on, -1 plus the object's height above its start as a fraction of the lift's (m / m, at most 1), less 0.5
+    while the hand touches the table or an obstacle. No step earns above 0."""
+
+    info_keys = CONTACT_INFO_KEYS + ("grasped_once", "lift_height")
+
+    def __call__(self, achieved, desired, infos, ctx):
+        grasping = super().__call__(achieved, desired, infos, ctx) - 1.0
+        once = np.array([i["grasped_once"] for i in infos], dtype=bool)
+        height = np.array([i["lift_height"] for i in infos], dtype=float)
+        hit = contact_terms(infos)[2]
+        lifting = -1.0 + np.clip(height / LIFT_HEIGHT, 0.0, 1.0) - 0.5 * hit
+        return np.where(once, lifting, grasping)
+
+
+class FM2ShapedLift(FM2ShapedV0):
+    """Version 3's "fm2" reward, for ``approach_grasp``: shaping on :class:`LiftSparse`."""
+
+    sparse = LiftSparse
+
+
 def potential(achieved: np.ndarray, desired: np.ndarray, ctx: RewardContext) -> np.ndarray:
     """Minus the summed FM2 arrival times of the achieved goals to the desired ones, (B,) (see FM2ShapedV0)."""
     out = np.empty(len(achieved))
@@ -194,22 +234,12 @@ def potential(achieved: np.ndarray, desired: np.ndarray, ctx: RewardContext) -> 
 
 #: The rewards by their ``reward_type=`` value, then by env version: each version's class.
 REWARDS: dict[str, dict[int, type[Reward]]] = {
-    "sparse": {0: SparseV0, 1: Sparse, 2: Sparse},
-    "dense": {0: DenseV0, 1: Dense, 2: Dense},
-    "fm2": {0: FM2ShapedV0, 1: FM2Shaped, 2: FM2Shaped},
+    "sparse": {0: SparseV0, 1: Sparse, 2: Sparse, 3: LiftSparse},
+    "dense": {0: DenseV0, 1: Dense, 2: Dense, 3: LiftDense},
+    "fm2": {0: FM2ShapedV0, 1: FM2Shaped, 2: FM2Shaped, 3: FM2ShapedLift},
 }
 
 
-def reward_info_keys() -> tuple[str, ...]:
-    """Every info key some registered reward reads, in a fixed order: what buffers and datasets keep."""
-    keys = (k for versions in REWARDS.values() for cls in versions.values() for k in _keys(cls))
-    return tuple(dict.fromkeys(keys))
-
-
-def _keys(cls: type[Reward]) -> tuple[str, ...]:
-    return cls().info_keys
-
-
-#: What the shipped rewards read of a step's ``info`` besides the goals (HER's buffer and the
-#: demonstrations keep them).
-REWARD_INFO_KEYS = reward_info_keys()
+#: What every env's ``info`` carries for the rewards besides the goals (HER's buffer and the demonstrations
+#: keep them, and a reward's own :attr:`Reward.info_keys` beside them).
+REWARD_INFO_KEYS = CONTACT_INFO_KEYS + ("prev_achieved_goal",)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from fm2gym.envs.rewards import LIFT_HEIGHT
 
 from fm2gym.contacts import CLOSURE_EPSILON, grasp_quality
 from fm2gym.fields import approach_arrival, wave_arrival
@@ -34,12 +35,13 @@ __all__ = [
     "Grasp",
     "ApproachGrasp",
     "ApproachGraspV2",
+    "ApproachGraspV3",
     "TASKS",
     "precision_grasp",
 ]
 
-#: How high (m) above its start the object is held, and for how long (s), for ``approach_grasp``'s success.
-LIFT_HEIGHT, LIFT_HOLD = 0.05, 1.0
+#: How long (s) the object is held up, LIFT_HEIGHT (m) above its start, for ``approach_grasp``'s success.
+LIFT_HOLD = 1.0
 #: Below this height (m) above its start, an object that rose has been dropped.
 DROP_HEIGHT = 0.01
 
@@ -190,6 +192,17 @@ class ApproachGraspV2(ApproachGrasp):
         return approach_arrival(ctx.pregrasp)
 
 
+class ApproachGraspV3(ApproachGraspV2):
+    """Version 3 of :class:`ApproachGrasp`: its ``info`` also reports the lift's state, which version 3's
+    rewards read (``grasped_once``: a precision grasp was made at some step; ``lift_held``: the object has
+    been held up for :data:`LIFT_HOLD`, which is success)."""
+
+    def success(self, ctx: TaskContext, obs: dict, info: dict) -> bool:
+        done = super().success(ctx, obs, info)
+        info["grasped_once"], info["lift_held"] = bool(self.grasped_once), bool(done)
+        return done
+
+
 def precision_grasp(ctx: TaskContext, on_object: list[Contact] | None = None) -> tuple[bool, float, float]:
     """Whether the fingertips hold a precision grasp (every fingertip on the object, no other link on it, each
     contact within ``ctx.contact_tolerance`` of its target, force closure); with the largest contact error (m)
@@ -218,5 +231,5 @@ def precision_grasp(ctx: TaskContext, on_object: list[Contact] | None = None) ->
 TASKS: dict[str, dict[int, type[Task]]] = {
     "approach": {0: Approach, 1: Approach, 2: ApproachV2},
     "grasp": {0: Grasp, 1: Grasp},
-    "approach_grasp": {0: ApproachGrasp, 1: ApproachGrasp, 2: ApproachGraspV2},
+    "approach_grasp": {0: ApproachGrasp, 1: ApproachGrasp, 2: ApproachGraspV2, 3: ApproachGraspV3},
 }

@@ -16,7 +16,7 @@ import importlib.abc
 import importlib.util
 import sys
 
-from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS, V2_IDS, register_envs
+from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS, V2_IDS, V3_IDS, register_envs
 from fm2gym.fm2 import NoPathError, PlannedPath, arrival_time, descend, plan, velocity_map
 
 __version__ = "0.1.0"
@@ -51,6 +51,7 @@ elif not any(isinstance(f, _RegisterOnImport) for f in sys.meta_path):
 __all__ = [
     "V1_IDS",
     "V2_IDS",
+    "V3_IDS",
     "ENV_IDS",
     "FIVE_FINGER_IDS",
     "NoPathError",

@@ -4,7 +4,7 @@
 ``seed, seed + 1, ...`` and writes a Minari dataset under ``out_dir`` (never the hub). Each episode holds
 ``observations`` (a Dict of float32 arrays, one row per step plus the reset one), ``actions``, ``rewards``,
 ``terminations``, ``truncations`` and ``infos`` (reset plus every step): ``is_success`` and what the rewards
-read (``fm2gym.envs.rewards.REWARD_INFO_KEYS``, so that HER can recompute them on relabelled goals); its
+read (``env.reward_info_keys``, so that HER can recompute them on relabelled goals); its
 reset seed is in its episode metadata (:func:`episode_seeds`). The environment travels in the dataset's env
 spec, keyword arguments included, so ``dataset.recover_environment()`` rebuilds it (``import fm2gym`` is not
 even needed: the spec names the entry point). How the data was collected is in the dataset metadata
@@ -56,6 +56,8 @@ _METADATA_KEY = "fm2gym"  # the dataset metadata entry that collect writes
 _TMP_PREFIX = ".collect-"  # the hidden folders that collections write in (Minari does not list them)
 _LOCK = ".lock"  # held (flock) by the collecting process for as long as its folder lives
 _UNLOCKED_GRACE_S = 60.0  # a folder without a lock file is a dead collection's once it is this old
+# What collect records in the dataset metadata's _METADATA_KEY entry (collection_info checks them).
+_INFO_KEYS = ("env_id", "env_kwargs", "seed", "episodes", "attempts", "successes", "success_rate", "successful_only")
 
 
 def default_dataset_id(env_id: str) -> str:
@@ -105,9 +107,8 @@ def _episode(env, expert, seed: int):
     observations = {key: [np.array(value)] for key, value in obs.items()}
     actions, rewards, terminations, truncations = [], [], [], []
     success = [bool(info["is_success"])]
-    from fm2gym.envs.rewards import REWARD_INFO_KEYS
-
-    reward_infos = {key: [np.array(info[key])] for key in REWARD_INFO_KEYS}
+    keys = env.unwrapped.reward_info_keys
+    reward_infos = {key: [np.array(info[key])] for key in keys}
     done = False
     while not done:
         action, _ = expert.predict(obs, deterministic=True)
@@ -120,7 +121,7 @@ def _episode(env, expert, seed: int):
         terminations.append(bool(terminated))
         truncations.append(bool(truncated))
         success.append(bool(info["is_success"]))
-        for key in REWARD_INFO_KEYS:
+        for key in keys:
             reward_infos[key].append(np.array(info[key]))
         done = terminated or truncated
     buffer = EpisodeBuffer(
@@ -331,27 +332,96 @@ def _copy_namespace_metadata(src: Path, dst: Path, dataset_id: str) -> None:
 
 
 def load(dataset_id: str, out_dir: str | Path) -> MinariDataset:
-    """The Minari dataset ``dataset_id`` stored under ``out_dir`` (``minari.load_dataset`` with that storage root)."""
+    """The Minari dataset ``dataset_id`` stored under ``out_dir`` (``minari.load_dataset`` with that storage root).
+
+    A missing dataset is a FileNotFoundError; one whose files cannot be read (a ``metadata.json`` that is not
+    JSON or not Minari's, a truncated or foreign ``main_data.hdf5``) a ValueError naming the file and what is
+    wrong, in place of json's, h5py's or Minari's own error. Its first episode is read as a check, since Minari
+    opens the episodes' file only when they are read."""
     import minari
 
     path = dataset_path(dataset_id, out_dir)
     if not (path / "data").is_dir():
         raise FileNotFoundError(f"no Minari dataset {dataset_id!r} under {out_dir} (looked for {path / 'data'})")
+    metadata = _read_metadata(dataset_id, path / "data")
+    if metadata.get("data_format", "hdf5") == "hdf5":
+        _check_hdf5(dataset_id, path / "data" / "main_data.hdf5")
     with _datasets_path(Path(out_dir).resolve()):
-        return minari.load_dataset(dataset_id)
+        try:
+            dataset = minari.load_dataset(dataset_id)
+            if dataset.total_episodes:
+                list(dataset.storage.get_episodes(dataset.episode_indices[:1]))
+        except Exception as err:  # Minari's KeyError, TypeError, AttributeError, ... on metadata it cannot use
+            name = "main_data.hdf5" if isinstance(err, OSError) else "metadata.json"
+            raise _unreadable(dataset_id, path / "data" / name, _first_line(err)) from None
+    return dataset
+
+
+def _unreadable(dataset_id: str, file: Path, why: str) -> ValueError:
+    return ValueError(f"dataset {dataset_id!r}: {file} cannot be read: {why}; collect the dataset again")
+
+
+def _first_line(err: BaseException) -> str:
+    """``err``'s type and the first line of its message."""
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def _read_metadata(dataset_id: str, data: Path) -> dict:
+    """A dataset's ``metadata.json``, checked to be a JSON object (ValueError naming the file otherwise)."""
+    file = data / "metadata.json"
+    try:
+        metadata = json.loads(file.read_text())
+    except FileNotFoundError:
+        raise _unreadable(dataset_id, file, "the file is missing") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise _unreadable(dataset_id, file, _first_line(err)) from None
+    except json.JSONDecodeError as err:
+        raise _unreadable(dataset_id, file, f"not JSON ({err})") from None
+    if not isinstance(metadata, dict):
+        raise _unreadable(dataset_id, file, f"it holds a JSON {type(metadata).__name__}, not Minari's metadata object")
+    return metadata
+
+
+def _check_hdf5(dataset_id: str, file: Path) -> None:
+    """That ``file`` is an HDF5 file that opens (h5py checks its signature and its length); ValueError if not."""
+    import h5py
+
+    if not file.is_file():
+        raise _unreadable(dataset_id, file, "the file is missing")
+    try:
+        with h5py.File(file, "r"):
+            pass
+    except OSError as err:  # h5py: "file signature not found", "truncated file: eof = ..."
+        raise _unreadable(dataset_id, file, f"not a whole HDF5 file ({_first_line(err)})") from None
+
+
+def _dataset_ids(root: Path) -> list[str]:
+    """The ids of the datasets under the storage root ``root``: the non-hidden folders holding a ``data`` folder,
+    as Minari finds them (``minari.list_local_datasets`` skips a dataset it cannot read, with a warning)."""
+    ids = []
+
+    def walk(folder: Path, parts: tuple[str, ...]):
+        if (folder / "data").is_dir():
+            ids.append("/".join(parts))
+            return
+        for child in sorted(folder.iterdir()):
+            if child.is_dir() and not child.name.startswith("."):
+                walk(child, (*parts, child.name))
+
+    walk(root, ())
+    return sorted(i for i in ids if i)
 
 
 def load_all(out_dir: str | Path) -> list:
-    """Every Minari dataset stored under ``out_dir`` (a storage root), in the order of their ids."""
-    import minari
-
+    """Every Minari dataset stored under ``out_dir`` (a storage root), in the order of their ids; a dataset that
+    cannot be read is a ValueError naming its file (see :func:`load`), not left out."""
     if not Path(out_dir).is_dir():
         raise ValueError(f"{str(out_dir)!r} is not a directory of Minari datasets")
-    with _datasets_path(Path(out_dir).resolve()):
-        ids = sorted(minari.list_local_datasets())
-        if not ids:
-            raise ValueError(f"{str(out_dir)!r} holds no Minari dataset")
-        return [minari.load_dataset(i) for i in ids]
+    ids = _dataset_ids(Path(out_dir).resolve())
+    if not ids:
+        raise ValueError(f"{str(out_dir)!r} holds no Minari dataset")
+    return [load(i, out_dir) for i in ids]
 
 
 def episode_seeds(dataset: MinariDataset) -> list[int | None]:
@@ -367,6 +437,11 @@ def collection_info(dataset: MinariDataset) -> dict:
         raise ValueError(
             f"dataset {dataset.spec.dataset_id!r} was not made by fm2gym.demos.collect: no {_METADATA_KEY!r}"
         )
+    missing = sorted(set(_INFO_KEYS) - set(info)) if isinstance(info, dict) else None
+    if missing is None or missing:
+        file = Path(dataset.storage.data_path) / "metadata.json"
+        why = f"missing {missing}" if missing else f"a {type(info).__name__}, not a JSON object"
+        raise _unreadable(dataset.spec.dataset_id, file, f"its {_METADATA_KEY!r} entry is {why}")
     return info
 
 
