@@ -42,8 +42,9 @@ ENV_IDS = _ids("", lambda task: 0)
 FIVE_FINGER_IDS = [i for p, _ in HAND_PREFIXES if p for i in _ids(p, lambda task: 0)]
 #: Every id's version 1, both hands (rewards that agree with success): the latest of the grasp ids.
 V1_IDS = [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
-#: Version 2 of the ids whose palm moves (the palm's arrival time reaches the pre-grasp pose): their latest.
-V2_IDS = [i.replace("-v1", "-v2") for i in V1_IDS if "Approach" in i]
+#: Every id's version 2: where the palm moves, its arrival time reaches the pre-grasp pose (Approach's latest);
+#: Grasp's start jittered and its contacts within 4 mm (its latest).
+V2_IDS = [i.replace("-v1", "-v2") for i in V1_IDS]
 #: Version 3 of the ApproachGrasp ids (rewards that pay for the lift, sparse 0 exactly on success): their latest.
 V3_IDS = [i.replace("-v2", "-v3") for i in V2_IDS if "ApproachGrasp" in i]
 

@@ -143,6 +143,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         - v3 (the ApproachGrasp ids): rewards that pay for the lift: sparse 0 exactly on the steps that succeed,
           dense staged (grasping, then the object's height); ``info`` reports ``grasped_once`` and
           ``lift_held``.
+        - v2 (Grasp): the fingers start from the pre-shape jittered (up to 0.15 rad a joint), the contacts within
+          4 mm (``contact_tolerance`` and ``distance_threshold`` default to 4 mm).
         - v2 (the ids whose palm moves): the palm's arrival time (features; approach's "fm2" potential) leads
           to the pre-grasp pose, not to the approach wave's goal above it.
         - v1 (every id): the dense contact term a penalty; the sparse and "fm2" goals reached only with the
@@ -167,9 +169,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
         patch_spacing: float = 0.02,
         palm_speed: float = 0.2,
         joint_step: float = 0.1,
-        distance_threshold: float = 0.01,
+        distance_threshold: float | None = None,
         palm_tolerance: float = 0.01,
-        contact_tolerance: float = 0.01,
+        contact_tolerance: float | None = None,
         gamma: float = 0.99,
         render_mode: str | None = None,
         render_width: int = 480,
@@ -223,8 +225,10 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.object_kind, self.clutter, self.features = opts.object, opts.clutter, opts.features
         self.patch_size, self.patch_spacing = opts.patch_size, opts.patch_spacing
         self.palm_speed, self.joint_step = opts.palm_speed, opts.joint_step
-        self.distance_threshold = opts.distance_threshold
-        self.palm_tolerance, self.contact_tolerance = opts.palm_tolerance, opts.contact_tolerance
+        t = self._task  # the thresholds not given: the task's own
+        self.distance_threshold = t.distance_threshold if opts.distance_threshold is None else opts.distance_threshold
+        self.contact_tolerance = t.contact_tolerance if opts.contact_tolerance is None else opts.contact_tolerance
+        self.palm_tolerance = opts.palm_tolerance
         self.gamma, self.version = opts.gamma, opts.version
         self.render_mode = opts.render_mode
         self.camera = dict(
@@ -298,6 +302,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
             palm_tolerance=self.palm_tolerance,
             contact_tolerance=self.contact_tolerance,
             dt=self.dt,
+            rng=self.np_random,
         )
 
     def _reward_context_for(self, goal: np.ndarray | None) -> RewardContext:

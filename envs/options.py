@@ -31,7 +31,8 @@ RENDER_MODES = ("rgb_array", "human")
 class EnvOptions:
     """Every option of :class:`~fm2gym.envs.grasp_env.FM2GraspEnv` (its docstring says what each does).
 
-    ``task``, ``hand`` and ``reward_type`` accept a registered name or an instance (a
+    ``distance_threshold`` and ``contact_tolerance`` are None for the task's own (its class attributes of those
+    names: 0.01 m, 4 mm in Grasp v2). ``task``, ``hand`` and ``reward_type`` accept a registered name or an instance (a
     :class:`~fm2gym.envs.tasks.Task`, a :class:`~fm2gym.hand.HandSpec`, a :class:`~fm2gym.envs.rewards.Reward`);
     :meth:`task_for`, :attr:`hand_spec` and :meth:`reward_for` resolve them for the env's ``version``. A bad
     value raises ``ValueError`` naming the option, the value and what was expected.
@@ -47,9 +48,9 @@ class EnvOptions:
     patch_spacing: float = 0.02
     palm_speed: float = 0.2
     joint_step: float = 0.1
-    distance_threshold: float = 0.01
+    distance_threshold: float | None = None
     palm_tolerance: float = 0.01
-    contact_tolerance: float = 0.01
+    contact_tolerance: float | None = None
     gamma: float = 0.99
     render_mode: str | None = None
     render_width: int = 480
@@ -65,9 +66,11 @@ class EnvOptions:
         self._check_counts()
         self._check_rendering()
         self._check_positive()
-        for name in ("patch_spacing", "palm_speed", "joint_step", "distance_threshold", "palm_tolerance"):
+        for name in ("patch_spacing", "palm_speed", "joint_step", "palm_tolerance"):
             object.__setattr__(self, name, float(getattr(self, name)))
-        object.__setattr__(self, "contact_tolerance", float(self.contact_tolerance))
+        for name in ("distance_threshold", "contact_tolerance"):  # None: the task's own
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "gamma", float(self.gamma))
         for name in ("clutter", "patch_size", "version", "render_width", "render_height"):
             object.__setattr__(self, name, int(getattr(self, name)))
@@ -130,6 +133,8 @@ class EnvOptions:
             "contact_tolerance",
         ):
             v = getattr(self, name)
+            if v is None and name in ("distance_threshold", "contact_tolerance"):
+                continue
             if not (_real(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
 

@@ -33,6 +33,7 @@ __all__ = [
     "Approach",
     "ApproachV2",
     "Grasp",
+    "GraspV2",
     "ApproachGrasp",
     "ApproachGraspV2",
     "ApproachGraspV3",
@@ -61,6 +62,7 @@ class TaskContext:
     dt: float
     contacts: tuple[Contact, ...] | list[Contact] = ()
     object_position: np.ndarray | None = None
+    rng: np.random.Generator | None = None  # the env's generator, for a task's random start (set at reset)
 
 
 class Task:
@@ -69,7 +71,8 @@ class Task:
     ``tip_goals``: whether each fingertip has a goal of its own (its FM2 arrival time in the features).
     For a scripted policy (:class:`fm2gym.expert.FM2Expert`): ``plan_part``, the part of the episode's plan
     the task runs ("approach": up to the pre-grasp pose; "grasp": from it; "whole"), and ``lifts``, whether
-    the object is to be lifted once grasped."""
+    the object is to be lifted once grasped. ``contact_tolerance`` and ``distance_threshold`` (m) are its
+    defaults of the env options of those names."""
 
     name = "task"
     moves_palm = True
@@ -77,6 +80,8 @@ class Task:
     tip_goals = True
     plan_part = "whole"
     lifts = False
+    contact_tolerance = 0.01
+    distance_threshold = 0.01
 
     def start(self, ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
         """The palm position (m) and joint angles (F, 3; rad) the episode starts from."""
@@ -150,6 +155,22 @@ class Grasp(Task):
         info["grasped"] = grasped
         info["contact_error"], info["epsilon"] = error, epsilon
         return grasped
+
+
+class GraspV2(Grasp):
+    """Version 2 of :class:`Grasp`: a precision grasp that needs closed-loop control. The fingers start from
+    the planner's pre-shape jittered by up to :attr:`jitter` (rad, uniform per joint, within the joint
+    limits), and each contact must lie within 4 mm of its target (:attr:`contact_tolerance`, near the FM2
+    expert's precision; v1's 10 mm let a constant action succeed: docs/versions.md)."""
+
+    jitter = 0.15
+    contact_tolerance = 0.004
+    distance_threshold = 0.004
+
+    def start(self, ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
+        palm, q = super().start(ctx)
+        noise = ctx.rng.uniform(-self.jitter, self.jitter, np.shape(q))
+        return palm, np.clip(q + noise, ctx.hand.lower(), ctx.hand.upper())
 
 
 class ApproachGrasp(Grasp):
@@ -230,6 +251,6 @@ def precision_grasp(ctx: TaskContext, on_object: list[Contact] | None = None) ->
 #: The tasks by their ``task=`` option value, then by env version: each version's class.
 TASKS: dict[str, dict[int, type[Task]]] = {
     "approach": {0: Approach, 1: Approach, 2: ApproachV2},
-    "grasp": {0: Grasp, 1: Grasp},
+    "grasp": {0: Grasp, 1: Grasp, 2: GraspV2},
     "approach_grasp": {0: ApproachGrasp, 1: ApproachGrasp, 2: ApproachGraspV2, 3: ApproachGraspV3},
 }

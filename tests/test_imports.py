@@ -91,4 +91,4 @@ def test_the_planning_modules_load_neither_gymnasium_pybullet_nor_torch():
 def test_the_ids_are_registered_whichever_of_fm2gym_and_gymnasium_comes_first():
     after = "import fm2gym.grid; import gymnasium as gym; print('fm2gym/Grasp-v1' in gym.registry)"
     before = "import gymnasium as gym; import fm2gym; print(len([i for i in gym.registry if i.startswith('fm2gym/')]))"
-    assert _run(after) == "True" and _run(before) == "36"  # 24 v0/v1, 8 v2, 4 v3
+    assert _run(after) == "True" and _run(before) == "40"  # 24 v0/v1, 12 v2, 4 v3
