@@ -23,12 +23,22 @@ into the folder (``--out`` for pooled sweeps):
   ``minutes_to_target``, the minutes until the periodic evaluations' IQM first reaches :data:`TARGET`: success
   per hour of this machine, by which the shipped hyperparameters are chosen;
 - ``report.md``: the tables and the figures.
+
+A trial that did not finish is listed, not silently left out: one whose ``error.json`` (written by the sweep
+when the trial failed) stands in place of a ``results.json``, and one whose ``results.json`` or
+``evaluations.npz`` cannot be read (truncated, not JSON or not an ``.npz``, a value of the wrong kind). Such a
+trial is skipped with a warning on stderr that names its file and what is wrong, and is listed with its
+one-line error under "Failed trials" in ``report.md`` and in ``aggregate.json``'s ``"failed"``; the other
+trials are reported as usual. ``reps`` (``--reps``) is at most :data:`MAX_REPS`; every file the report
+writes must resolve inside its folder (a symlink out of it is refused).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import math
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,6 +57,13 @@ REPS = 50_000  # bootstrap resamples of the rows' intervals, as rliable's defaul
 #: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``). A band's
 #: resample costs a row interval's one times the row's periodic evaluations (timings: ``docs/baselines-notes.md``).
 BAND_REPS = 2000
+#: The most resamples ``reps`` may ask for: about 5 minutes a row here at the default's 15 s per 50,000.
+MAX_REPS = 1_000_000
+#: What a trial's ``results.json`` must hold for the report to read it.
+RESULT_KEYS = (
+    *("algo", "env", "features", "reward_type", "object", "seed", "n_timesteps", "eval_seeds"),
+    *("success", "successes", "train_wall_s", "eval_wall_s"),
+)
 
 
 @contextlib.contextmanager
@@ -100,9 +117,20 @@ def improvement(a: ArrayLike, b: ArrayLike, reps: int = BAND_REPS, seed: int = 0
 
 
 def check_reps(reps: int) -> None:
-    """Raise a ValueError that names ``reps`` unless it is a whole number of resamples, at least 1."""
+    """Raise a ValueError that names ``reps`` unless it is a whole number of resamples, at least 1 and at most
+    :data:`MAX_REPS`."""
     if isinstance(reps, bool) or not isinstance(reps, (int, np.integer)) or reps < 1:
         raise ValueError(f"reps (the bootstrap's resamples) must be a whole number, at least 1; got {reps!r}")
+    if reps > MAX_REPS:
+        raise ValueError(f"--reps (the bootstrap's resamples) must be at most {MAX_REPS:,}; got {reps:,}")
+
+
+def _under(out: str | Path, path: str | Path) -> Path:
+    """``path``, after a ValueError unless it resolves (symlinks followed) inside the folder ``out``."""
+    base, resolved = Path(out).resolve(), Path(path).resolve()
+    if resolved != base and not resolved.is_relative_to(base):
+        raise ValueError(f"{str(path)!r} resolves to {str(resolved)!r}, outside {str(base)!r}: refused")
+    return Path(path)
 
 
 def _label(cfg: dict) -> str:
@@ -114,13 +142,24 @@ def _label(cfg: dict) -> str:
     )
 
 
-def load_trials(sweep_dir: Path) -> list[dict]:
+def load_trials(sweep_dir: Path, failed: list[dict] | None = None) -> list[dict]:
     """Every finished trial's results, with its learning curve (steps, success per evaluation) if any: one
     entry with ``actions="mean"`` (the held-out evaluation by the policy's mean action) and, where the trial
-    has it, one with ``actions="sampled"`` (by sampled actions; the same training, so no curve of its own)."""
+    has it, one with ``actions="sampled"`` (by sampled actions; the same training, so no curve of its own).
+    A trial that failed (its ``error.json``) or whose files cannot be read is left out, with a warning on
+    stderr naming its file, and appended to ``failed`` (``{"trial", "path", "error"}``) where given."""
+    failed = [] if failed is None else failed
     out = []
     for path in sorted(Path(sweep_dir).glob("*/results.json")):
-        r = json.loads(path.read_text())
+        npz, file = path.parent / "evaluations.npz", path
+        try:
+            r = _read_results(path)
+            file = npz
+            curve = _read_curve(npz) if npz.is_file() else None
+        except ValueError as err:
+            print(f"report: skipped {path.parent.name}: {err}", file=sys.stderr)
+            failed.append({"trial": path.parent.name, "path": str(file), "error": str(err)})
+            continue
         r["actions"] = "mean"
         if "successes_sampled" in r:
             out.append(
@@ -132,13 +171,76 @@ def load_trials(sweep_dir: Path) -> list[dict]:
                     "eval_wall_s": r["eval_sampled_wall_s"],
                 }
             )
-        curve = path.parent / "evaluations.npz"
-        if curve.is_file():
-            data = np.load(curve)
-            if "successes" in data:
-                r["curve"] = (data["timesteps"].astype(int), data["successes"].mean(axis=1))
+        if curve is not None:
+            r["curve"] = curve
         out.append(r)
+    for path in sorted(Path(sweep_dir).glob("*/error.json")):
+        if not (path.parent / "results.json").is_file():  # else it finished on a later run
+            failed.append({"trial": path.parent.name, "path": str(path), "error": _read_error(path)})
     return out
+
+
+def _read_error(path: Path) -> str:
+    """The one-line error of a failed trial's ``error.json`` (as the sweep writes it)."""
+    try:
+        return str(json.loads(path.read_text())["error"])
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+        return f"(its {path.name} cannot be read: {type(err).__name__}: {err})"
+
+
+def _number(value, least: float = -math.inf, most: float = math.inf) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and least <= value <= most
+
+
+def _flags(value) -> bool:
+    """Whether ``value`` is a non-empty list of episodes' successes."""
+    return isinstance(value, list) and bool(value) and all(isinstance(s, bool) for s in value)
+
+
+def _read_results(path: Path) -> dict:
+    """A trial's ``results.json``; a ValueError naming the file where it is not readable JSON or a value is not
+    of its kind."""
+    try:
+        r = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ValueError(f"{path}: not readable JSON ({type(err).__name__}: {err})") from None
+    if not isinstance(r, dict):
+        raise ValueError(f"{path}: not a mapping of results (a {type(r).__name__})")
+    missing = [k for k in RESULT_KEYS if k not in r]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)}")
+    checks = {
+        "success": _number(r["success"], 0, 1),
+        "successes": _flags(r["successes"]),
+        "seed": isinstance(r["seed"], int) and not isinstance(r["seed"], bool),
+        "n_timesteps": _number(r["n_timesteps"], 1),
+        "eval_seeds": isinstance(r["eval_seeds"], list) and len(r["eval_seeds"]) == 2,
+        "train_wall_s": _number(r.get("train_wall_s"), 1e-9, math.inf),
+        "eval_wall_s": _number(r.get("eval_wall_s"), 0),
+    }
+    if "successes_sampled" in r:
+        checks["success_sampled"] = _number(r.get("success_sampled"), 0, 1)
+        checks["successes_sampled"] = _flags(r["successes_sampled"])
+        checks["eval_sampled_wall_s"] = _number(r.get("eval_sampled_wall_s"), 0)
+    bad = [k for k, ok in checks.items() if not ok]
+    if bad:
+        raise ValueError(f"{path}: {bad[0]} is not what a trial writes, got {r.get(bad[0])!r}")
+    return r
+
+
+def _read_curve(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """A trial's learning curve from its ``evaluations.npz``: the steps and the success of each evaluation
+    (None where it has no successes); a ValueError naming the file where it cannot be read."""
+    try:
+        with np.load(path) as data:
+            if "successes" not in data:
+                return None
+            steps, successes = np.asarray(data["timesteps"]), np.asarray(data["successes"], dtype=float)
+    except Exception as err:  # np.load of a file that is not an .npz raises any of a dozen kinds
+        raise ValueError(f"{path}: not a readable .npz ({type(err).__name__}: {err})") from None
+    if steps.ndim != 1 or successes.ndim != 2 or len(steps) != len(successes):
+        raise ValueError(f"{path}: timesteps {steps.shape} and successes {successes.shape} do not match")
+    return steps.astype(int), successes.mean(axis=1)
 
 
 def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS) -> dict:
@@ -211,41 +313,68 @@ def _minutes_to_target(ts: list[dict]) -> float | None:
     return float(steps[hit[0]] * _seconds_per_step(ts) / 60)
 
 
+#: The files a report writes into its folder.
+OUTPUTS = ("aggregate.json", "report.md", "performance_profile.png", "sample_efficiency.png", "wall_clock.png")
+
+
 def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS, out: str | Path | None = None) -> Path:
     """Aggregate the sweep in ``sweep_dir`` (see the module docstring) into it; returns ``report.md``.
     Several sweep folders are pooled, as one sweep whose trials are all theirs (so that configurations of two
     sweeps are compared), into ``out``, which several folders need. ``reps`` is the bootstrap's resamples for
     the rows' intervals (the pairs' and the bands' take at most :data:`BAND_REPS`); the time grows with it
-    (see ``docs/baselines-notes.md``)."""
+    (see ``docs/baselines-notes.md``). Failed and unreadable trials are skipped, each named on stderr, and
+    listed in the report (the module docstring)."""
     check_reps(reps)
     dirs = _sweep_dirs(sweep_dir, out)
     sweep_dir = Path(out) if out is not None else dirs[0]
-    trials = [t for d in dirs for t in load_trials(d)]
-    if not trials:
+    failed: list[dict] = []
+    trials = [t for d in dirs for t in load_trials(d, failed)]
+    if not trials and not failed:
         raise ValueError(f"{', '.join(map(str, dirs))}: no finished trial (no */results.json)")
     _check_poolable(trials)
+    for name in OUTPUTS:  # a symlink in the folder does not take the report elsewhere
+        _under(sweep_dir, sweep_dir / name)
     sweep_dir.mkdir(parents=True, exist_ok=True)
-    agg = aggregate(trials, _experts(dirs), reps)
+    agg = {**aggregate(trials, _experts(dirs), reps), "failed": failed}
     (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
-    figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS))
+    figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS)) if trials else []
     command = f"fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}"
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
         "",
-        f"Made by `{command}` from {sum(t['actions'] == 'mean' for t in trials)} trials; "
-        f"{trials[0].get('machine', '')}. Success is the final agent's on the held-out seeds "
-        f"{trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
-        "with 95% stratified-bootstrap intervals (rliable).",
+        f"Made by `{command}` from {sum(t['actions'] == 'mean' for t in trials)} trials"
+        + (f" ({len(failed)} failed, listed below)" if failed else "")
+        + (
+            f"; {trials[0].get('machine', '')}. Success is the final agent's on the held-out seeds "
+            f"{trials[0]['eval_seeds'][0]}-{trials[0]['eval_seeds'][1]}; IQM over training seeds "
+            "with 95% stratified-bootstrap intervals (rliable)."
+            if trials
+            else "."
+        ),
         "",
-        *_rows_table(agg["rows"]),
+        *(_rows_table(agg["rows"]) if trials else []),
         *_improvement_table(agg["improvement"]),
+        *_failed_table(failed),
         "",
         *(f"![{f.stem}]({f.name})" for f in figures),
         "",
     ]
     report = sweep_dir / "report.md"
     report.write_text("\n".join(lines))
+    if failed:
+        print(f"report: {len(failed)} failed trials, listed in {report}", file=sys.stderr)
     return report
+
+
+def _failed_table(failed: list[dict]) -> list[str]:
+    """The report's list of failed (or unreadable) trials with their one-line errors, a blank line before it."""
+    if not failed:
+        return []
+    lines = ["", "Failed trials (not in the rows above):", "", "| trial | error |", "|---|---|"]
+    for f in failed:
+        error = " ".join(f["error"].split()).replace("|", "\\|")
+        lines.append(f"| {f['trial']} | {error} |")
+    return lines
 
 
 def _sweep_dirs(sweep_dir: str | Path | Sequence[str | Path], out: str | Path | None) -> list[Path]:
@@ -283,8 +412,11 @@ def _experts(dirs: list[Path]) -> dict[tuple[str, str], float]:
     """The FM2 expert's held-out success by (env, object), from the sweeps' ``expert_*.json``."""
     experts = {}
     for path in (p for d in dirs for p in d.glob("expert_*.json")):
-        e = json.loads(path.read_text())
-        experts[(e["env"], e["object"])] = e["success"]
+        try:
+            e = json.loads(path.read_text())
+            experts[(e["env"], e["object"])] = e["success"]
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+            print(f"report: skipped {path}: not the expert's results ({type(err).__name__}: {err})", file=sys.stderr)
     return experts
 
 

@@ -35,6 +35,17 @@ Trials run as Ray Tune trials of one CPU each, at most ``--max-concurrent`` at o
 local Ray or, with ``--address``, an existing Ray cluster; each trial's PyTorch uses one thread, so that
 trials do not fight over cores. Ray Tune's own experiment folder is ``DIR/<name>/tune``. At the end the
 sweep's report is written (:mod:`fm2gym.baselines.report`).
+
+Without ``--address`` the sweep always starts a Ray of its own (``address="local"``), whatever ``RAY_ADDRESS``
+or a cluster left in ``/tmp/ray`` say; with it, a cluster that does not take a connection within
+:data:`CONNECT_TIMEOUT_S` is a one-line error naming it (a port that answers but is not Ray's is left to
+Ray's own retries, which take minutes).
+
+Everything is checked before Ray starts: the file's keys and values, every trial's hyperparameters
+(:func:`fm2gym.baselines.config.check_values`: batch sizes, ``n_steps``, network sizes, fractions) and the
+folders, each one plain path component under ``--out``. A trial that fails all the same does not stop the
+others: its one-line error is written to its folder's ``error.json``, the report of the finished trials lists
+it, and the sweep ends with :class:`TrialsFailed` (the command exits 1); a rerun tries it again.
 """
 
 from __future__ import annotations
@@ -43,6 +54,7 @@ import itertools
 import json
 import os
 import shutil
+import socket
 import time
 from pathlib import Path
 
@@ -56,6 +68,19 @@ REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
 #: Named sets of hyperparameter overrides: a grid key whose trials' folders end in ``_<setting>``.
 SETTINGS = "settings"
+#: Seconds a ``--address`` cluster has to take a connection.
+CONNECT_TIMEOUT_S = 5.0
+
+
+class TrialsFailed(SystemExit):
+    """Trials of a sweep failed; the others' report, written, lists them. A SystemExit, so that the command
+    exits 1 with this message rather than a traceback."""
+
+
+def plain_component(name) -> bool:
+    """Whether ``name`` is one plain path component: a non-empty string of letters, digits, '-', '_' and '.',
+    not '.' or '..' (so no separator, no absolute path)."""
+    return isinstance(name, str) and name not in ("", ".", "..") and all(c.isalnum() or c in "-_." for c in name)
 
 
 def read_sweep(path: str | Path) -> dict:
@@ -77,8 +102,11 @@ def read_sweep(path: str | Path) -> dict:
     if missing:
         raise ValueError(f"{str(path)!r}: missing keys {missing}")
     name = spec["name"]
-    if not (isinstance(name, str) and name and all(c.isalnum() or c in "-_." for c in name)):
-        raise ValueError(f"name must be a folder name (letters, digits, '-', '_', '.'), got {name!r}")
+    if not plain_component(name):
+        raise ValueError(
+            f"name must be a folder name, one plain path component (letters, digits, '-', '_', '.'; not '.' or "
+            f"'..'), got {name!r}"
+        )
     for key in ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes"):
         if key in spec and not (isinstance(spec[key], int) and not isinstance(spec[key], bool) and spec[key] >= 1):
             raise ValueError(f"{key} must be a whole number of at least 1, got {spec[key]!r}")
@@ -98,8 +126,8 @@ def read_sweep(path: str | Path) -> dict:
             values = spec[key] if isinstance(spec[key], list) else [spec[key]]
             if not values:
                 raise ValueError(f"{key} must be a value or a non-empty list, got []")
-            if key == "seed" and not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-                raise ValueError(f"seed must be whole numbers, got {values!r}")
+            if key == "seed" and not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in values):
+                raise ValueError(f"seed must be whole numbers, at least 0, got {values!r}")
     return spec
 
 
@@ -122,6 +150,10 @@ def trials(spec: dict) -> list[dict]:
         t["trial"] = trial_name(t)
         out.append(t)
     names = [t["trial"] for t in out]
+    for t in out:
+        if not plain_component(t["trial"]):
+            values = {k: t[k] for k in ("algo", "env", "features", "reward_type", "object")}
+            raise ValueError(f"trial folder {t['trial']!r} is not one plain path component; its values: {values}")
     if len(set(names)) != len(names):
         raise ValueError("two trials of the grid would share a folder: a list repeats a value")
     return out
@@ -141,7 +173,7 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
     from fm2gym.baselines import evaluate, train
 
     torch.set_num_threads(1)
-    folder = Path(sweep_dir) / t["trial"]
+    folder = report._under(sweep_dir, Path(sweep_dir) / t["trial"])
     model_dir = folder / "model"
     argv = ["--algo", t["algo"], "--env", t["env"], "--features", t["features"], "--object", t["object"]]
     argv += ["--seed", str(t["seed"]), "--n-timesteps", str(t["n_timesteps"]), "--torch-threads", "1"]
@@ -181,6 +213,7 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
     }
     # Written last, beside its place and moved there: its presence says the trial is done.
     train.atomic_write(folder / "results.json", lambda p: p.write_text(json.dumps(results, indent=2)))
+    (folder / "error.json").unlink(missing_ok=True)  # an earlier run's failure, now done
     # Then the sampled-action evaluation: should it fail, the training is kept, and a rerun adds it.
     try:
         add_sampled(folder, verify=False)
@@ -240,7 +273,7 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
 
 def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
     """The FM2 expert's success on the held-out seeds of ``env_id`` with ``obj``, computed once."""
-    path = out / f"expert_{env_id.split('/')[-1]}_{obj}.json"
+    path = report._under(out, out / f"expert_{env_id.split('/')[-1]}_{obj}.json")
     if path.is_file():
         data = json.loads(path.read_text())
         if data["episodes"] >= episodes:
@@ -274,14 +307,26 @@ def _machine() -> str:
 
 
 def check_trials(grid: list[dict]) -> None:
-    """Every trial's algorithm, env id and hyperparameter overrides known: the error ``train.py`` would raise,
-    before any trial starts."""
+    """Every trial's algorithm, env id, features, reward and hyperparameters known and of values SB3 takes: the
+    error ``train.py`` or SB3 would raise, before any trial starts, naming the setting and the key."""
     from fm2gym.baselines import config
+    from fm2gym.envs.rewards import REWARDS
 
     for t in grid:
         config.algorithm(t["algo"])
         config.check_env_id(t["env"])
-        config.with_overrides(t["algo"], config.read_hyperparams(t["algo"], t["env"]), t.get("hyperparams"))
+        if t["features"] not in ("fm2", "none"):
+            raise ValueError(f"features must be fm2 or none, got {t['features']!r}")
+        if t["reward_type"] is not None and t["reward_type"] not in REWARDS:
+            raise ValueError(f"reward_type must be one of {sorted(REWARDS)}, got {t['reward_type']!r}")
+        where = f"setting {t['setting']!r}" if t.get("setting") else "hyperparams"
+        where = f"{where} of trial {t['trial']}"
+        try:
+            params = config.read_hyperparams(t["algo"], t["env"])
+            params = config.with_overrides(t["algo"], params, t.get("hyperparams"))
+            config.check_values(t["algo"], params, where)
+        except ValueError as err:
+            raise ValueError(str(err) if str(err).startswith(where) else f"{where}: {err}") from None
 
 
 def run_sweep(
@@ -292,14 +337,19 @@ def run_sweep(
     reps: int = report.REPS,
 ) -> Path:
     """Run every unfinished trial of the sweep file ``path`` into ``out/<name>``, then write its report (its
-    bootstrap at ``reps`` resamples). Returns the sweep's folder."""
+    bootstrap at ``reps`` resamples). Returns the sweep's folder; raises :class:`TrialsFailed`, after the
+    report of the others is written, where trials failed."""
     report.check_reps(reps)  # before hours of training, not after
     spec = read_sweep(path)
     grid = trials(spec)
     check_trials(grid)  # a typo in the grid stops the sweep before Ray starts
-    sweep_dir = Path(out).resolve() / spec["name"]
+    sweep_dir = report._under(out, Path(out).resolve() / spec["name"])
+    for t in grid:
+        report._under(sweep_dir, sweep_dir / t["trial"])
+    if address is not None:
+        check_address(address)  # a dead cluster is named now, not after the expert's evaluation
     sweep_dir.mkdir(parents=True, exist_ok=True)
-    (sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))
+    report._under(sweep_dir, sweep_dir / "sweep.yml").write_text(yaml.safe_dump(spec, sort_keys=False))
     todo = [t for t in grid if not (sweep_dir / t["trial"] / "results.json").is_file()]
     print(f"sweep {spec['name']}: {len(grid)} trials, {len(grid) - len(todo)} done, {len(todo)} to run")
     # Trials finished before the sampled-action evaluation existed get it, where their models are still here.
@@ -314,31 +364,78 @@ def run_sweep(
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
     for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
         expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
-    if todo:
-        _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address)
-    report.write_report(sweep_dir, reps=reps)
+    failures = _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address) if todo else []
+    for f in failures:  # beside the trial's other files, where the report finds it
+        folder = report._under(sweep_dir, sweep_dir / f["trial"])
+        folder.mkdir(exist_ok=True)
+        report._under(sweep_dir, folder / "error.json").write_text(json.dumps(f, indent=2))
+    written = report.write_report(sweep_dir, reps=reps)
+    if failures:
+        listed = "".join(f"\n  {f['trial']}: {f['error']}" for f in failures)
+        raise TrialsFailed(
+            f"sweep {spec['name']}: {len(failures)} of {len(todo)} trials failed (see {written}):{listed}"
+        )
     return sweep_dir
 
 
-def _tune(todo: list[dict], sweep_dir: Path, max_concurrent: int, address: str | None) -> None:
-    """The trials as one Ray Tune grid of one CPU each; failed trials are reported, not retried."""
+def check_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """A ValueError naming ``address`` (``host:port`` or ``ray://host:port``) unless it takes a TCP connection
+    within ``timeout`` seconds: Ray's own connection to a dead cluster retries for many minutes."""
+    target = address
+    if address == "auto":  # the cluster RAY_ADDRESS or /tmp/ray names
+        from ray._private.services import canonicalize_bootstrap_address
+
+        target = canonicalize_bootstrap_address("auto")
+        if target is None:
+            raise ValueError("--address auto: no Ray cluster is running here (none in RAY_ADDRESS or /tmp/ray)")
+    host, _, port = target.split("://", 1)[-1].rpartition(":")
+    if not (host and port.isdigit()):
+        raise ValueError(f"--address {address!r}: expected host:port or ray://host:port")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise ValueError(f"--address {address!r}: no Ray cluster answers there ({err})") from None
+
+
+def _one_line(err: BaseException) -> str:
+    """``err`` as one line: its kind and the first line of its message (a Ray error's cause, unwrapped)."""
+    err = getattr(err, "cause", None) or err
+    lines = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {lines[0] if lines else ''}"[:500]
+
+
+def _run_or_error(t: dict, sweep_dir: str) -> dict:
+    """:func:`run_trial`'s results, or ``{"error": ...}``, its error in one line, where it raised: a trial's
+    failure comes back to the driver as a result, not as Ray's traceback."""
+    try:
+        return run_trial(t, sweep_dir)
+    except Exception as err:  # whatever the trial raised, it is the trial's failure, not the sweep's
+        return {"error": _one_line(err)}
+
+
+def _tune(todo: list[dict], sweep_dir: Path, max_concurrent: int, address: str | None) -> list[dict]:
+    """The trials as one Ray Tune grid of one CPU each: the failed ones (``{"trial", "error"}`` and the trial's
+    grid values), each with its one-line error, not retried. Without ``address``, a Ray of its own."""
     import ray
     from ray import tune
 
     os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")  # trials keep the sweep's working directory
     started = not ray.is_initialized()
     if started:
-        ray.init(
-            address=address,
-            num_cpus=None if address else max_concurrent,
-            include_dashboard=False,
-            log_to_driver=False,
-            configure_logging=False,
-        )
+        try:
+            ray.init(
+                address=address or "local",  # never RAY_ADDRESS's or /tmp/ray's cluster, which may be dead
+                num_cpus=None if address else max_concurrent,
+                include_dashboard=False,
+                log_to_driver=False,
+                configure_logging=False,
+            )
+        except (ConnectionError, RuntimeError, TimeoutError) as err:
+            raise ValueError(f"cannot start or join Ray at {address or 'a local Ray'}: {_one_line(err)}") from None
     try:
 
         def trainable(config):
-            return run_trial(config["trial"], str(sweep_dir))
+            return _run_or_error(config["trial"], str(sweep_dir))
 
         tuner = tune.Tuner(
             tune.with_resources(trainable, {"cpu": 1}),
@@ -347,9 +444,13 @@ def _tune(todo: list[dict], sweep_dir: Path, max_concurrent: int, address: str |
             run_config=tune.RunConfig(name="tune", storage_path=str(sweep_dir), verbose=0),
         )
         results = tuner.fit()
-        errors = [str(r.error) for r in results if r.error is not None]
-        if errors:
-            raise RuntimeError(f"{len(errors)} of {len(todo)} trials failed; the first: {errors[0]}")
+        failures = []
+        for r in results:
+            error = _one_line(r.error) if r.error is not None else (r.metrics or {}).get("error")
+            if error:  # raised by the trial, or its worker died
+                t = r.config["trial"]
+                failures.append({"trial": t["trial"], **{k: t.get(k) for k in (*GRID_KEYS, "setting")}, "error": error})
+        return failures
     finally:
         if started:
             ray.shutdown()
