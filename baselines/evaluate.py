@@ -4,7 +4,9 @@
         --agent expert --agent random --agent runs/train/tqc_Grasp-v1_fm2_s0/model.zip \\
         --curves runs/train/tqc_Grasp-v1_fm2_s0 runs/train/tqc_Grasp-v1_none_s0 --out runs/eval/grasp
 
-An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), ``random`` (uniform actions, seeded), an SB3
+An agent is ``expert`` (:class:`fm2gym.expert.FM2Expert`), a floor (:mod:`fm2gym.baselines.floors`):
+``zero``, ``random`` (uniform actions, seeded) or ``constant`` (the best constant action, chosen on tuning
+seeds disjoint from every evaluation's; the choice is written to the results), an SB3
 ``model.zip`` written by ``train.py`` (its ``run.json`` beside it names the algorithm and the env options;
 ``vecnormalize.pkl`` beside it is applied when that ``run.json`` says the run normalised, and never read
 otherwise), or a behaviour-cloning ``.pt`` from ``bc.py``; ``LABEL=PATH`` names it. An SB3 ``model.zip``
@@ -38,6 +40,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 import numpy as np
 from fm2gym.baselines import config
+from fm2gym.baselines.floors import ConstantAgent, RandomAgent, ZeroAgent, choose_constant
 
 from fm2gym.help_format import HelpFormatter
 from fm2gym.metrics import path_metrics
@@ -61,10 +64,15 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--agent",
         action="append",
         default=[],
-        help="expert, random, model.zip or .pt; LABEL=PATH (repeatable; default: expert). A model.zip and the "
+        help="expert; a floor: zero, random or constant (the best constant action of "
+        "fm2gym.baselines.floors.constant_grid on the tuning seeds, written to the results); a model.zip or .pt; "
+        "LABEL=PATH (repeatable; default: expert). A model.zip and the "
         "vecnormalize.pkl beside it are unpickled, which can run any code: only load agents you trust",
     )
     p.add_argument("--episodes", type=int, default=20, help="episodes per agent")
+    p.add_argument(
+        "--constant-episodes", type=int, default=20, help="tuning episodes per candidate of --agent constant"
+    )
     p.add_argument("--seed", type=int, default=1000, help="episode i starts from seed + i")
     p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
     p.add_argument("--curves", nargs="*", type=Path, default=[], help="training run directories to plot")
@@ -73,23 +81,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 # --- agents ---------------------------------------------------------------------------------------------------
-class RandomAgent:
-    """Uniform random actions from a seeded generator: the floor every agent should beat."""
-
-    def __init__(self, action_space: gym.spaces.Box, seed: int):
-        self.space, self.rng = action_space, np.random.default_rng(seed)
-
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        low, high = self.space.low, self.space.high
-        return self.rng.uniform(low, high).astype(np.float32), state
-
-
 class NormalizedAgent:
     """An SB3 model trained under VecNormalize: its observations normalised by the saved statistics."""
 
@@ -106,6 +97,10 @@ class NormalizedAgent:
         return self.model.predict(self.norm.normalize_obs(observation), state, episode_start, deterministic)
 
 
+#: The agents named rather than loaded: the FM2 expert and the floors (fm2gym.baselines.floors).
+NAMED_AGENTS = ("expert", "random", "zero", "constant")
+
+
 def agent_spec(text: str) -> tuple[str, str]:
     """``LABEL=PATH`` or ``PATH`` (labelled by its run directory) into (label, path)."""
     label, sep, path = text.partition("=")
@@ -113,8 +108,8 @@ def agent_spec(text: str) -> tuple[str, str]:
         path = label
         p = Path(path)
         label = p.parent.name if p.name == "model.zip" else p.stem
-    if path not in ("expert", "random") and not Path(path).is_file():
-        raise ValueError(f"agent {path!r}: expected 'expert', 'random' or an existing model .zip / .pt file")
+    if path not in NAMED_AGENTS and not path.startswith("constant:") and not Path(path).is_file():
+        raise ValueError(f"agent {path!r}: expected one of {NAMED_AGENTS} or an existing model .zip / .pt file")
     return label, path
 
 
@@ -134,7 +129,7 @@ def _run_json(path: str) -> Path:
 def agent_env_kwargs(path: str) -> dict:
     """The observation and action options an agent was trained with (features, patch size, ...), from its
     run.json or BC file; {} for the expert and random actions."""
-    if path in ("expert", "random"):
+    if path in NAMED_AGENTS or path.startswith("constant:"):
         return {}
     if path.endswith(".pt"):
         from fm2gym.baselines.bc import BCPolicy
@@ -147,7 +142,7 @@ def agent_env_kwargs(path: str) -> dict:
 
 def load_agent(
     path: str, env: gym.Env, seed: int
-) -> FM2Expert | RandomAgent | BCPolicy | NormalizedAgent | BaseAlgorithm:
+) -> FM2Expert | RandomAgent | ZeroAgent | ConstantAgent | BCPolicy | NormalizedAgent | BaseAlgorithm:
     """The policy behind ``path`` (see the module docstring), ready for ``predict``."""
     if path == "expert":
         from fm2gym.expert import FM2Expert
@@ -155,6 +150,10 @@ def load_agent(
         return FM2Expert(env)
     if path == "random":
         return RandomAgent(env.action_space, seed)
+    if path == "zero":
+        return ZeroAgent(env.action_space)
+    if path.startswith("constant:"):  # the action chosen by main (constant_spec)
+        return ConstantAgent([float(v) for v in path.split(":", 1)[1].split(",")])
     if path.endswith(".pt"):
         from fm2gym.baselines.bc import BCPolicy
 
@@ -381,6 +380,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     check_out_dir("--out", args.out)
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.constant_episodes < 1:
+        raise ValueError(f"--constant-episodes must be at least 1, got {args.constant_episodes}")
     specs = [agent_spec(a) for a in args.agent or ["expert"]]
     labels = [label for label, _ in specs]
     if len(set(labels)) != len(labels):
@@ -391,11 +392,17 @@ def main(argv: Sequence[str] | None = None) -> dict:
     args.out.mkdir(parents=True, exist_ok=True)
     results = {}
     for label, path in specs:
+        choice = None
+        if path == "constant":
+            choice = choose_constant(args.env, args.constant_episodes, {"object": args.object})
+            path = "constant:" + ",".join(repr(v) for v in choice["action"])
         env_kwargs = {"object": args.object, **agent_env_kwargs(path)}
         rows = run_agent(args.env, path, args.episodes, args.seed, env_kwargs)
         results[label] = {"path": path, "features": env_kwargs.get("features", "fm2"), "summary": summarize(rows)}
         results[label]["task"] = gym.spec(args.env).kwargs["task"]
         results[label]["episodes"] = rows
+        if choice is not None:  # which constant, chosen on which seeds
+            results[label]["constant_choice"] = choice
         s = results[label]["summary"]
         print(f"{label}: {s['successes']}/{s['episodes']} successful", file=sys.stderr)
     report = {"env_id": args.env, "object": args.object, "seed": args.seed, "agents": results}
