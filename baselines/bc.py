@@ -193,22 +193,24 @@ def load_dataset(dataset_id: str, dataset_dir: str | Path) -> MinariDataset:
     FileNotFoundError."""
     from fm2gym import demos
 
-    demos.dataset_path(dataset_id, dataset_dir)  # a malformed id: demos' own ValueError
+    data = demos.dataset_path(dataset_id, dataset_dir) / "data"  # a malformed id: demos' own ValueError
     try:
         dataset = demos.load(dataset_id, dataset_dir)
     except FileNotFoundError:
         raise
     except Exception as err:
-        raise unreadable(dataset_id, dataset_dir, err) from None
+        if isinstance(err, ValueError) and str(data) in str(err):  # demos' own, naming the file already
+            raise
+        raise _unreadable(dataset_id, dataset_dir, err) from None
     try:  # Minari opens the episodes' file only when they are read
         if dataset.total_episodes:
             list(dataset.storage.get_episodes(dataset.episode_indices[:1]))
     except Exception as err:
-        raise unreadable(dataset_id, dataset_dir, err) from None
+        raise _unreadable(dataset_id, dataset_dir, err) from None
     return dataset
 
 
-def unreadable(dataset_id: str, dataset_dir: str | Path, err: BaseException) -> ValueError:
+def _unreadable(dataset_id: str, dataset_dir: str | Path, err: BaseException) -> ValueError:
     """The ValueError for a dataset whose files raised ``err``: h5py's OSError names the episodes' file,
     anything else its metadata."""
     from fm2gym import demos
@@ -309,7 +311,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             log=lambda epoch, loss: print(f"epoch {epoch + 1}/{args.epochs}: loss {loss:.5f}", file=sys.stderr),
         )
     except OSError as err:  # an episode past the first that h5py cannot read
-        sys.exit(f"bc: {unreadable(args.dataset_id, args.dataset_dir, err)}")
+        sys.exit(f"bc: {_unreadable(args.dataset_id, args.dataset_dir, err)}")
     try:
         print(policy.save(args.out))
     except ValueError as err:  # the training diverged

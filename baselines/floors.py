@@ -22,10 +22,19 @@ import numpy as np
 
 from fm2gym.help_format import HelpFormatter
 
-__all__ = ["ZeroAgent", "RandomAgent", "ConstantAgent", "constant_grid", "choose_constant", "TUNING_SEED"]
+__all__ = [
+    "ZeroAgent",
+    "RandomAgent",
+    "ConstantAgent",
+    "constant_grid",
+    "choose_constant",
+    "TUNING_SEED",
+    "TUNING_EPISODES",
+]
 
-#: The first seed of the episodes the best constant is chosen on (none of the project's evaluations use it).
-TUNING_SEED = 300_000
+#: The first seed of the episodes the best constant is chosen on (none of the project's evaluations use it),
+#: and how many there are by default.
+TUNING_SEED, TUNING_EPISODES = 300_000, 20
 #: Each finger's (gamma, beta, alpha) rates of the grid (per unit of action): hold, flex the distal joints
 #: slowly to fully, curl the finger toward the palm or away, spread or gather, and open.
 FINGER_RATES = (
@@ -105,7 +114,7 @@ def success_rate(env: gym.Env, agent, seeds: Sequence[int]) -> float:
     return float(np.mean([bool(run_episode(env, agent, seed)[0]["is_success"]) for seed in seeds]))
 
 
-def choose_constant(env_id: str, episodes: int = 20, env_kwargs: dict | None = None) -> dict:
+def choose_constant(env_id: str, episodes: int = TUNING_EPISODES, env_kwargs: dict | None = None) -> dict:
     """The best action of :func:`constant_grid` for ``env_id`` by success on ``episodes`` tuning episodes
     (seeds from :data:`TUNING_SEED`; the first best on a tie); with every candidate's success rate."""
     if episodes < 1:

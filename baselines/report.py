@@ -11,6 +11,8 @@ Writes
 into the folder (``--out`` for pooled sweeps):
 
 - ``aggregate.json``: ``{"rows": [...], "improvement": [...]}``; a row per configuration with ``n_seeds``,
+  (and, where the sweep has ``floors_*.json``, a row per floor, ``"algo"`` zero, random or constant, with
+  ``"floor": true``, and on each configuration's row ``best_floor`` and ``p_over_floor`` [``_ci``]),
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
   stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
   success on the same held-out seeds; a pair per two configurations that differ in one key (features,
@@ -50,6 +52,8 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "actions")
+#: The floors each agent row is compared with (fm2gym.baselines.floors), by their ``algo`` in the rows.
+FLOORS = ("zero", "random", "constant")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
@@ -336,8 +340,9 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         _under(sweep_dir, sweep_dir / name)
     sweep_dir.mkdir(parents=True, exist_ok=True)
     agg = {**aggregate(trials, _experts(dirs), reps), "failed": failed}
-    (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
     figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS)) if trials else []
+    add_floors(agg, _floors(dirs), min(reps, BAND_REPS))  # after the figures: the agents' rows alone there
+    (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
     command = f"fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}"
     lines = [
         f"# Sweep `{sweep_dir.name}`" if len(dirs) == 1 else f"# Sweeps {', '.join(f'`{d.name}`' for d in dirs)}",
@@ -352,7 +357,8 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
             else "."
         ),
         "",
-        *(_rows_table(agg["rows"]) if trials else []),
+        *(_rows_table([r for r in agg["rows"] if not r.get("floor")]) if trials else []),
+        *_floors_table(agg["rows"]),
         *_improvement_table(agg["improvement"]),
         *_failed_table(failed),
         "",
@@ -420,6 +426,60 @@ def _experts(dirs: list[Path]) -> dict[tuple[str, str], float]:
     return experts
 
 
+def _floors(dirs: list[Path]) -> dict[tuple[str, str], dict]:
+    """The floors' held-out success by (env, object), from the sweeps' ``floors_*.json`` (zero, random,
+    constant and the constant's choice); an unreadable file is skipped, named on stderr."""
+    found = {}
+    for path in (p for d in dirs for p in d.glob("floors_*.json")):
+        try:
+            f = json.loads(path.read_text())
+            entry = {k: f[k] for k in (*FLOORS, "constant_choice", "eval_seeds")}
+            if not all(isinstance(f[k], (int, float)) and 0 <= f[k] <= 1 for k in FLOORS):
+                raise ValueError(f"success rates must lie in [0, 1], got {[f[k] for k in FLOORS]}")
+            found[(f["env"], f["object"])] = entry
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+            print(f"report: skipped {path}: not the floors' results ({type(err).__name__}: {err})", file=sys.stderr)
+    return found
+
+
+def add_floors(agg: dict, floors: dict[tuple[str, str], dict], reps: int = BAND_REPS) -> None:
+    """Floor rows (``"algo"``: zero, random, constant) in ``agg["rows"]`` for each env and object with floors,
+    and on each agent row the best floor (``best_floor``) and ``p_over_floor``: rliable's probability that the
+    agent's success exceeds it, with its 95% interval (``p_over_floor_ci``)."""
+    for row in agg["rows"]:
+        f = floors.get((row["env"], row["object"]))
+        row["best_floor"] = None if f is None else max(f[k] for k in FLOORS)
+        if f is not None:
+            p, lo, hi = improvement(row["scores"], [row["best_floor"]] * len(row["scores"]), reps=reps)
+            row["p_over_floor"], row["p_over_floor_ci"] = p, [lo, hi]
+    for (env, obj), f in sorted(floors.items()):
+        for name in FLOORS:
+            row = {
+                "algo": name,
+                "env": env,
+                "object": obj,
+                "floor": True,
+                "iqm": f[name],
+                "eval_seeds": f["eval_seeds"],
+            }
+            if name == "constant":
+                row["action"] = f["constant_choice"]["action"]
+            agg["rows"].append(row)
+
+
+def _floors_table(rows: list[dict]) -> list[str]:
+    """The report's table of floors on the same held-out seeds (none without floors), a blank line before."""
+    floors = [r for r in rows if r.get("floor")]
+    if not floors:
+        return []
+    lines = ["", "Floors on the same held-out seeds (one run each; `constant`: the best of a grid on tuning seeds):"]
+    lines += ["", "| floor | env | object | success | action |", "|---|---|---|---:|---|"]
+    for r in floors:
+        action = ", ".join(f"{v:g}" for v in r["action"]) if "action" in r else "-"
+        lines.append(f"| {r['algo']} | {r['env']} | {r['object']} | {r['iqm']:.2f} | {action} |")
+    return lines
+
+
 def _rows_table(rows: list[dict]) -> list[str]:
     """The report's table of configurations, with columns for named settings and the evaluation's actions
     only where a row has them."""
@@ -430,11 +490,11 @@ def _rows_table(rows: list[dict]) -> list[str]:
         + ("setting | " if named else "")
         + ("actions | " if acted else "")
         + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | steps / s | "
-        + f"min to IQM {TARGET:.1f} | expert (same seeds) |",
+        + f"min to IQM {TARGET:.1f} | expert (same seeds) | best floor | P(> best floor) |",
         "|---|---|---|---|---|"
         + ("---|" if named else "")
         + ("---|" if acted else "")
-        + "---:|---:|---:|---|---:|---:|---:|---:|",
+        + "---:|---:|---:|---|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
@@ -444,9 +504,17 @@ def _rows_table(rows: list[dict]) -> list[str]:
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
-            f"{r['wall_s'] / 60:.1f} | {r['steps_per_s']:.0f} | {to_target} | {expert} |"
+            f"{r['wall_s'] / 60:.1f} | {r['steps_per_s']:.0f} | {to_target} | {expert} | {_floor_cells(r)} |"
         )
     return lines
+
+
+def _floor_cells(row: dict) -> str:
+    """A row's best floor and P(agent > it) with its interval, or dashes without floors."""
+    if row.get("best_floor") is None:
+        return "- | -"
+    lo, hi = row["p_over_floor_ci"]
+    return f"{row['best_floor']:.2f} | {row['p_over_floor']:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
 def _improvement_table(pairs: list[dict]) -> list[str]:

@@ -29,7 +29,8 @@ the wall time); the model stays in the trial's
 ``model/`` folder, which is not meant for git. A trial whose ``results.json`` exists is skipped, so a sweep
 goes on where it stopped, later or on another machine, from committed results (a finished trial without the
 sampled-action evaluation gets it, if its model is still in ``model/``). The FM2 expert's success on
-the same held-out seeds is written once per env and object (``expert_<env>_<object>.json``).
+the same held-out seeds is written once per env and object (``expert_<env>_<object>.json``), and so are
+the floors' (``floors_<env>_<object>.json``: zero, random and the best constant action).
 
 Trials run as Ray Tune trials of one CPU each, at most ``--max-concurrent`` at once (default: the cores), on a
 local Ray or, with ``--address``, an existing Ray cluster; each trial's PyTorch uses one thread, so that
@@ -292,6 +293,28 @@ def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
     return data
 
 
+def floor_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
+    """The floors' success (zero, random, the best constant: :mod:`fm2gym.baselines.floors`) on the held-out
+    seeds of ``env_id`` with ``obj``, computed once; the constant is chosen on the floors' tuning seeds."""
+    path = report._under(out, out / f"floors_{env_id.split('/')[-1]}_{obj}.json")
+    if path.is_file():
+        data = json.loads(path.read_text())
+        if data["episodes"] >= episodes:
+            return data
+    from fm2gym.baselines import evaluate, floors
+
+    choice = floors.choose_constant(env_id, min(floors.TUNING_EPISODES, episodes), {"object": obj})
+    constant = "constant:" + ",".join(repr(v) for v in choice["action"])
+    data = {"env": env_id, "object": obj, "episodes": episodes}
+    data["eval_seeds"] = [HELD_OUT_SEED, HELD_OUT_SEED + episodes - 1]
+    for name, agent in (("zero", "zero"), ("random", "random"), ("constant", constant)):
+        rows = evaluate.run_agent(env_id, agent, episodes, HELD_OUT_SEED, {"object": obj})
+        data[name] = evaluate.summarize(rows)["success_rate"]
+    data["constant_choice"] = {k: v for k, v in choice.items() if k != "grid"}
+    path.write_text(json.dumps(data, indent=2))
+    return data
+
+
 def _id_reward(env_id: str) -> str:
     import gymnasium as gym
 
@@ -364,6 +387,7 @@ def run_sweep(
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
     for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
         expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
+        floor_results(env_id, obj, spec["eval_episodes"], sweep_dir)
     failures = _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address) if todo else []
     for f in failures:  # beside the trial's other files, where the report finds it
         folder = report._under(sweep_dir, sweep_dir / f["trial"])

@@ -197,12 +197,9 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
         args.algo, config.read_hyperparams(args.algo, args.env, args.conf_file), args.hyperparams
     )
     kwargs = config.model_kwargs(params)
-    _check_values(kwargs)
+    config.check_values(args.algo, params, "hyperparameters")  # gamma in [0, 1], batch sizes, ...
     n_timesteps = int(args.n_timesteps if args.n_timesteps is not None else params["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
-    for key, value in (("n_timesteps", n_timesteps), ("n_envs", n_envs)):  # the file's, where the line gave none
-        if value < 1:
-            raise ValueError(f"{key} must be at least 1, got {value}")
     n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
     env_kwargs = _env_kwargs(args, params, kwargs)
     if args.resume is not None:
@@ -229,7 +226,6 @@ def _env_kwargs(args: argparse.Namespace, params: dict, kwargs: dict) -> dict:
 
 # The command line's counts and their least values (0: never, for the frequencies).
 _LEAST = {"n_timesteps": 1, "n_envs": 1, "eval_episodes": 1, "torch_threads": 1, "eval_freq": 0, "checkpoint_freq": 0}
-_UNIT_INTERVAL = ("gamma", "gae_lambda", "tau")  # hyperparameters that are fractions
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -245,16 +241,6 @@ def _check_options(args: argparse.Namespace) -> None:
         raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
         raise ValueError(f"--resume {str(args.resume)!r} does not exist")
-
-
-def _check_values(kwargs: dict) -> None:
-    """A ValueError naming a hyperparameter that must be a fraction (``gamma``, ...) and is not one in [0, 1]."""
-    for key in _UNIT_INTERVAL:
-        value = kwargs.get(key)
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
-            raise ValueError(f"hyperparameter {key} must be a number in [0, 1], got {value!r}")
 
 
 def _check_resume(args: argparse.Namespace, params: dict, env_kwargs: dict) -> None:

@@ -219,6 +219,7 @@ def _no_ray(*args, **kwargs):
 def test_a_value_sb3_refuses_is_named_with_its_setting_before_ray_starts(tmp_path, monkeypatch, setting, key):
     monkeypatch.setattr(sweep, "_tune", _no_ray)
     monkeypatch.setattr(sweep, "expert_results", _no_ray)
+    monkeypatch.setattr(sweep, "floor_results", _no_ray)
     f = tmp_path / "s.yml"
     f.write_text(SWEEP + f"settings: {{good: {{}}, bad: {setting}}}\n")
     with pytest.raises(ValueError, match=f"setting 'bad' .*: {key} "):
@@ -260,6 +261,7 @@ def test_a_sweep_with_a_failed_trial_reports_the_others_lists_it_and_exits_non_z
 
     monkeypatch.setattr(sweep, "_tune", tune)
     monkeypatch.setattr(sweep, "expert_results", lambda *a: None)
+    monkeypatch.setattr(sweep, "floor_results", lambda *a: None)
     with pytest.raises(SystemExit) as exit_:
         main(["sweep", str(f), "--out", str(tmp_path / "out"), "--reps", "100"])
     assert exit_.value.code not in (0, None) and "1 of 2 trials failed" in str(exit_.value.code)
