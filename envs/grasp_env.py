@@ -28,6 +28,7 @@ from fm2gym.fields import episode_fields
 from fm2gym.hand import HANDS, HandSpec
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import sample_scene
+from fm2gym.workspace import check_hand
 
 __all__ = [
     "FM2GraspEnv",
@@ -195,6 +196,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.reward_info_keys = tuple(dict.fromkeys(REWARD_INFO_KEYS + tuple(self._reward.info_keys)))
         self._set_option_attributes(opts)
         self.planner_config = PlannerConfig()
+        check_hand(self.hand, self.planner_config.grasp_spacing)  # a hand too large to plan for: refused now
         self.robot = HandRobot(
             self.hand, self._task.moves_palm, self.palm_speed, self.joint_step, gui=render_mode == "human"
         )

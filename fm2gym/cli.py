@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,6 +29,46 @@ from fm2gym.help_format import HelpFormatter
 
 FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
 OBJECTS = ("box", "cylinder", "sphere", "random")
+
+
+def _check_out(parser: argparse.ArgumentParser, out: Path | None) -> None:
+    """Refuse, before any work, an ``--out`` the command could not write into: an existing file, a path through a
+    file or a broken link, or a folder this user may not write in (the nearest one that exists)."""
+    if out is None:
+        return
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {str(out)!r} is an existing file, not a folder to write into")
+    probe = out.absolute()
+    while not os.path.lexists(probe):
+        probe = probe.parent
+    if not probe.is_dir():
+        what = "a broken link" if probe.is_symlink() and not probe.exists() else "a file"
+        parser.error(f"--out {str(out)!r} cannot be made: {str(probe)!r} is {what}, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        parser.error(f"--out {str(out)!r} is not writable: this user may not write in {str(probe)!r}")
+
+
+def _check_env(parser: argparse.ArgumentParser, env_id: str) -> None:
+    """Refuse an ``--env`` that is not a registered fm2gym environment (one the FM2 expert can drive), by name."""
+    import gymnasium as gym
+
+    import fm2gym  # noqa: F401 - registers the ids
+    from fm2gym.demos import is_fm2gym_env
+
+    ids = ", ".join(i for i in gym.registry if i.startswith("fm2gym/"))
+    if env_id not in gym.registry:
+        parser.error(f"--env must be a registered environment id, one of {ids}; got {env_id!r}")
+    if not is_fm2gym_env(env_id):
+        entry = gym.spec(env_id).entry_point
+        parser.error(
+            f"--env {env_id!r} is not an fm2gym environment (its entry point is {entry!r}), and the FM2 expert "
+            f"drives fm2gym's only: one of {ids}"
+        )
+
+
+def _check_seed(parser: argparse.ArgumentParser, seed: int) -> None:
+    if seed < 0:
+        parser.error(f"--seed must be a non-negative whole number (NumPy and Gymnasium seeds), got {seed}")
 
 
 def _figures(names, out: Path) -> list[Path]:
@@ -99,16 +140,12 @@ def _expert(env_id: str, obj: str, episodes: int, out: Path) -> list[Path]:
 
 
 def _collect(args, parser) -> list[Path]:
-    import gymnasium as gym
-
-    import fm2gym
     from fm2gym import demos
 
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
-    if args.env not in gym.registry:
-        ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS + fm2gym.V2_IDS)
-        parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
+    _check_seed(parser, args.seed)
+    _check_env(parser, args.env)
     dataset_id = args.dataset_id or demos.default_dataset_id(args.env)
     try:
         path = demos.dataset_path(dataset_id, args.out)
@@ -190,19 +227,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "reps", 1) < 1:
         parser.error(f"--reps must be at least 1 (bootstrap resamples), got {args.reps}")
+    _check_out(parser, getattr(args, "out", None))
 
     if args.command == "collect":
         paths = _collect(args, parser)
     elif args.command == "expert":
-        import gymnasium as gym
-
-        import fm2gym
-
         if args.episodes < 1:
             parser.error(f"--episodes must be at least 1, got {args.episodes}")
-        if args.env not in gym.registry:
-            ids = ", ".join(fm2gym.ENV_IDS + fm2gym.FIVE_FINGER_IDS + fm2gym.V1_IDS + fm2gym.V2_IDS)
-            parser.error(f"--env must be a registered environment id, one of {ids}; got {args.env!r}")
+        _check_env(parser, args.env)
         paths = _expert(args.env, args.object, args.episodes, args.out)
     elif args.command == "sweep":
         from fm2gym.baselines import sweep
@@ -226,6 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         if not 0 <= args.clutter <= MAX_CLUTTER:
             parser.error(f"--clutter must be a number of obstacles in [0, {MAX_CLUTTER}], got {args.clutter}")
+        _check_seed(parser, args.seed)
         paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand)
     elif args.command == "demo":
         paths = (

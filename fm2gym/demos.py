@@ -44,6 +44,7 @@ __all__ = [
     "dataset_path",
     "default_dataset_id",
     "episode_seeds",
+    "is_fm2gym_env",
     "load",
     "load_all",
     "remove_stale_folders",
@@ -68,6 +69,27 @@ def default_dataset_id(env_id: str) -> str:
     if not (name and version.isdigit()):
         name, version = env_id.rpartition("/")[2], "0"
     return f"{namespace or 'fm2gym'}/{name.lower()}/expert-v{version}"
+
+
+def is_fm2gym_env(env_id: str) -> bool:
+    """Whether ``env_id`` is a registered Gymnasium id of an fm2gym environment (its entry point is in fm2gym,
+    or is :class:`fm2gym.envs.grasp_env.FM2GraspEnv` or a subclass): the environments the FM2 expert drives."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    if not isinstance(env_id, str) or env_id not in gym.registry:
+        return False
+    entry = gym.spec(env_id).entry_point
+    if isinstance(entry, str):
+        if entry.partition(":")[0].split(".")[0] == "fm2gym":
+            return True
+        try:
+            entry = load_env_creator(entry)
+        except Exception:  # a module that does not import: not one of ours
+            return False
+    from fm2gym.envs.grasp_env import FM2GraspEnv
+
+    return isinstance(entry, type) and issubclass(entry, FM2GraspEnv)
 
 
 def dataset_path(dataset_id: str, out_dir: str | Path) -> Path:
@@ -165,9 +187,14 @@ def collect(
 
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive whole number of episodes, got {episodes!r}")
+    known = ", ".join(i for i in gym.registry if i.startswith("fm2gym/"))
     if env_id not in gym.registry:
-        known = ", ".join(i for i in gym.registry if i.startswith("fm2gym/"))
         raise ValueError(f"env_id {env_id!r} is not a registered Gymnasium id; expected one of: {known}")
+    if not is_fm2gym_env(env_id):
+        raise ValueError(
+            f"env_id {env_id!r} is not an fm2gym environment (its entry point is {gym.spec(env_id).entry_point!r}), "
+            f"and the FM2 expert drives fm2gym's only; expected one of: {known}"
+        )
     env_kwargs = dict(env_kwargs or {})
     try:
         json.dumps(env_kwargs)
@@ -175,6 +202,8 @@ def collect(
         raise ValueError(
             f"env_kwargs must be JSON values (they are stored in the dataset), got {env_kwargs!r}"
         ) from err
+    if Path(out_dir).exists() and not Path(out_dir).is_dir():
+        raise ValueError(f"out_dir {str(out_dir)!r} is an existing file, not a folder (a Minari storage root)")
     dataset_id = dataset_id or default_dataset_id(env_id)
     final = dataset_path(dataset_id, out_dir)
     if final.exists():

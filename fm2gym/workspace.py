@@ -18,6 +18,7 @@ stand from given contact points, so that every contact is reachable by its finge
 from __future__ import annotations
 
 import functools
+import math
 import os
 import zipfile
 from dataclasses import dataclass
@@ -36,7 +37,27 @@ if TYPE_CHECKING:  # at run time a spec is only called: no import of fm2gym.hand
 
     from fm2gym.hand import HandSpec
 
-__all__ = ["Workspace", "cache_dir", "finger_workspace", "standoff_range", "file_name", "shipped_dir", "save"]
+__all__ = [
+    "MAX_WORKSPACE_CELLS",
+    "Workspace",
+    "cache_dir",
+    "check_hand",
+    "finger_workspace",
+    "standoff_range",
+    "file_name",
+    "shipped_dir",
+    "save",
+    "workspace_cells",
+]
+
+# The most cells one finger's workspace may take to compute (workspace_cells: the planar raster's plus the voxel
+# grid's times the abduction sweep's steps), so that a spec with long fingers is refused in a line instead of
+# running for many minutes or asking for hundreds of GiB (10 m fingers did). The stock fingers take 22 to 26
+# million at the planner's 4 mm cells (8 to 12 s each); the count grows as the fourth power of the reach (and of
+# 1 / spacing), the time about 0.45 s a million: 1.5x the stock lengths take 115 million (about 50 s a finger),
+# 2x 342 million (220 s a finger; all timed on 2 shared cores). The bound allows about 1.6x the stock lengths at
+# 4 mm (the stock hands down to 2.5 mm cells) and refuses 2x.
+MAX_WORKSPACE_CELLS = 150_000_000
 
 
 @dataclass(frozen=True)
@@ -64,6 +85,61 @@ def cache_dir() -> Path:
     return Path(os.environ.get("FM2GYM_CACHE", Path.home() / ".cache" / "fm2gym"))
 
 
+def _plane_grid(finger, res: float) -> VoxelGrid:
+    """The finger plane's raster (u, v) at ``res``: room for the planar reach P and a margin."""
+    span = 1.6 * finger.reach + 4 * res
+    return VoxelGrid.from_bounds((-span, -span), (span, span), res)
+
+
+def _voxel_grid(finger, spacing: float) -> VoxelGrid:
+    """The workspace's voxel grid (palm frame): a cube about the finger's base, its reach and two voxels wide."""
+    margin = finger.reach + 2 * spacing
+    base = np.asarray(finger.base, dtype=float)
+    return VoxelGrid.from_bounds(base - margin, base + margin, spacing)
+
+
+def _gamma_steps(finger, res: float) -> int:
+    """The abduction sweep's steps: each moves the fingertip by at most ``res``."""
+    lo, hi = finger.lower()[0], finger.upper()[0]
+    return int(np.ceil((hi - lo) * finger.reach / res)) + 1
+
+
+def workspace_cells(finger, spacing: float) -> int:
+    """The cells :func:`finger_workspace` computes for ``finger`` (a :class:`~fm2gym.hand.FingerSpec`) at
+    ``spacing`` (m): the planar raster's (at a twentieth of the spacing) plus the voxel grid's times the abduction
+    sweep's steps (an upper bound: the sweep samples only the voxels near the reach). Its time is about
+    proportional; see :data:`MAX_WORKSPACE_CELLS`."""
+    res = spacing / 20
+    plane = math.prod(_plane_grid(finger, res).shape)
+    return plane + math.prod(_voxel_grid(finger, spacing).shape) * _gamma_steps(finger, res)
+
+
+def _check_size(finger, spacing: float) -> None:
+    cells = workspace_cells(finger, spacing)
+    if cells > MAX_WORKSPACE_CELLS:
+        raise ValueError(
+            f"finger {finger.name!r}: its workspace at {spacing * 1000:g} mm cells would take {cells:,} cells to "
+            f"compute, more than MAX_WORKSPACE_CELLS ({MAX_WORKSPACE_CELLS:,}, about a minute; reach "
+            f"{finger.reach:.3f} m, the cells grow as its fourth power): use shorter fingers or coarser cells"
+        )
+
+
+def check_hand(spec: HandSpec, spacing: float) -> None:
+    """Refuse a hand whose finger workspaces at ``spacing`` (m) would exceed :data:`MAX_WORKSPACE_CELLS`: a
+    ValueError naming the first such finger, its cell count and the bound. Cheap (no workspace is computed)."""
+    spacing = _check_spacing(spacing)
+    for finger in spec.fingers:
+        _check_size(finger, spacing)
+
+
+def _check_spacing(spacing) -> float:
+    if isinstance(spacing, bool) or not isinstance(spacing, (int, float, np.integer, np.floating)):
+        raise ValueError(f"spacing must be a positive voxel size in metres, got {spacing!r}")
+    if not (np.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be a positive voxel size in metres, got {spacing!r}")
+    return float(spacing)
+
+
 def _planar_distance(finger, res: float):
     """The in-plane distance field to the planar reach P: a 2-D grid (u, v) and the distances (m)."""
     lo, hi = finger.lower(), finger.upper()
@@ -74,8 +150,7 @@ def _planar_distance(finger, res: float):
     alphas = np.arange(lo[2], hi[2] + step, step)
     b, a = np.meshgrid(np.minimum(betas, hi[1]), np.minimum(alphas, hi[2]), indexing="ij")
     tip = np.exp(1j * b) * (L1 + L2 * np.exp(-1j * a) + L3 * np.exp(-1j * (1 + finger.coupling) * a))
-    span = 1.6 * reach + 4 * res
-    grid = VoxelGrid.from_bounds((-span, -span), (span, span), res)
+    grid = _plane_grid(finger, res)
     hit = np.zeros(grid.shape, dtype=bool)
     idx = grid.nearest_index(np.stack([tip.real.ravel(), tip.imag.ravel()], axis=1))
     hit[tuple(idx.T)] = True
@@ -88,14 +163,13 @@ def _compute(spec: HandSpec, index: int, spacing: float) -> Workspace:
     finger = spec.fingers[index]
     res = spacing / 20
     plane_grid, plane_dist = _planar_distance(finger, res)
-    margin = finger.reach + 2 * spacing
     base = np.asarray(finger.base, dtype=float)
-    grid = VoxelGrid.from_bounds(base - margin, base + margin, spacing)
+    grid = _voxel_grid(finger, spacing)
     centres = grid.cell_centres().reshape(-1, 3)
     d = (centres - base) @ finger.frame  # components along c, y, z
     u, dy, dz = d[:, 0], d[:, 1], d[:, 2]
     lo, hi = finger.lower()[0], finger.upper()[0]
-    n_gamma = int(np.ceil((hi - lo) * finger.reach / res)) + 1
+    n_gamma = _gamma_steps(finger, res)
     best = np.full(len(centres), np.inf)
     # Only voxels near the reach need the sweep; the rest are farther than the reach plus one voxel.
     near = np.abs(np.linalg.norm(d, axis=1)) <= finger.reach + 1.5 * spacing
@@ -162,10 +236,13 @@ def finger_workspace(spec: HandSpec, index: int, spacing: float = 0.005, cache: 
 
     With ``cache`` the mask is kept in memory, read from the masks the package ships (:func:`shipped_dir`) or
     else from ``cache_dir()/workspaces``, and saved there once computed; files are keyed by the spec's hash.
+    A finger whose workspace would take more than :data:`MAX_WORKSPACE_CELLS` cells to compute is a ValueError
+    (before any is computed; :func:`check_hand` checks a whole hand).
     """
-    if not (np.isfinite(spacing) and spacing > 0):
-        raise ValueError(f"spacing must be a positive voxel size in metres, got {spacing!r}")
-    return _cached(spec, index, float(spacing), bool(cache))
+    spacing = _check_spacing(spacing)
+    index = spec.finger_index(index)
+    _check_size(spec.fingers[index], spacing)
+    return _cached(spec, index, spacing, bool(cache))
 
 
 def standoff_range(spec: HandSpec, contacts: ArrayLike, step: float = 0.001) -> tuple[float, float] | None:

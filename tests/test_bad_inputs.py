@@ -64,7 +64,7 @@ def test_an_episode_prints_nothing():
     """No PyBullet banner, no "argv[0]=" per connection, no warning: a user's own output stays theirs."""
     code = (
         "import gymnasium as gym, fm2gym\n"
-        "for env_id in ('fm2gym/ApproachGrasp-v2', 'fm2gym/GraspDense-v1'):\n"
+        "for env_id in ('fm2gym/ApproachGrasp-v3', 'fm2gym/GraspDense-v2'):\n"
         "    env = gym.make(env_id, object='random', render_mode='rgb_array', render_width=32, render_height=24)\n"
         "    env.reset(seed=0); env.step(env.action_space.sample()); env.render(); env.close()\n"
     )
@@ -195,5 +195,7 @@ def test_a_complex_action_is_refused(grasp_env):
 )
 @pytest.mark.parametrize("value", ["fast", True, None])
 def test_float_options_given_as_other_types_are_named(option, value):
+    if value is None and option in ("distance_threshold", "contact_tolerance"):
+        value = "0.01"  # None is theirs: the task's own threshold
     with pytest.raises(ValueError, match=f"{option} must be positive, got {value!r}"):
         gym.make("fm2gym/Grasp-v1", **{option: value})

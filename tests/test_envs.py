@@ -5,7 +5,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS, V2_IDS
+from fm2gym.envs import ENV_IDS, FIVE_FINGER_IDS, V1_IDS, V2_IDS, V3_IDS, latest_ids
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fm2gym  # noqa: F401 - registers the ids
@@ -36,8 +36,11 @@ def test_every_id_is_registered():
     assert V1_IDS == [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
     assert all(gym.spec(i).kwargs["version"] == 1 for i in V1_IDS)
     assert all(gym.spec(i).kwargs["version"] == 0 for i in ENV_IDS + FIVE_FINGER_IDS)
-    assert V2_IDS == [i.replace("-v1", "-v2") for i in V1_IDS if "Approach" in i] and len(V2_IDS) == 8
+    assert V2_IDS == [i.replace("-v1", "-v2") for i in V1_IDS] and len(V2_IDS) == 12
     assert all(gym.spec(i).kwargs["version"] == 2 for i in V2_IDS)
+    assert V3_IDS == [i.replace("-v2", "-v3") for i in V2_IDS if "ApproachGrasp" in i] and len(V3_IDS) == 4
+    assert all(gym.spec(i).kwargs["version"] == 3 for i in V3_IDS)
+    assert len(latest_ids()) == 12 and all(i in V2_IDS + V3_IDS for i in latest_ids())
     assert "fm2gym/Grasp-v2" not in gym.registry
 
 
@@ -58,6 +61,10 @@ def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
 FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDense-v0"]
 
 
+#: The newest ids the default run checks (the others: -m slow).
+CHECKED_NEWEST = ("fm2gym/ApproachDense-v2", "fm2gym/GraspDense-v2", "fm2gym/ApproachGraspDense-v3")
+
+
 # The observation Box is unbounded, as panda-gym's and Gymnasium-Robotics' are (arrival times have no upper
 # bound); the checker's advice about it is expected.
 @pytest.mark.filterwarnings("ignore:.*observation space (minimum|maximum) value is:UserWarning")
@@ -66,7 +73,7 @@ FIVE_FINGER_CHECKED = ["fm2gym/FiveFingerGrasp-v0", "fm2gym/FiveFingerApproachDe
     ENV_IDS
     + [i if i in FIVE_FINGER_CHECKED else pytest.param(i, marks=pytest.mark.slow) for i in FIVE_FINGER_IDS]
     + [i if "FiveFinger" not in i else pytest.param(i, marks=pytest.mark.slow) for i in V1_IDS]
-    + [i if i == "fm2gym/ApproachDense-v2" else pytest.param(i, marks=pytest.mark.slow) for i in V2_IDS],
+    + [i if i in CHECKED_NEWEST else pytest.param(i, marks=pytest.mark.slow) for i in V2_IDS + V3_IDS],
 )
 def test_gymnasium_and_sb3_env_checkers_pass(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -566,3 +573,21 @@ def test_the_same_episode_in_processes_with_different_hash_seeds():
         for hash_seed in ("0", "1", "12345")
     }
     assert len(digests) == 1
+
+
+def test_grasp_v2_starts_jittered_and_the_same_seed_gives_the_same_episode_after_any_steps():
+    a, b = gym.make("fm2gym/GraspDense-v2", object="box"), gym.make("fm2gym/GraspDense-v2", object="box")
+    try:
+        obs, _ = a.reset(seed=4)
+        u = a.unwrapped
+        q = obs["observation"][u.obs_layout["joint_angles"]].reshape(-1, 3)
+        jitter = np.abs(q - u.pregrasp.preshape)
+        assert 0.01 < jitter.max() <= u._task.jitter + 1e-3  # off the pre-shape, within the jitter (and physics)
+        assert u.contact_tolerance == 0.004 and gym.make("fm2gym/GraspDense-v1").unwrapped.contact_tolerance == 0.01
+        for _ in range(7):
+            b.step(b.action_space.sample()) if b.unwrapped._ready else b.reset(seed=9)
+        again, _ = b.reset(seed=4)
+        np.testing.assert_array_equal(again["observation"], obs["observation"])
+    finally:
+        a.close()
+        b.close()

@@ -11,6 +11,8 @@ spec.loader.exec_module(fingerprints)
 
 def test_fingerprints_repeat_and_tell_a_change(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(fingerprints, "IDS", ("fm2gym/Grasp-v1",))
+    for more in ("MORE_IDS", "FM2_REWARD_IDS", "EXPERT_IDS"):
+        monkeypatch.setattr(fingerprints, more, ())
     a = fingerprints.plans(1, 1) | fingerprints.episodes(1)
     b = fingerprints.plans(1, 1) | fingerprints.episodes(1)
     assert a == b and len(a) == 2 * 4 * 2 + 1 + 2  # first stages and whole plans, a cluttered scene, 2 episodes
