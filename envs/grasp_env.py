@@ -19,7 +19,7 @@ from fm2gym.envs.hand_robot import HandRobot
 from fm2gym.envs.observations import BASE_TERMS, FM2_TERMS, FM2Sampler, ObsTerm, ObsView, layout
 from fm2gym.envs.options import FEATURES, MAX_PATCH_SIZE, MAX_RENDER_SIZE, RENDER_MODES, EnvOptions
 from fm2gym.envs.rewards import CONTACT_INFO_KEYS, REWARD_INFO_KEYS, REWARDS, RewardContext
-from fm2gym.envs.tasks import TASKS, Task, TaskContext
+from fm2gym.envs.tasks import LIFT_HEIGHT, TASKS, Task, TaskContext
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
@@ -97,7 +97,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
     Rewards (``reward_type``; ``envs/rewards.py``, or a :class:`fm2gym.envs.rewards.Reward` instance), all
     from the batched :meth:`compute_reward`
         The reward's ``version`` (1, the ``-v1`` and ``-v2`` ids; 0, the ``-v0`` ids) decides two terms, marked
-        below.
+        below; ApproachGrasp's version 3 has rewards of its own (Versions). ``distance_threshold`` is the
+        task's own unless given (0.01 m; 4 mm in Grasp v2).
 
         - ``"sparse"``: 0 when every achieved goal is within ``distance_threshold`` of its desired goal and,
           in version 1, the hand touches as the task's success asks (every fingertip on the object and no
@@ -119,7 +120,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         - approach: the palm within ``palm_tolerance`` of the pre-grasp pose, every contact target
           reachable by its finger (inverse kinematics), no hand contact with anything.
         - grasp: every fingertip touches the object and no other link does, each fingertip's contact lies
-          within ``contact_tolerance`` of its target, and the measured contacts are in force closure
+          within ``contact_tolerance`` of its target (the task's own unless given: 0.01 m; 4 mm in v2), and the
+          measured contacts are in force closure
           (Ferrari-Canny epsilon > 0 from the measured normals). ``info`` also carries ``contact_error``
           (m, the largest fingertip-contact distance from its target) and ``epsilon`` (inf and 0 until
           every fingertip touches the object).
@@ -139,12 +141,13 @@ class FM2GraspEnv(gym.Env, EzPickle):
         is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
         clutter).
 
-    Versions (``version``: 1 unless a registered id passes 0 or 2; each its own task and reward classes, the
+    Versions (``version``: 1 unless a registered id passes another; each its own task and reward classes (an
+    instance passed as ``task`` or ``reward_type`` is its own version, and is copied per env), the
     findings behind each change in docs/versions.md; a version a task does not have is a ``ValueError``)
         - v3 (the ApproachGrasp ids): rewards that pay for the lift: sparse 0 exactly on the steps that succeed,
-          dense staged (grasping, then the object's height); ``info`` reports ``grasped_once`` and
-          ``lift_held``.
-        - v2 (Grasp): the fingers start from the pre-shape jittered (up to 0.15 rad a joint), the contacts within
+          dense staged (v1's less 1 until a precision grasp, then -1 plus the held object's height as a
+          fraction of 5 cm, less 0.5 for a collision); ``info`` reports ``grasped_once``.
+        - v2 (Grasp): the fingers start from the pre-shape jittered (up to 0.1 rad a joint), the contacts within
           4 mm (``contact_tolerance`` and ``distance_threshold`` default to 4 mm).
         - v2 (the ids whose palm moves): the palm's arrival time (features; approach's "fm2" potential) leads
           to the pre-grasp pose, not to the approach wave's goal above it.
@@ -280,6 +283,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         return obs, info
 
     def _check_open(self, call: str) -> None:
+        """A RuntimeError naming ``call`` once the env is closed."""
         if self._closed:
             raise RuntimeError(f"{call}() after close(): this env's physics is gone; make a new env")
 
@@ -308,9 +312,17 @@ class FM2GraspEnv(gym.Env, EzPickle):
         )
 
     def _reward_context_for(self, goal: np.ndarray | None) -> RewardContext:
+        """What the reward reads besides the goals and infos, for the episode whose desired goal is ``goal``."""
         t = self._task
         return RewardContext(
-            self.distance_threshold, self.hand.n_fingers, t.tip_goals, t.palm_goal, self.gamma, goal, self._fields
+            self.distance_threshold,
+            self.hand.n_fingers,
+            t.tip_goals,
+            t.palm_goal,
+            self.gamma,
+            goal,
+            self._fields,
+            lift_height=LIFT_HEIGHT,
         )
 
     def task_context(self) -> TaskContext:

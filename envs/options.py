@@ -88,10 +88,14 @@ class EnvOptions:
             isinstance(self.reward_type, str) and self.reward_type in REWARDS
         ):
             raise ValueError(f"reward_type must be one of {tuple(REWARDS)}, got {self.reward_type!r}")
+        known = sorted({v for reg in (TASKS, REWARDS) for versions in reg.values() for v in versions})
+        if not (_whole(self.version) and self.version in known):
+            raise ValueError(f"version must be one of {tuple(known)} (the env's Versions), got {self.version!r}")
         self.task_for(self.version)
         self.reward_for(self.version)
 
     def _check_counts(self) -> None:
+        """The obstacles, the patch's cells and the discount: whole numbers and a factor within their bounds."""
         if not _whole(self.clutter) or not 0 <= self.clutter <= MAX_CLUTTER:
             raise ValueError(f"clutter must be a whole number of obstacles in [0, {MAX_CLUTTER}], got {self.clutter!r}")
         if not _whole(self.patch_size) or not 1 <= self.patch_size <= MAX_PATCH_SIZE:
@@ -102,6 +106,7 @@ class EnvOptions:
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {self.gamma!r}")
 
     def _check_rendering(self) -> None:
+        """The render mode, frame size (pixels) and camera (m, deg), before PyBullet sees them."""
         if self.render_mode is not None and self.render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be one of {list(RENDER_MODES)} or None, got {self.render_mode!r}")
         for name in ("render_width", "render_height"):
@@ -124,6 +129,7 @@ class EnvOptions:
             raise ValueError("render_mode='human' needs a display, and DISPLAY is not set: use 'rgb_array'")
 
     def _check_positive(self) -> None:
+        """The speeds, steps and tolerances (m, m/s, rad): positive finite numbers (None: the task's own)."""
         for name in (
             "patch_spacing",
             "palm_speed",
@@ -144,13 +150,15 @@ class EnvOptions:
         return resolve_hand(self.hand)
 
     def task_for(self, version: int) -> Task:
-        """A fresh task of ``version`` (an instance given as ``task`` is used as it is, whatever the version)."""
+        """A fresh task of ``version``; an instance given as ``task`` is used as it is: its class is its version
+        (e.g. :class:`~fm2gym.envs.tasks.ApproachV2` for version 2's palm features)."""
         if isinstance(self.task, Task):
             return self.task
         return _of_version(TASKS, "task", self.task, version)()
 
     def reward_for(self, version: int) -> Reward:
-        """The reward of ``version`` (an instance given as ``reward_type`` is used as it is)."""
+        """The reward of ``version``; an instance given as ``reward_type`` is used as it is (its class is its
+        version)."""
         if isinstance(self.reward_type, Reward):
             return self.reward_type
         return _of_version(REWARDS, "reward_type", self.reward_type, version)()

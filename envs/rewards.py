@@ -39,8 +39,6 @@ __all__ = [
     "goal_distances",
 ]
 
-#: The height (m) above its start that ``approach_grasp`` lifts the object to, for its success and rewards.
-LIFT_HEIGHT = 0.05
 #: The contacts a step's ``info`` reports: fingertips on the object, another link on it, the hand on
 #: anything else.
 CONTACT_INFO_KEYS = ("tip_contacts", "other_contact", "collision")
@@ -50,8 +48,8 @@ CONTACT_INFO_KEYS = ("tip_contacts", "other_contact", "collision")
 class RewardContext:
     """What a reward reads besides the goals and infos: ``distance_threshold`` (m), the hand's
     ``n_fingers``, the task's ``tip_goals`` / ``palm_goal`` (:class:`fm2gym.envs.tasks.Task`), the agent's
-    discount ``gamma``; and the episode's desired ``goal`` and FM2 ``fields`` (None before a reset, or
-    without fields)."""
+    discount ``gamma``; the episode's desired ``goal`` and FM2 ``fields`` (None before a reset, or
+    without fields); and the height (m) the task lifts the object to (``lift_height``, its ``LIFT_HEIGHT``)."""
 
     distance_threshold: float
     n_fingers: int
@@ -60,6 +58,7 @@ class RewardContext:
     gamma: float
     goal: np.ndarray | None = None
     fields: EpisodeFields | None = None
+    lift_height: float = 0.05
 
 
 def goal_distances(achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
@@ -182,21 +181,22 @@ class FM2Shaped(FM2ShapedV0):
 
 class LiftSparse(Reward):
     """Version 3's sparse reward, for ``approach_grasp``: 0 exactly on the steps that succeed (the object held
-    up after a precision grasp, ``info["lift_held"]``), else -1, whatever the goals."""
+    up after a precision grasp: ``info["is_success"]``), else -1, whatever the goals (so HER's relabelled goals
+    change nothing: docs/versions.md)."""
 
     name = "sparse"
     id_suffix = ""
-    info_keys = ("lift_held",)
+    info_keys = ("is_success",)
 
     def __call__(self, achieved, desired, infos, ctx):
-        return np.array([i["lift_held"] for i in infos], dtype=float) - 1.0
+        return np.array([i["is_success"] for i in infos], dtype=float) - 1.0
 
 
 class LiftDense(Dense):
     """Version 3's dense reward, for ``approach_grasp``: staged, rising through the approach, the grasp and
     the lift. Until a precision grasp has been made, version 1's dense reward less 1 (at most -1); from then
-    on, -1 plus the object's height above its start as a fraction of the lift's (m / m, at most 1), less 0.5
-    while the hand touches the table or an obstacle. No step earns above 0."""
+    on, -1 plus, while the hand touches the object, its height above its start as a fraction of the lift's
+    (m / m, at most 1), less 0.5 while the hand touches the table or an obstacle. No step earns above 0."""
 
     info_keys = CONTACT_INFO_KEYS + ("grasped_once", "lift_height")
 
@@ -204,8 +204,9 @@ class LiftDense(Dense):
         grasping = super().__call__(achieved, desired, infos, ctx) - 1.0
         once = np.array([i["grasped_once"] for i in infos], dtype=bool)
         height = np.array([i["lift_height"] for i in infos], dtype=float)
-        hit = contact_terms(infos)[2]
-        lifting = -1.0 + np.clip(height / LIFT_HEIGHT, 0.0, 1.0) - 0.5 * hit
+        touch, other, hit = contact_terms(infos)
+        held = (touch > 0) | other  # the object in the hand, whichever links hold it
+        lifting = -1.0 + held * np.clip(height / ctx.lift_height, 0.0, 1.0) - 0.5 * hit
         return np.where(once, lifting, grasping)
 
 
@@ -217,9 +218,11 @@ class FM2ShapedLift(FM2ShapedV0):
 
 def potential(achieved: np.ndarray, desired: np.ndarray, ctx: RewardContext) -> np.ndarray:
     """Minus the summed FM2 arrival times of the achieved goals to the desired ones, (B,) (see FM2ShapedV0)."""
+    if ctx.goal is None:
+        raise RuntimeError("the fm2 reward's potential needs the episode's goal: call reset() before compute_reward()")
     out = np.empty(len(achieved))
     goal, f = ctx.goal, ctx.fields
-    own = np.zeros(len(achieved), bool) if goal is None else np.all(np.isclose(desired, goal[None], atol=1e-6), axis=1)
+    own = np.all(np.isclose(desired, goal[None], atol=1e-6), axis=1)
     for b in range(len(achieved)):
         pts = achieved[b].reshape(-1, 3)
         if own[b] and f is not None:

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from fm2gym.envs.rewards import LIFT_HEIGHT
 
 from fm2gym.contacts import CLOSURE_EPSILON, grasp_quality
 from fm2gym.fields import approach_arrival, wave_arrival
@@ -41,8 +40,8 @@ __all__ = [
     "precision_grasp",
 ]
 
-#: How long (s) the object is held up, LIFT_HEIGHT (m) above its start, for ``approach_grasp``'s success.
-LIFT_HOLD = 1.0
+#: How high (m) above its start the object is held, and for how long (s), for ``approach_grasp``'s success.
+LIFT_HEIGHT, LIFT_HOLD = 0.05, 1.0
 #: Below this height (m) above its start, an object that rose has been dropped.
 DROP_HEIGHT = 0.01
 
@@ -163,7 +162,7 @@ class GraspV2(Grasp):
     limits), and each contact must lie within 4 mm of its target (:attr:`contact_tolerance`, near the FM2
     expert's precision; v1's 10 mm let a constant action succeed: docs/versions.md)."""
 
-    jitter = 0.15
+    jitter = 0.1
     contact_tolerance = 0.004
     distance_threshold = 0.004
 
@@ -214,13 +213,12 @@ class ApproachGraspV2(ApproachGrasp):
 
 
 class ApproachGraspV3(ApproachGraspV2):
-    """Version 3 of :class:`ApproachGrasp`: its ``info`` also reports the lift's state, which version 3's
-    rewards read (``grasped_once``: a precision grasp was made at some step; ``lift_held``: the object has
-    been held up for :data:`LIFT_HOLD`, which is success)."""
+    """Version 3 of :class:`ApproachGrasp`: its ``info`` also says whether a precision grasp has been made at
+    some step (``grasped_once``), which version 3's dense reward reads."""
 
     def success(self, ctx: TaskContext, obs: dict, info: dict) -> bool:
         done = super().success(ctx, obs, info)
-        info["grasped_once"], info["lift_held"] = bool(self.grasped_once), bool(done)
+        info["grasped_once"] = bool(self.grasped_once)
         return done
 
 

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from fm2gym.baselines.floors import RandomAgent
-from fm2gym.envs.rewards import LIFT_HEIGHT
+from fm2gym.envs.tasks import LIFT_HEIGHT
 
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert
@@ -51,9 +51,9 @@ def test_the_expert_succeeds_and_its_rewards_are_what_compute_reward_gives(exper
     ag = np.array([a for a, _, _ in steps], dtype=float)
     dg = np.array([d for _, d, _ in steps], dtype=float)
     np.testing.assert_array_equal(u.compute_reward(ag, dg, [i for _, _, i in steps]), rewards)
-    with pytest.raises(ValueError, match="lift_held|grasped_once"):
+    with pytest.raises(ValueError, match="is_success|grasped_once"):
         u.compute_reward(
-            ag[:1], dg[:1], [{k: v for k, v in steps[0][2].items() if k not in ("lift_held", "grasped_once")}]
+            ag[:1], dg[:1], [{k: v for k, v in steps[0][2].items() if k not in ("is_success", "grasped_once")}]
         )
 
 
