@@ -175,8 +175,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
         callbacks = make_callbacks(args, settings, model, env, eval_env)
         run = run_record(args, settings)
         start = time.perf_counter()
-        run.update(learn(args, settings, model, callbacks, run, stop))
-        stop.armed = False  # a SIGTERM from here on lets the save finish
+        run.update(learn(args, settings, model, callbacks, run, stop))  # a SIGTERM after it lets the save finish
         wall = time.perf_counter() - start
         save(settings.run_dir, model, env, run, wall)
         close_envs(env, eval_env, force=run["status"] != "done")
@@ -439,6 +438,8 @@ def learn(
                 ended = "; ".join(f"worker {i} (pid {pid}) {_ended(code)}" for i, pid, code in dead)
                 return {"status": "failed", "error": f"SubprocVecEnv {ended}"}
             return {"status": "interrupted", "signal": stop.received or "SIGINT"}
+        finally:
+            stop.armed = False  # a SIGTERM from here on is recorded only: the save is not cut short
     except KeyboardInterrupt as err:  # as in the zoo: Ctrl-C (and SIGTERM) stops training and keeps what was learnt
         return {"status": "interrupted", "signal": "SIGTERM" if isinstance(err, Terminated) else "SIGINT"}
     return {"status": "done"}

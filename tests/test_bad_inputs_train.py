@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import gymnasium as gym
 import pytest
@@ -138,7 +139,7 @@ def test_a_planted_vecnormalize_is_not_loaded_where_run_json_says_no_normalisati
     marker = tmp_path / "the planted pickle ran"
     (tiny_run / "vecnormalize.pkl").write_bytes(pickle.dumps(_Planted(marker)))
     try:
-        assert not train.wrote_vecnormalize(json.loads((tiny_run / "run.json").read_text()))
+        assert "normalize" not in json.loads((tiny_run / "run.json").read_text())["hyperparams"]
         env = gym.make(ENV_ID, features="none", object="box")
         agent = evaluate.load_agent(str(tiny_run / "model.zip"), env, 0)
         env.close()
@@ -205,6 +206,29 @@ def test_sigterm_saves_the_agent_and_marks_the_run_interrupted(tmp_path):
     assert not [p.name for p in run.iterdir() if p.name.startswith(".")]  # no temporary file left
 
 
+def test_a_dead_worker_is_named_by_learn_and_its_envs_still_close(tmp_path):
+    """The short version of the next test: a real SubprocVecEnv (of CartPole, whose workers start fast), one
+    worker killed, ``train.learn`` on it."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env = make_vec_env("CartPole-v1", n_envs=2, vec_env_cls=SubprocVecEnv)
+    try:
+        model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, n_epochs=1)
+        victim = env.processes[1]
+        os.kill(victim.pid, signal.SIGKILL)
+        args = SimpleNamespace(no_progress_bar=True, resume=None)
+        settings = SimpleNamespace(n_timesteps=10**6, name="run", run_dir=tmp_path)
+        with train.StopSignals() as stop:
+            outcome = train.learn(args, settings, model, [], {"status": "running"}, stop)
+    finally:
+        train.close_envs(env, force=True)  # it would block on the dead worker's pipe if it asked them to close
+    assert outcome == {"status": "failed", "error": f"SubprocVecEnv worker 1 (pid {victim.pid}) was killed by SIGKILL"}
+    assert env.closed and not any(p.is_alive() for p in env.processes)
+    assert json.loads((tmp_path / "run.json").read_text())["status"] == "running"  # written as learning began
+
+
+@pytest.mark.slow  # 15-30 s: the run's and its two workers' interpreters start
 def test_a_dead_subproc_worker_is_named_and_the_last_agent_saved(tmp_path):
     child, run = _start_training(tmp_path, "--vec-env", "subproc", "--n-envs", "2")
     # SB3 starts its workers from a forkserver, itself the run's child: the workers are its grandchildren.
@@ -230,12 +254,15 @@ def test_bad_counts_and_fractions_are_named_before_anything_is_built(tmp_path):
         "--n-envs must be at least 1, got 0": ["--n-envs", "0"],  # once a ZeroDivisionError in the rounding
         "--torch-threads must be at least 1, got 0": ["--torch-threads", "0"],
         "--eval-freq must be at least 0, got -5": ["--eval-freq", "-5"],
-        "hyperparameter gamma must be a number in [0, 1], got 2": ["--hyperparams", '{"gamma": 2}'],
+        "hyperparameters: gamma must be a number in [0, 1], got 2": ["--hyperparams", '{"gamma": 2}'],
     }
-    results = _cli(*(["fm2gym.baselines.train", *_train_args(conf, tmp_path / "runs"), *a] for a in cases.values()))
+    logs = [tmp_path / f"runs{i}" for i in range(len(cases))]
+    results = _cli(
+        *(["fm2gym.baselines.train", *_train_args(conf, log), *a] for log, a in zip(logs, cases.values(), strict=True))
+    )
     for message, result in zip(cases, results, strict=True):
         _refused(result, f"train.py: {message}", code=1)
-    assert not (tmp_path / "runs").exists()  # nothing was built
+    assert not any(log.exists() for log in logs)  # nothing was built
 
 
 def test_a_resume_under_another_algorithm_env_or_reward_is_refused_by_name(tiny_run, tmp_path):
@@ -303,14 +330,20 @@ def test_an_out_that_is_a_file_or_under_one_is_refused_before_the_work(tmp_path,
     assert a_file.read_text() == "not a folder"
 
 
-def test_an_out_that_is_not_writable_is_refused(tmp_path, monkeypatch):
+def test_an_out_that_is_not_writable_is_refused(tmp_path, dataset_dir, monkeypatch, capsys):
     # As root every folder is writable to access(2), whatever its mode: what access says is what counts.
     monkeypatch.setattr(os, "access", lambda path, mode: False)
-    with pytest.raises(ValueError, match=re.escape(f"--out '{tmp_path / 'new'}': '{tmp_path}' is not writable")):
-        evaluate.check_out_dir("--out", tmp_path / "new")
-    with pytest.raises(ValueError, match=re.escape(f"--log-dir '{tmp_path}': '{tmp_path}' is not writable")):
-        train.resolve_settings(train.parse_args(_train_args(_conf(tmp_path), tmp_path)))
-    assert bc._out_problem(tmp_path / "m.pt") == f"{str(tmp_path)!r} is not writable"
+    new = tmp_path / "new"
+    with pytest.raises(ValueError, match=re.escape(f"--out '{new}': '{tmp_path}' is not writable")):
+        evaluate.main(["--env", ENV_ID, "--agent", "random", "--episodes", "1", "--out", str(new)])
+    with pytest.raises(ValueError, match=re.escape(f"--log-dir '{new}': '{tmp_path}' is not writable")):
+        train.main(_train_args(_conf(tmp_path), new))
+    with pytest.raises(SystemExit):
+        bc.main(
+            ["--dataset-dir", str(dataset_dir), "--dataset-id", "fm2gym/grasp/expert-v1", "--out", str(new / "m.pt")]
+        )
+    assert f"--out '{new / 'm.pt'}': '{tmp_path}' is not writable" in capsys.readouterr().err
+    assert not new.exists()
 
 
 def test_a_damaged_policy_or_dataset_is_named_with_what_is_wrong(tmp_path, dataset_dir):
@@ -339,7 +372,7 @@ def test_a_damaged_policy_or_dataset_is_named_with_what_is_wrong(tmp_path, datas
     _refused(results[1], f"evaluate.py: {half} cannot be read as a behaviour-cloning policy", code=1)
     (_, truncated), (_, bad_json), (_, no_spec) = broken.values()
     _refused(results[2], f"{truncated / 'main_data.hdf5'} cannot be read", "truncated file", code=2)  # once h5py's
-    _refused(results[3], f"{bad_json / 'metadata.json'} cannot be read", "JSONDecodeError", code=2)
+    _refused(results[3], f"{bad_json / 'metadata.json'} cannot be read", "Expecting value", code=2)
     _refused(results[4], f"{no_spec / 'metadata.json'} cannot be read", code=2)  # once an AssertionError
     assert not (tmp_path / "m.pt").exists()
 
@@ -360,9 +393,9 @@ def test_every_five_finger_id_has_its_three_finger_twins_entry():
 
 @pytest.mark.slow
 def test_tqc_trains_a_few_steps_on_a_five_finger_id_with_its_shipped_entry(tmp_path):
-    small = '{"learning_starts": 50, "batch_size": 32, "buffer_size": 2000}'
+    small = '{"learning_starts": 110, "batch_size": 32, "buffer_size": 2000}'  # HER samples after one episode
     run = train.main(
-        ["--algo", "tqc", "--env", "fm2gym/FiveFingerGrasp-v1", "--log-dir", str(tmp_path), "--n-timesteps", "100"]
+        ["--algo", "tqc", "--env", "fm2gym/FiveFingerGrasp-v1", "--log-dir", str(tmp_path), "--n-timesteps", "150"]
         + ["--hyperparams", small, *FAST]
     )
     assert json.loads((run / "run.json").read_text())["status"] == "done"
