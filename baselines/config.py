@@ -320,3 +320,10 @@ def check_values(algo: str, params: dict, where: str) -> None:
 
 def _as_list(value) -> list:
     return list(value) if isinstance(value, list | tuple) else [value]
+
+
+def wrote_vecnormalize(record: dict) -> bool:
+    """Whether the run of ``record`` (its ``run.json``) trained under VecNormalize, and so saved a
+    ``vecnormalize.pkl``: its hyperparameters' ``normalize``. Only then is such a file unpickled."""
+    params = record.get("hyperparams")
+    return isinstance(params, dict) and normalize_kwargs(params) is not None

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 import numpy as np
 from fm2gym.baselines import config
-from fm2gym.baselines.floors import ConstantAgent, RandomAgent, ZeroAgent, choose_constant
+from fm2gym.baselines.floors import TUNING_SEED, ConstantAgent, RandomAgent, ZeroAgent, choose_constant
 
 from fm2gym.help_format import HelpFormatter
 from fm2gym.metrics import path_metrics
@@ -108,7 +108,15 @@ def agent_spec(text: str) -> tuple[str, str]:
         path = label
         p = Path(path)
         label = p.parent.name if p.name == "model.zip" else p.stem
-    if path not in NAMED_AGENTS and not path.startswith("constant:") and not Path(path).is_file():
+    if path.startswith("constant:"):
+        try:
+            [float(v) for v in path.split(":", 1)[1].split(",")]
+        except ValueError:
+            raise ValueError(
+                f"agent {path!r}: a constant is 'constant:' and its action's comma-separated numbers"
+            ) from None
+        return (label if sep else "constant"), path
+    if path not in NAMED_AGENTS and not Path(path).is_file():
         raise ValueError(f"agent {path!r}: expected one of {NAMED_AGENTS} or an existing model .zip / .pt file")
     return label, path
 
@@ -152,8 +160,13 @@ def load_agent(
         return RandomAgent(env.action_space, seed)
     if path == "zero":
         return ZeroAgent(env.action_space)
-    if path.startswith("constant:"):  # the action chosen by main (constant_spec)
-        return ConstantAgent([float(v) for v in path.split(":", 1)[1].split(",")])
+    if path.startswith("constant:"):  # an action given, or the one main chose
+        action = [float(v) for v in path.split(":", 1)[1].split(",")]
+        if len(action) != env.action_space.shape[0]:
+            raise ValueError(
+                f"agent {path!r}: {len(action)} numbers, this env's action has {env.action_space.shape[0]}"
+            )
+        return ConstantAgent(action)
     if path.endswith(".pt"):
         from fm2gym.baselines.bc import BCPolicy
 
@@ -166,9 +179,7 @@ def load_agent(
     # A small replay buffer: evaluation needs the policy, not the hundreds of MB a HER buffer allocates.
     # On the CPU wherever it runs: sampled actions, seeded, are then the same on every machine.
     model = config.algorithm(run["algo"]).load(path, env=_vec(env), custom_objects={"buffer_size": 1}, device="cpu")
-    from fm2gym.baselines.train import wrote_vecnormalize
-
-    if not wrote_vecnormalize(run):  # a vecnormalize.pkl beside it is none of the run's: it is not unpickled
+    if not config.wrote_vecnormalize(run):  # a vecnormalize.pkl beside it is none of the run's: it is not unpickled
         return model
     norm = Path(path).with_name(Path(path).stem.replace("model", "model_vecnormalize", 1) + ".pkl")
     norm = norm if norm.is_file() else _run_json(path).parent / "vecnormalize.pkl"
@@ -384,6 +395,16 @@ def main(argv: Sequence[str] | None = None) -> dict:
         raise ValueError(f"--constant-episodes must be at least 1, got {args.constant_episodes}")
     specs = [agent_spec(a) for a in args.agent or ["expert"]]
     labels = [label for label, _ in specs]
+    tuning = range(TUNING_SEED, TUNING_SEED + args.constant_episodes)
+    if (
+        "constant" in (path for _, path in specs)
+        and range(args.seed, args.seed + args.episodes)[:1]
+        and (args.seed < tuning.stop and tuning.start < args.seed + args.episodes)
+    ):
+        raise ValueError(
+            f"--seed {args.seed} and --episodes {args.episodes} overlap the constant's tuning seeds "
+            f"{tuning.start}-{tuning.stop - 1} (--constant-episodes): evaluate it on seeds it was not chosen on"
+        )
     if len(set(labels)) != len(labels):
         raise ValueError(f"two agents share a label in {labels}; name them LABEL=PATH")
     for run in args.curves:

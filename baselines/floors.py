@@ -107,33 +107,35 @@ def constant_grid(n_fingers: int, moves_palm: bool) -> list[np.ndarray]:
     ]
 
 
-def success_rate(env: gym.Env, agent, seeds: Sequence[int]) -> float:
-    """The fraction of the episodes from ``seeds`` that ``agent`` ends in success."""
+def scores(env: gym.Env, agent, seeds: Sequence[int]) -> tuple[float, float]:
+    """The fraction of the episodes from ``seeds`` that ``agent`` ends in success, and their mean return."""
     from fm2gym.expert import run_episode
 
-    return float(np.mean([bool(run_episode(env, agent, seed)[0]["is_success"]) for seed in seeds]))
+    runs = [run_episode(env, agent, seed) for seed in seeds]
+    return float(np.mean([bool(r[0]["is_success"]) for r in runs])), float(np.mean([r[2] for r in runs]))
 
 
 def choose_constant(env_id: str, episodes: int = TUNING_EPISODES, env_kwargs: dict | None = None) -> dict:
     """The best action of :func:`constant_grid` for ``env_id`` by success on ``episodes`` tuning episodes
-    (seeds from :data:`TUNING_SEED`; the first best on a tie); with every candidate's success rate."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes!r}")
+    (seeds from :data:`TUNING_SEED`), ties broken by the mean return, then by the grid's order; with every
+    candidate's success rate."""
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a whole number of tuning episodes, at least 1, got {episodes!r}")
     env = gym.make(env_id, **(env_kwargs or {}))
     try:
         u = env.unwrapped
         grid = constant_grid(u.hand.n_fingers, u.moves_palm)
-        seeds = range(TUNING_SEED, TUNING_SEED + episodes)
-        rates = [success_rate(env, ConstantAgent(a), seeds) for a in grid]
+        seeds = range(TUNING_SEED, TUNING_SEED + int(episodes))
+        results = [scores(env, ConstantAgent(a), seeds) for a in grid]
     finally:
         env.close()
-    best = int(np.argmax(rates))
+    best = max(range(len(grid)), key=lambda i: (results[i], -i))
     return {
         "env": env_id,
         "action": _rounded(grid[best]),
-        "tuning_success": rates[best],
+        "tuning_success": results[best][0],
         "tuning_seeds": [seeds.start, seeds.stop - 1],
-        "grid": [{"action": _rounded(a), "success": r} for a, r in zip(grid, rates, strict=True)],
+        "grid": [{"action": _rounded(a), "success": r[0], "return": r[1]} for a, r in zip(grid, results, strict=True)],
     }
 
 
@@ -148,16 +150,19 @@ def main(argv: Sequence[str] | None = None) -> dict:
         prog="python -m fm2gym.baselines.floors", description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
     )
     p.add_argument("--env", required=True, help="the fm2gym id")
-    p.add_argument("--episodes", type=int, default=20, help="tuning episodes per constant")
+    p.add_argument("--object", default="random", help="box, cylinder, sphere or random")
+    p.add_argument("--episodes", type=int, default=TUNING_EPISODES, help="tuning episodes per constant")
     args = p.parse_args(argv)
-    if args.episodes < 1:
-        p.error(f"--episodes must be at least 1, got {args.episodes}")
-    import fm2gym  # noqa: F401 - registers the ids
+    from fm2gym.baselines import config
 
-    choice = choose_constant(args.env, args.episodes)
+    config.check_env_id(args.env)
+    choice = choose_constant(args.env, args.episodes, {"object": args.object})
     print(json.dumps({k: v for k, v in choice.items() if k != "grid"}))
     return choice
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ValueError as err:
+        raise SystemExit(f"floors.py: {err}") from None

@@ -341,7 +341,8 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
     sweep_dir.mkdir(parents=True, exist_ok=True)
     agg = {**aggregate(trials, _experts(dirs), reps), "failed": failed}
     figures = _figures(sweep_dir, trials, agg["rows"], min(reps, BAND_REPS)) if trials else []
-    add_floors(agg, _floors(dirs), min(reps, BAND_REPS))  # after the figures: the agents' rows alone there
+    seeds = trials[0]["eval_seeds"] if trials else None
+    add_floors(agg, _floors(dirs), min(reps, BAND_REPS), seeds)  # after the figures: the agents' rows alone there
     (sweep_dir / "aggregate.json").write_text(json.dumps(agg, indent=2))
     command = f"fm2gym report {' '.join(map(_shown, dirs))}{'' if out is None else f' --out {_shown(sweep_dir)}'}"
     lines = [
@@ -442,10 +443,19 @@ def _floors(dirs: list[Path]) -> dict[tuple[str, str], dict]:
     return found
 
 
-def add_floors(agg: dict, floors: dict[tuple[str, str], dict], reps: int = BAND_REPS) -> None:
+def add_floors(
+    agg: dict, floors: dict[tuple[str, str], dict], reps: int = BAND_REPS, eval_seeds: list | None = None
+) -> None:
     """Floor rows (``"algo"``: zero, random, constant) in ``agg["rows"]`` for each env and object with floors,
     and on each agent row the best floor (``best_floor``) and ``p_over_floor``: rliable's probability that the
-    agent's success exceeds it, with its 95% interval (``p_over_floor_ci``)."""
+    agent's success exceeds it, with its 95% interval (``p_over_floor_ci``). Floors evaluated on other seeds
+    than ``eval_seeds`` (the trials') are left out, named on stderr."""
+    for key, f in list(floors.items()):
+        if eval_seeds is not None and list(f["eval_seeds"]) != list(eval_seeds):
+            print(
+                f"report: floors of {key} left out: their seeds {f['eval_seeds']} are not the trials'", file=sys.stderr
+            )
+            del floors[key]
     for row in agg["rows"]:
         f = floors.get((row["env"], row["object"]))
         row["best_floor"] = None if f is None else max(f[k] for k in FLOORS)
@@ -454,14 +464,8 @@ def add_floors(agg: dict, floors: dict[tuple[str, str], dict], reps: int = BAND_
             row["p_over_floor"], row["p_over_floor_ci"] = p, [lo, hi]
     for (env, obj), f in sorted(floors.items()):
         for name in FLOORS:
-            row = {
-                "algo": name,
-                "env": env,
-                "object": obj,
-                "floor": True,
-                "iqm": f[name],
-                "eval_seeds": f["eval_seeds"],
-            }
+            row = dict.fromkeys(CONFIG_KEYS) | {"algo": name, "env": env, "object": obj, "floor": True}
+            row |= {"iqm": f[name], "eval_seeds": f["eval_seeds"]}
             if name == "constant":
                 row["action"] = f["constant_choice"]["action"]
             agg["rows"].append(row)

@@ -295,12 +295,16 @@ def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
 
 def floor_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
     """The floors' success (zero, random, the best constant: :mod:`fm2gym.baselines.floors`) on the held-out
-    seeds of ``env_id`` with ``obj``, computed once; the constant is chosen on the floors' tuning seeds."""
+    seeds of ``env_id`` with ``obj``, computed once; the constant is chosen on the floors' tuning seeds (as
+    many as the held-out episodes, at most ``floors.TUNING_EPISODES``)."""
     path = report._under(out, out / f"floors_{env_id.split('/')[-1]}_{obj}.json")
     if path.is_file():
-        data = json.loads(path.read_text())
-        if data["episodes"] >= episodes:
-            return data
+        try:
+            data = json.loads(path.read_text())
+            if data["episodes"] == episodes:  # the trials' own held-out seeds, no more
+                return data
+        except (ValueError, KeyError, TypeError):
+            pass  # unreadable (a sweep killed while writing it): made again
     from fm2gym.baselines import evaluate, floors
 
     choice = floors.choose_constant(env_id, min(floors.TUNING_EPISODES, episodes), {"object": obj})
@@ -311,7 +315,9 @@ def floor_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
         rows = evaluate.run_agent(env_id, agent, episodes, HELD_OUT_SEED, {"object": obj})
         data[name] = evaluate.summarize(rows)["success_rate"]
     data["constant_choice"] = {k: v for k, v in choice.items() if k != "grid"}
-    path.write_text(json.dumps(data, indent=2))
+    from fm2gym.baselines import train
+
+    train.atomic_write(path, lambda p: p.write_text(json.dumps(data, indent=2)))
     return data
 
 

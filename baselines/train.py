@@ -254,7 +254,10 @@ def _check_resume(args: argparse.Namespace, params: dict, env_kwargs: dict) -> N
         their_env = record.get("env_kwargs") or {}
         theirs |= {"--reward-type": their_env.get("reward_type", default), "--features": their_env.get("features")}
         ours |= {"--reward-type": env_kwargs.get("reward_type", default), "--features": env_kwargs["features"]}
-        theirs["normalize"], ours["normalize"] = wrote_vecnormalize(record), config.normalize_kwargs(params) is not None
+        theirs["normalize"], ours["normalize"] = (
+            config.wrote_vecnormalize(record),
+            config.normalize_kwargs(params) is not None,
+        )
     differ = [f"{key} {theirs[key]!r} (this run: {ours[key]!r})" for key in theirs if theirs[key] != ours[key]]
     if differ:
         raise ValueError(
@@ -277,13 +280,6 @@ def checkpoint_run(checkpoint: Path) -> tuple[Path, dict]:
                 raise ValueError(f"{path}: not a run record (a {type(record).__name__}, not a mapping)")
             return path, record
     raise ValueError(f"{str(checkpoint)!r}: no run.json beside it (or above its checkpoints) to say how it was trained")
-
-
-def wrote_vecnormalize(record: dict) -> bool:
-    """Whether the run of ``record`` (its ``run.json``) trained under VecNormalize, and so saved a
-    ``vecnormalize.pkl``: its hyperparameters' ``normalize``. Only then is such a file unpickled."""
-    params = record.get("hyperparams")
-    return isinstance(params, dict) and config.normalize_kwargs(params) is not None
 
 
 def open_run_dir(run_dir: Path, args: argparse.Namespace) -> None:
@@ -564,7 +560,8 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
     if model.n_envs != 1:
         raise ValueError(f"--demos needs n_envs 1, the agent has {model.n_envs}")
     added = 0
-    from fm2gym.envs.rewards import REWARD_INFO_KEYS
+    # What the env's rewards read of each info: HER recomputes them on relabelled goals.
+    keys = model.get_env().get_attr("reward_info_keys")[0]
 
     from fm2gym import demos
 
@@ -583,7 +580,7 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
             )
         for episode in dataset.iterate_episodes():
             obs = episode.observations
-            missing = [k for k in REWARD_INFO_KEYS if k not in episode.infos]
+            missing = [k for k in keys if k not in episode.infos]
             if missing:
                 raise ValueError(
                     f"--demos: dataset {dataset.spec.dataset_id!r} lacks the infos {missing} that the rewards read "
@@ -591,7 +588,7 @@ def seed_replay_buffer(model: OffPolicyAlgorithm, dataset_dir: Path, env_id: str
                 )
             for t in range(len(episode.actions)):
                 terminated, truncated = bool(episode.terminations[t]), bool(episode.truncations[t])
-                info = {k: episode.infos[k][t + 1] for k in REWARD_INFO_KEYS}  # what step t returned
+                info = {k: episode.infos[k][t + 1] for k in keys}  # what step t returned
                 model.replay_buffer.add(
                     {k: v[t][None] for k, v in obs.items()},
                     {k: v[t + 1][None] for k, v in obs.items()},

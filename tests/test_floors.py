@@ -53,3 +53,11 @@ def test_a_report_shows_the_floors_and_p_over_the_best_floor(tmp_path):
     assert by_features["fm2"]["p_over_floor"] > by_features["none"]["p_over_floor"]
     text = (sweep / "report.md").read_text()
     assert "P(> best floor)" in text and "| constant | fm2gym/GraspDense-v1 | random | 0.90 |" in text
+
+
+def test_the_constant_is_never_scored_on_its_tuning_seeds(tmp_path):
+    argv = ["--env", "fm2gym/Grasp-v2", "--episodes", "3", "--seed", str(floors.TUNING_SEED + 5), "--agent", "constant"]
+    with pytest.raises(ValueError, match="overlap the constant's tuning seeds"):
+        evaluate.main(argv + ["--out", str(tmp_path)])
+    with pytest.raises(ValueError, match="comma-separated numbers"):
+        evaluate.agent_spec("constant:0,zero,1")

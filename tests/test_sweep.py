@@ -103,7 +103,7 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
         assert (p.parent / "evaluations.npz").is_file() and (p.parent / "run.json").is_file()
     agg = json.loads((folder / "aggregate.json").read_text())
     # Two trainings, each evaluated by its mean action and by sampled actions: four rows.
-    assert sorted((r["features"], r["actions"]) for r in agg["rows"]) == [
+    assert sorted((r["features"], r["actions"]) for r in agg["rows"] if not r.get("floor")) == [
         ("fm2", "mean"),
         ("fm2", "sampled"),
         ("none", "mean"),

@@ -126,3 +126,35 @@ fm2gym/FiveFingerApproachGrasp-v2:
 fm2gym/FiveFingerApproachGraspDense-v2:
   <<: *ppo
   n_timesteps: !!float 3e5
+
+# The newest versions (Grasp v2: a jittered start and 4 mm contacts; ApproachGrasp v3: rewards that pay
+# for the lift; envs/grasp_env.py's Versions): their previous versions' settings, untuned for the change.
+fm2gym/Grasp-v2:
+  <<: *ppo
+
+fm2gym/GraspDense-v2:
+  <<: *ppo
+  n_timesteps: !!float 5e5
+
+fm2gym/ApproachGrasp-v3:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/ApproachGraspDense-v3:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerGrasp-v2:
+  <<: *ppo
+
+fm2gym/FiveFingerGraspDense-v2:
+  <<: *ppo
+  n_timesteps: !!float 5e5
+
+fm2gym/FiveFingerApproachGrasp-v3:
+  <<: *ppo
+  n_timesteps: !!float 3e5
+
+fm2gym/FiveFingerApproachGraspDense-v3:
+  <<: *ppo
+  n_timesteps: !!float 3e5

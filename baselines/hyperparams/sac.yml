@@ -133,3 +133,33 @@ fm2gym/FiveFingerApproachGrasp-v2:
 fm2gym/FiveFingerApproachGraspDense-v2:
   <<: *her
   n_timesteps: !!float 1e5
+
+# The newest versions (Grasp v2: a jittered start and 4 mm contacts; ApproachGrasp v3: rewards that pay
+# for the lift; envs/grasp_env.py's Versions): their previous versions' settings, untuned for the change.
+fm2gym/Grasp-v2:
+  <<: *her
+
+fm2gym/GraspDense-v2:
+  <<: *her
+
+fm2gym/ApproachGrasp-v3:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/ApproachGraspDense-v3:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerGrasp-v2:
+  <<: *her
+
+fm2gym/FiveFingerGraspDense-v2:
+  <<: *her
+
+fm2gym/FiveFingerApproachGrasp-v3:
+  <<: *her
+  n_timesteps: !!float 1e5
+
+fm2gym/FiveFingerApproachGraspDense-v3:
+  <<: *her
+  n_timesteps: !!float 1e5
