@@ -110,7 +110,9 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
         ("none", "sampled"),
     ]
     assert sorted(p["key"] for p in agg["improvement"]) == ["actions", "actions", "features", "features"]
-    assert all(r["expert"] is not None and r["reward_type"] == "dense" for r in agg["rows"])
+    agents = [r for r in agg["rows"] if not r.get("floor")]
+    assert all(r["expert"] is not None and r["reward_type"] == "dense" and r["best_floor"] is not None for r in agents)
+    assert sorted(r["algo"] for r in agg["rows"] if r.get("floor")) == ["constant", "random", "zero"]
     assert (folder / "report.md").read_text().count("| ppo | fm2gym/GraspDense-v0 |") == 4
     stamps = [p.stat().st_mtime_ns for p in done]
     capsys.readouterr()
