@@ -4,10 +4,10 @@
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
 - ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--hand three_finger] [--out DIR]``: plan one grasp,
   draw the paper's Figs. 5-10 and write its metrics as JSON.
-- ``fm2gym expert [--env fm2gym/ApproachGrasp-v2] [--object random] [--episodes 20] [--out DIR]``: run the
+- ``fm2gym expert [--env fm2gym/ApproachGrasp-v3] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
-- ``fm2gym collect [--env fm2gym/ApproachGrasp-v2] [--episodes 100] [--out DIR] [--object random]
+- ``fm2gym collect [--env fm2gym/ApproachGrasp-v3] [--episodes 100] [--out DIR] [--object random]
   [--features fm2] [--seed 0] [--successful-only] [--dataset-id ID]``: record FM2-expert episodes as a local
   Minari dataset (needs the ``demos`` extra), print its folder and the expert's success rate.
 - ``fm2gym sweep FILE [--out DIR] [--max-concurrent N] [--address ADDR] [--reps N]``: a grid of training
@@ -209,12 +209,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("--out", type=Path, default=None, help="where pooled sweeps' report goes (default: the folder)")
     rep.add_argument("--reps", type=int, default=REPS, help=reps_help)
     exp = sub.add_parser("expert", help="run the FM2 expert in physics and write a video", formatter_class=fmt)
-    exp.add_argument("--env", default="fm2gym/ApproachGrasp-v2", help="a registered fm2gym id")
+    exp.add_argument("--env", default="fm2gym/ApproachGrasp-v3", help="a registered fm2gym id")
     exp.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
     exp.add_argument("--episodes", type=int, default=20, help="episodes, seeds 0 to N-1")
     exp.add_argument("--out", type=Path, default=Path("runs/expert"), help="folder for the first episode's GIF")
     col = sub.add_parser("collect", help="record FM2-expert episodes as a local Minari dataset", formatter_class=fmt)
-    col.add_argument("--env", default="fm2gym/ApproachGrasp-v2", help="a registered fm2gym id")
+    col.add_argument("--env", default="fm2gym/ApproachGrasp-v3", help="a registered fm2gym id")
     col.add_argument("--episodes", type=int, default=100, help="episodes to keep")
     col.add_argument("--out", type=Path, default=Path("runs/datasets"), help="Minari storage root to write into")
     col.add_argument("--object", choices=OBJECTS, default="random", help="the object of every episode")
@@ -264,7 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         paths = (
             _figures(sorted(FIGURES), args.out)
             + _plan("box", 3, 0, args.out / "plan")
-            + _expert("fm2gym/ApproachGrasp-v2", "random", 20, args.out / "expert")
+            + _expert("fm2gym/ApproachGrasp-v3", "random", 20, args.out / "expert")
         )
     else:
         paths = _figures([args.which], args.out)

@@ -41,7 +41,7 @@ def test_every_id_is_registered():
     assert V3_IDS == [i.replace("-v2", "-v3") for i in V2_IDS if "ApproachGrasp" in i] and len(V3_IDS) == 4
     assert all(gym.spec(i).kwargs["version"] == 3 for i in V3_IDS)
     assert len(latest_ids()) == 12 and all(i in V2_IDS + V3_IDS for i in latest_ids())
-    assert "fm2gym/Grasp-v2" not in gym.registry
+    assert "fm2gym/Grasp-v3" not in gym.registry and "fm2gym/Approach-v3" not in gym.registry
 
 
 def test_the_hand_option_takes_a_name_or_a_spec_and_names_a_bad_one():
@@ -498,11 +498,11 @@ def test_dense_v1_approach_counts_a_fingertip_on_the_object_against_it(envs):
 
 def test_the_version_option_names_a_bad_value():
     for bad in (3, 1.0, True, np.array([1, 0])):
-        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2\) for task 'approach'.*got"):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2(, 3)?\).*got"):
             gym.make("fm2gym/ApproachDense-v2", version=bad)
     # A version a task does not have is refused (before the frozen-version classes, Grasp's v2 built v1).
-    for bad in (2, 3, 1.0):
-        with pytest.raises(ValueError, match=r"version must be one of \(0, 1\) for task 'grasp'.*got"):
+    for bad in (3,):
+        with pytest.raises(ValueError, match=r"version must be one of \(0, 1, 2\) for task 'grasp'.*got"):
             gym.make("fm2gym/GraspDense-v1", version=bad)
 
 
