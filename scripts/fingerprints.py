@@ -53,10 +53,24 @@ MORE_IDS = (
     "fm2gym/ApproachGraspDense-v0",
 )
 #: Ids whose expert episodes are hashed whole (up to two seeds each).
-EXPERT_IDS = ("fm2gym/Approach-v2", "fm2gym/GraspDense-v1", "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v2",
-              "fm2gym/ApproachGraspDense-v2", "fm2gym/ApproachGraspDense-v0", "fm2gym/FiveFingerGrasp-v1")
-FM2_REWARD_IDS = ("fm2gym/Approach-v2", "fm2gym/Approach-v1", "fm2gym/Approach-v0", "fm2gym/Grasp-v1",
-                  "fm2gym/Grasp-v0", "fm2gym/ApproachGrasp-v2", "fm2gym/ApproachGrasp-v1")
+EXPERT_IDS = (
+    "fm2gym/Approach-v2",
+    "fm2gym/GraspDense-v1",
+    "fm2gym/Grasp-v0",
+    "fm2gym/ApproachGrasp-v2",
+    "fm2gym/ApproachGraspDense-v2",
+    "fm2gym/ApproachGraspDense-v0",
+    "fm2gym/FiveFingerGrasp-v1",
+)
+FM2_REWARD_IDS = (
+    "fm2gym/Approach-v2",
+    "fm2gym/Approach-v1",
+    "fm2gym/Approach-v0",
+    "fm2gym/Grasp-v1",
+    "fm2gym/Grasp-v0",
+    "fm2gym/ApproachGrasp-v2",
+    "fm2gym/ApproachGrasp-v1",
+)
 
 
 def digest(*arrays) -> str:
