@@ -29,18 +29,14 @@ REWARD_SUFFIXES = tuple((v[max(v)].id_suffix, name) for name, v in REWARDS.items
 HAND_PREFIXES = tuple((_hand_prefix(name), name) for name in HANDS)
 
 
-def _ids(prefix: str, version) -> list[str]:
-    return [
-        f"fm2gym/{prefix}{name}{suffix}-v{version(task)}"
-        for name, (task, _) in TASK_IDS.items()
-        for suffix, _ in REWARD_SUFFIXES
-        if version(task) is not None
-    ]
+def _ids(prefix: str) -> list[str]:
+    """The version-0 ids of the hand with id ``prefix``: each task with each reward that has ids of its own."""
+    return [f"fm2gym/{prefix}{name}{suffix}-v0" for name in TASK_IDS for suffix, _ in REWARD_SUFFIXES]
 
 
-ENV_IDS = _ids("", lambda task: 0)
-FIVE_FINGER_IDS = [i for p, _ in HAND_PREFIXES if p for i in _ids(p, lambda task: 0)]
-#: Every id's version 1, both hands (rewards that agree with success): the latest of the grasp ids.
+ENV_IDS = _ids("")
+FIVE_FINGER_IDS = [i for p, _ in HAND_PREFIXES if p for i in _ids(p)]
+#: Every id's version 1, both hands (rewards that agree with success).
 V1_IDS = [i.replace("-v0", "-v1") for i in ENV_IDS + FIVE_FINGER_IDS]
 #: Every id's version 2: where the palm moves, its arrival time reaches the pre-grasp pose (Approach's latest);
 #: Grasp's start jittered and its contacts within 4 mm (its latest).
