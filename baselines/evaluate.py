@@ -122,8 +122,8 @@ def agent_spec(text: str) -> tuple[str, str]:
 
 
 # Options that shape what an agent sees and does: they travel with it. The task, reward and object come from
-# the evaluation's own --env and --object.
-_EPISODE_OPTIONS = ("task", "reward_type", "object")
+# the evaluation's own --env and --object; a training scene pool stays behind (held-out seeds, new scenes).
+_EPISODE_OPTIONS = ("task", "reward_type", "object", "scene_pool")
 
 
 def _run_json(path: str) -> Path:

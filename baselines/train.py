@@ -82,6 +82,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--object", default=None, help="box, cylinder, sphere or random (default: random)")
     p.add_argument("--reward-type", choices=list(REWARDS), default=None, help="the env's reward (default: the id's)")
     p.add_argument(
+        "--scene-pool",
+        type=int,
+        default=None,
+        help="train on N fixed scenes, each planned once (the env's scene_pool; default 0: a new scene every "
+        "episode); evaluation draws new scenes",
+    )
+    p.add_argument(
         "--hyperparams",
         type=json.loads,
         default=None,
@@ -214,7 +221,12 @@ def _env_kwargs(args: argparse.Namespace, params: dict, kwargs: dict) -> dict:
     """The environments' keyword arguments: the file's ``env_kwargs`` (an fm2gym addition to the zoo's keys),
     then the command line's choices; the fm2 reward's discount is the agent's."""
     env_kwargs = {"features": "fm2", "object": "random", **params.get("env_kwargs", {})}
-    chosen = (("features", args.features), ("object", args.object), ("reward_type", args.reward_type))
+    chosen = (
+        ("features", args.features),
+        ("object", args.object),
+        ("reward_type", args.reward_type),
+        ("scene_pool", args.scene_pool),
+    )
     env_kwargs.update({k: v for k, v in chosen if v is not None})
     reward_type = env_kwargs.get("reward_type", gym.spec(args.env).kwargs.get("reward_type"))
     if reward_type == "fm2" and "gamma" not in env_kwargs:
@@ -313,7 +325,9 @@ def make_envs(args: argparse.Namespace, settings: Settings) -> tuple[VecEnv, Vec
         monitor_kwargs=monitor,
         vec_env_cls=vec_cls,
     )
-    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=settings.env_kwargs)
+    # The evaluation callback's env draws new scenes, as held-out evaluation does: no training scene pool.
+    eval_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}
+    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs=eval_kwargs)
     norm = config.normalize_kwargs(settings.params)
     if norm is not None:
         saved = _beside(args.resume, "vecnormalize") if args.resume is not None else None

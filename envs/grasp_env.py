@@ -19,6 +19,7 @@ from fm2gym.envs.hand_robot import HandRobot
 from fm2gym.envs.observations import BASE_TERMS, FM2_TERMS, FM2Sampler, ObsTerm, ObsView, layout
 from fm2gym.envs.options import FEATURES, MAX_PATCH_SIZE, MAX_RENDER_SIZE, RENDER_MODES, EnvOptions
 from fm2gym.envs.rewards import CONTACT_INFO_KEYS, REWARD_INFO_KEYS, REWARDS, RewardContext
+from fm2gym.envs.scene_pool import ScenePool
 from fm2gym.envs.tasks import LIFT_HEIGHT, TASKS, Task, TaskContext
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -141,6 +142,14 @@ class FM2GraspEnv(gym.Env, EzPickle):
         is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
         clutter).
 
+    Training scenes (``scene_pool``)
+        0 (the default): every reset samples a new scene. ``scene_pool=N`` (1 to 1000): each reset draws one
+        of N fixed scenes (``env.scene_pool``, ``envs/scene_pool.py``), whose plan's first stage and FM2 maps
+        are made on its first draw and kept, so that later resets skip the planner; as Procgen's
+        ``num_levels``, for training runs whose short episodes would otherwise spend their time resetting.
+        The pool's scenes are none of an integer seed's; evaluation (``fm2gym.baselines.evaluate``) runs
+        without a pool. About 4.7 MB of memory per scene.
+
     Versions (``version``: 1 unless a registered id passes another; each its own task and reward classes (an
     instance passed as ``task`` or ``reward_type`` is its own version, and is copied per env), the
     findings behind each change in docs/versions.md; a version a task does not have is a ``ValueError``)
@@ -185,6 +194,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         camera_pitch: float = -30.0,
         camera_target: Sequence[float] | None = None,
         version: int = 1,
+        scene_pool: int = 0,
     ):
         # A pickled env carries its options and unpickles fresh, to be reset (PyBullet's client cannot be
         # pickled), as SB3's vectorised environments and multiprocessing do with environment factories.
@@ -211,6 +221,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.obs_layout = layout(self._terms, self.hand, self.patch_size)
         self.observation_space = self._observation_space()
         self._sampler = FM2Sampler(self.patch_size, self.patch_spacing)
+        #: The training scenes' pool (``scene_pool=N``, ``envs/scene_pool.py``), or None: a new scene every episode.
+        self.scene_pool = None
+        if opts.scene_pool:
+            fields = self._feature_fields if self.features == "fm2" or self.reward_type == "fm2" else None
+            self.scene_pool = ScenePool(opts.scene_pool, self._sample_plannable_scene, fields)
         self.scene = None  # the episode's scene and the first stage of its plan, made at reset
         self.pregrasp: Pregrasp | None = None
         self._plan: Plan | None = None
@@ -264,7 +279,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self._check_open("reset")
         self._ready = False  # until this reset has finished: a reset that raises leaves the env to be reset
         super().reset(seed=seed)
-        scene, pre = self._sample_plannable_scene()
+        entry = self.scene_pool.draw(self.np_random) if self.scene_pool is not None else None
+        scene, pre = (entry.scene, entry.pregrasp) if entry else self._sample_plannable_scene(self.np_random)
         self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
         self.plan_id, self.step_count = self.plan_id + 1, 0
         ctx = self._episode_context(pre)
@@ -274,7 +290,10 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self._context = ctx = replace(ctx, object_start=self.object_start)
         self._task.reset(ctx)
         self.goal = self._task.goal(ctx)
-        self._fields = self._feature_fields(pre) if self.features == "fm2" or self.reward_type == "fm2" else None
+        if entry is not None:
+            self._fields = entry.fields
+        else:
+            self._fields = self._feature_fields(pre) if self.features == "fm2" or self.reward_type == "fm2" else None
         self._reward_context = self._reward_context_for(self.goal)
         obs = self._observation()
         self._prev_achieved = obs["achieved_goal"].copy()  # not the last episode's: reset infos repeat too
@@ -287,11 +306,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
         if self._closed:
             raise RuntimeError(f"{call}() after close(): this env's physics is gone; make a new env")
 
-    def _sample_plannable_scene(self):
-        """The next sampled scene with the first stage of its plan (a scene the planner cannot grasp is
-        replaced by the next sample, :data:`SCENE_TRIES` in a row at most)."""
+    def _sample_plannable_scene(self, rng: np.random.Generator):
+        """The next scene sampled with ``rng``, with the first stage of its plan (a scene the planner cannot
+        grasp is replaced by the next sample, :data:`SCENE_TRIES` in a row at most)."""
         for _ in range(SCENE_TRIES):
-            scene = sample_scene(self.np_random, self.object_kind, clutter=self.clutter, hand=self.hand)
+            scene = sample_scene(rng, self.object_kind, clutter=self.clutter, hand=self.hand)
             try:
                 return scene, plan_pregrasp(scene, self.planner_config)
             except (fm2.NoPathError, GraspPlanningError):
@@ -301,7 +320,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
     def _episode_context(self, pre: Pregrasp) -> TaskContext:
         """The task's view of the episode being set up (the object's start not yet known)."""
         return TaskContext(
-            scene=self.scene,
+            scene=pre.scene,
             pregrasp=pre,
             hand=self.hand,
             object_start=np.zeros(3),

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from fm2gym.envs.rewards import REWARDS, Reward
+from fm2gym.envs.scene_pool import MAX_SCENE_POOL
 from fm2gym.envs.tasks import TASKS, Task
 
 from fm2gym.hand import HandSpec, resolve_hand
@@ -60,6 +61,7 @@ class EnvOptions:
     camera_pitch: float = -30.0
     camera_target: Sequence[float] | None = None
     version: int = 1
+    scene_pool: int = 0
 
     def __post_init__(self):
         self._check_parts()
@@ -72,7 +74,7 @@ class EnvOptions:
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "gamma", float(self.gamma))
-        for name in ("clutter", "patch_size", "version", "render_width", "render_height"):
+        for name in ("clutter", "patch_size", "version", "render_width", "render_height", "scene_pool"):
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def _check_parts(self) -> None:
@@ -95,12 +97,18 @@ class EnvOptions:
         self.reward_for(self.version)
 
     def _check_counts(self) -> None:
-        """The obstacles, the patch's cells and the discount: whole numbers and a factor within their bounds."""
+        """The obstacles, the patch's cells, the scene pool and the discount: whole numbers and a factor within
+        their bounds."""
         if not _whole(self.clutter) or not 0 <= self.clutter <= MAX_CLUTTER:
             raise ValueError(f"clutter must be a whole number of obstacles in [0, {MAX_CLUTTER}], got {self.clutter!r}")
         if not _whole(self.patch_size) or not 1 <= self.patch_size <= MAX_PATCH_SIZE:
             raise ValueError(
                 f"patch_size must be a whole number of cells in [1, {MAX_PATCH_SIZE}], got {self.patch_size!r}"
+            )
+        if not _whole(self.scene_pool) or not 0 <= self.scene_pool <= MAX_SCENE_POOL:
+            raise ValueError(
+                f"scene_pool must be a whole number of scenes in [0, {MAX_SCENE_POOL}] (0: a new scene every "
+                f"episode), got {self.scene_pool!r}"
             )
         if not (_real(self.gamma) and 0 <= self.gamma <= 1):
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {self.gamma!r}")

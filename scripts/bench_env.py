@@ -3,7 +3,7 @@ includes the first stage of the FM2 plan and the FM2 maps), written into BENCHMA
 installed, PandaPickAndPlace-v3 runs in blocks alternated with each id's, so that both see the same load on a
 shared machine and the ratio holds.
 
-Targets (issue 14): every id's step at most 1.3 x its physics alone, at least 1.2 x PandaPickAndPlace-v3 with
+Targets (issues 14 and 31): every id's step at most 1.3 x its physics alone, at least 1.2 x PandaPickAndPlace-v3 with
 resets included, and a median reset at most 12 PandaPickAndPlace-v3 steps.
 
     python scripts/bench_env.py [--steps 2000] [--blocks 5] [--resets 20] [--out BENCHMARKS.md]
@@ -98,6 +98,20 @@ class Stepper:
         return spent
 
 
+def pooled_reset(env_id: str, features: str, resets: int, pool: int) -> float:
+    """Median time (s) of ``resets`` seeded resets of an env with a training scene pool of ``pool`` scenes,
+    every scene made beforehand (``scene_pool``: the plan's first stage and the FM2 maps made once)."""
+    env = gym.make(env_id, features=features, scene_pool=pool)
+    env.unwrapped.scene_pool.fill()
+    times = []
+    for seed in range(resets):
+        t0 = time.perf_counter()
+        env.reset(seed=seed)
+        times.append(time.perf_counter() - t0)
+    env.close()
+    return statistics.median(times)
+
+
 def reset_parts(env_id: str, resets: int) -> dict[str, float]:
     """Median milliseconds of each part of a reset, each part timed alone on the scene that the reset drew."""
     from fm2gym.planner import plan_pregrasp
@@ -125,7 +139,7 @@ def reset_parts(env_id: str, resets: int) -> dict[str, float]:
         marches = sum(w.timings["velocity_map"] + w.timings["arrival_time"] for w in waves)
         name = "the FM2 waves alone in the two above (velocity maps, arrival times)"
         parts.setdefault(name, []).append(marches)
-        start = u._task.start(u)
+        start = u._task.start(u._episode_context(pre))
         timed("physics: swap the bodies, place the hand", u.robot.reset, u.scene, pre.palm_rotation, *start)
         timed("first observation and info", lambda: u._info(u._observation()))  # noqa: B023 - called at once
     env.close()
@@ -156,6 +170,7 @@ def main():
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--blocks", type=int, default=5, help="alternated blocks per id, --steps in all")
     parser.add_argument("--resets", type=int, default=20)
+    parser.add_argument("--scene-pool", type=int, default=20, help="the pooled resets' pool size")
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
     try:
@@ -182,6 +197,7 @@ def main():
                     panda_step.append(p_step / per_block)
                     ratios.append((p_step + p_reset) / (t + t_reset))
             env.env.close()
+            pooled = pooled_reset(env_id, features, args.resets, args.scene_pool)
             panda_steps.extend(panda_step)
             n = per_block * args.blocks
             ratio = statistics.median(ratios) if ratios else None
@@ -199,24 +215,28 @@ def main():
                     ratio,
                     reset,
                     in_panda_steps,
+                    pooled,
+                    pooled / statistics.median(panda_step) if panda_step else None,
                 )
             )
             print(results[-1], flush=True)
     rows = [
         f"| {env_id} | {features} | {rate:,.0f} | {bare:,.0f} | {over:.2f} | {within:.2f} | {rate_r:,.0f} | "
-        f"{f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} | {f'{k:.0f}' if k else '-'} |"
-        for env_id, features, rate, bare, over, within, rate_r, ratio, reset, k in results
+        f"{f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} | {f'{k:.0f}' if k else '-'} | "
+        f"{pooled * 1000:.1f} | {f'{kp:.1f}' if kp else '-'} |"
+        for env_id, features, rate, bare, over, within, rate_r, ratio, reset, k, pooled, kp in results
     ]
     if panda is not None:
         rows.append(
             "| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | - | - | - | - | "
-            f"{statistics.median(panda_rates):,.0f} (median of its blocks) | 1.00 | - | - |"
+            f"{statistics.median(panda_rates):,.0f} (median of its blocks) | 1.00 | - | - | - | - |"
         )
     else:
         rows.append(
-            "| PandaPickAndPlace-v3 | - | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - |"
+            "| PandaPickAndPlace-v3 | - | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - | - "
+            "| - |"
         )
-    split = ("fm2gym/Grasp-v1", "fm2gym/ApproachGrasp-v2")
+    split = (newest("fm2gym/Grasp-v1"), newest("fm2gym/ApproachGrasp-v1"))
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
     print(parts, flush=True)
     solver = solver_cost(per_block * args.blocks)
@@ -233,13 +253,15 @@ def main():
         "resets within the blocks counted too; the ratio to "
         "PandaPickAndPlace-v3 (resets included for both) is the median of the blocks' ratios. Reset: the median "
         f"of {args.resets} seeded resets, also in PandaPickAndPlace-v3 steps (the median of its step times in "
-        f"the same run). {machine()}. Targets (issue 14): a step at most 1.3 x its physics, at least 1.2 x "
+        f"the same run); with a scene pool: the median of {args.resets} seeded resets of the same id made with "
+        f"`scene_pool={args.scene_pool}`, every scene of the pool made beforehand. {machine()}. "
+        "Targets (issues 14, 31): a step at most 1.3 x its physics, at least 1.2 x "
         "PandaPickAndPlace-v3 with resets, a reset at most 12 of its steps.",
         "",
         "| id | features | steps / s | physics only, steps / s | step / physics (time) | step / its own physics "
         "| steps / s with resets | ratio to PandaPickAndPlace-v3, with resets | median reset (ms) "
-        "| reset in Panda steps |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| reset in Panda steps | median reset, scene pool (ms) | pooled reset in Panda steps |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
         f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone"

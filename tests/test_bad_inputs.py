@@ -105,7 +105,9 @@ _option_values = st.one_of(
 
 @settings(max_examples=60, deadline=None)
 @given(
-    option=st.sampled_from(["clutter", "patch_size", "gamma", "render_width", "camera_distance", "object"]),
+    option=st.sampled_from(
+        ["clutter", "patch_size", "gamma", "render_width", "camera_distance", "object", "scene_pool"]
+    ),
     value=_option_values,
 )
 def test_any_option_value_builds_an_env_or_is_refused_by_name(option, value):
