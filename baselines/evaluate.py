@@ -217,8 +217,9 @@ def run_agent(
 ) -> list[dict]:
     """Episodes ``seed .. seed + episodes - 1`` of the agent at ``path``; one row of metrics each. A trained
     agent acts by its policy's mean action, or, without ``deterministic``, samples its policy's actions, the
-    sampling of episode ``seed + i`` seeded by that seed (PyTorch's generator)."""
-    env = gym.make(env_id, **env_kwargs)
+    sampling of episode ``seed + i`` seeded by that seed (PyTorch's generator). A training scene pool in
+    ``env_kwargs`` (a run.json's) is left out: the episodes are the seeds' own scenes."""
+    env = gym.make(env_id, **{k: v for k, v in env_kwargs.items() if k != "scene_pool"})
     policy = load_agent(path, env, seed)
     rows = []
     if not deterministic:  # only sampling needs PyTorch here (the expert's evaluations load none)

@@ -83,3 +83,11 @@ def test_a_filled_pool_holds_each_scenes_maps_only_where_they_are_read():
     assert any(e.fields is with_maps.unwrapped._fields for e in map(with_maps.unwrapped.scene_pool.entry, range(2)))
     with_maps.close()
     without.close()
+
+
+def test_held_out_evaluation_runs_the_seeds_scenes_whatever_the_runs_pool():
+    # A sweep passes a run.json's env_kwargs, pool and all, to run_agent: its episodes stay the seeds' own.
+    pooled = evaluate.run_agent("fm2gym/Grasp-v2", "zero", 2, 200_000, {"features": "none", "scene_pool": 5})
+    plain = evaluate.run_agent("fm2gym/Grasp-v2", "zero", 2, 200_000, {"features": "none"})
+    assert [r["seed"] for r in pooled] == [200_000, 200_001]
+    assert [(r["object"], r["goal_distance"]) for r in pooled] == [(r["object"], r["goal_distance"]) for r in plain]
