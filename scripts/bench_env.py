@@ -98,20 +98,6 @@ class Stepper:
         return spent
 
 
-def pooled_reset(env_id: str, features: str, resets: int, pool: int) -> float:
-    """Median time (s) of ``resets`` seeded resets of an env with a training scene pool of ``pool`` scenes,
-    every scene made beforehand (``scene_pool``: the plan's first stage and the FM2 maps made once)."""
-    env = gym.make(env_id, features=features, scene_pool=pool)
-    env.unwrapped.scene_pool.fill()
-    times = []
-    for seed in range(resets):
-        t0 = time.perf_counter()
-        env.reset(seed=seed)
-        times.append(time.perf_counter() - t0)
-    env.close()
-    return statistics.median(times)
-
-
 def reset_parts(env_id: str, resets: int) -> dict[str, float]:
     """Median milliseconds of each part of a reset, each part timed alone on the scene that the reset drew."""
     from fm2gym.planner import plan_pregrasp
@@ -170,7 +156,7 @@ def main():
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--blocks", type=int, default=5, help="alternated blocks per id, --steps in all")
     parser.add_argument("--resets", type=int, default=20)
-    parser.add_argument("--scene-pool", type=int, default=20, help="the pooled resets' pool size")
+    parser.add_argument("--scene-pool", type=int, default=20, help="the pooled env's pool size")
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
     try:
@@ -185,19 +171,26 @@ def main():
         for features in ("fm2", "none"):
             env = Stepper(env_id, features=features)
             reset = env.resets(args.resets)
+            # The same id with a training scene pool, every scene made before the timing.
+            pool_env = Stepper(env_id, features=features, scene_pool=args.scene_pool)
+            pool_env.env.unwrapped.scene_pool.fill()
+            pooled = pool_env.resets(args.resets)
             ours = physics = with_resets = 0.0
-            ratios, panda_step = [], []
+            ratios, pool_ratios, panda_step = [], [], []
             for _ in range(args.blocks):
                 t, t_reset = env.block(per_block)
                 ours, with_resets = ours + t, with_resets + t + t_reset
                 physics += env.physics_block(per_block)
+                pt, pt_reset = pool_env.block(per_block)
                 if panda is not None:
                     p_step, p_reset = panda.block(per_block)
                     panda_rates.append(per_block / (p_step + p_reset))
                     panda_step.append(p_step / per_block)
                     ratios.append((p_step + p_reset) / (t + t_reset))
+                    p_step, p_reset = panda.block(per_block)
+                    pool_ratios.append((p_step + p_reset) / (pt + pt_reset))
             env.env.close()
-            pooled = pooled_reset(env_id, features, args.resets, args.scene_pool)
+            pool_env.env.close()
             panda_steps.extend(panda_step)
             n = per_block * args.blocks
             ratio = statistics.median(ratios) if ratios else None
@@ -217,24 +210,25 @@ def main():
                     in_panda_steps,
                     pooled,
                     pooled / statistics.median(panda_step) if panda_step else None,
+                    statistics.median(pool_ratios) if pool_ratios else None,
                 )
             )
             print(results[-1], flush=True)
     rows = [
         f"| {env_id} | {features} | {rate:,.0f} | {bare:,.0f} | {over:.2f} | {within:.2f} | {rate_r:,.0f} | "
         f"{f'{ratio:.2f}' if ratio else '-'} | {reset * 1000:.0f} | {f'{k:.0f}' if k else '-'} | "
-        f"{pooled * 1000:.1f} | {f'{kp:.1f}' if kp else '-'} |"
-        for env_id, features, rate, bare, over, within, rate_r, ratio, reset, k, pooled, kp in results
+        f"{pooled * 1000:.1f} | {f'{kp:.1f}' if kp else '-'} | {f'{pr:.2f}' if pr else '-'} |"
+        for env_id, features, rate, bare, over, within, rate_r, ratio, reset, k, pooled, kp, pr in results
     ]
     if panda is not None:
         rows.append(
             "| PandaPickAndPlace-v3 (panda-gym 3, alternated) | - | - | - | - | - | "
-            f"{statistics.median(panda_rates):,.0f} (median of its blocks) | 1.00 | - | - | - | - |"
+            f"{statistics.median(panda_rates):,.0f} (median of its blocks) | 1.00 | - | - | - | - | - |"
         )
     else:
         rows.append(
             "| PandaPickAndPlace-v3 | - | - | - | - | - | not installed (`pip install -e '.[bench]'`) | - | - | - | - "
-            "| - |"
+            "| - | - |"
         )
     split = (newest("fm2gym/Grasp-v1"), newest("fm2gym/ApproachGrasp-v1"))
     parts = {env_id: reset_parts(env_id, args.resets) for env_id in split}
@@ -253,15 +247,17 @@ def main():
         "resets within the blocks counted too; the ratio to "
         "PandaPickAndPlace-v3 (resets included for both) is the median of the blocks' ratios. Reset: the median "
         f"of {args.resets} seeded resets, also in PandaPickAndPlace-v3 steps (the median of its step times in "
-        f"the same run); with a scene pool: the median of {args.resets} seeded resets of the same id made with "
-        f"`scene_pool={args.scene_pool}`, every scene of the pool made beforehand. {machine()}. "
+        f"the same run); with a scene pool: the same id made with `scene_pool={args.scene_pool}` (every scene of "
+        f"the pool made beforehand), its {args.resets} seeded resets' median, and its blocks (random actions, "
+        f"resets included) alternated with blocks of PandaPickAndPlace-v3 of their own. {machine()}. "
         "Targets (issues 14, 31): a step at most 1.3 x its physics, at least 1.2 x "
         "PandaPickAndPlace-v3 with resets, a reset at most 12 of its steps.",
         "",
         "| id | features | steps / s | physics only, steps / s | step / physics (time) | step / its own physics "
         "| steps / s with resets | ratio to PandaPickAndPlace-v3, with resets | median reset (ms) "
-        "| reset in Panda steps | median reset, scene pool (ms) | pooled reset in Panda steps |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| reset in Panda steps | median reset, scene pool (ms) | pooled reset in Panda steps "
+        "| ratio to PandaPickAndPlace-v3 with resets, scene pool |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
         "",
         f"Where a reset's time goes, with FM2 features (ms, median of {args.resets} seeds, each part timed alone"
