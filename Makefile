@@ -32,10 +32,12 @@ bench: setup
 	$(BIN)/python scripts/bench_hand.py
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_env.py
+	$(BIN)/python scripts/bench_reset.py
 	$(BIN)/python scripts/bench_expert.py --episodes 100 --jobs 2
 	$(BIN)/python scripts/bench_expert.py --hand five_finger --episodes 100 --first-seeds 0 --jobs 2
 	$(BIN)/python scripts/bench_soak.py
 	$(BIN)/python scripts/bench_train.py --steps 2000
+	$(BIN)/python scripts/bench_train.py --short-episodes
 
 lint: setup
 	$(BIN)/ruff check .
