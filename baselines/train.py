@@ -54,6 +54,7 @@ import numpy as np
 import torch
 from fm2gym.baselines import config
 from fm2gym.baselines.evaluate import check_out_dir
+from fm2gym.envs.options import check_scene_pool
 from fm2gym.envs.rewards import REWARDS
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -208,6 +209,8 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
     n_envs = int(args.n_envs if args.n_envs is not None else params.get("n_envs", 1))
     n_timesteps = _whole_rollouts(cls, kwargs, n_timesteps, n_envs)
     env_kwargs = _env_kwargs(args, params, kwargs)
+    if "scene_pool" in env_kwargs:  # from --scene-pool or the file's env_kwargs: refused before a folder is made
+        check_scene_pool(env_kwargs["scene_pool"])
     if args.resume is not None:
         _check_resume(args, params, env_kwargs)
     name = args.name or f"{args.algo}_{args.env.split('/')[-1]}_{env_kwargs['features']}_s{args.seed}"

@@ -147,8 +147,8 @@ class FM2GraspEnv(gym.Env, EzPickle):
         of N fixed scenes (``env.scene_pool``, ``envs/scene_pool.py``), whose plan's first stage and FM2 maps
         are made on its first draw and kept, so that later resets skip the planner; as Procgen's
         ``num_levels``, for training runs whose short episodes would otherwise spend their time resetting.
-        The pool's scenes are none of an integer seed's; evaluation (``fm2gym.baselines.evaluate``) runs
-        without a pool. About 4.7 MB of memory per scene.
+        The pool's scenes come from a bit generator of their own, so none is an integer seed's; evaluation
+        (``fm2gym.baselines.evaluate``) runs without a pool. About 4.7 MB of memory per scene.
 
     Versions (``version``: 1 unless a registered id passes another; each its own task and reward classes (an
     instance passed as ``task`` or ``reward_type`` is its own version, and is copied per env), the
@@ -280,7 +280,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self._ready = False  # until this reset has finished: a reset that raises leaves the env to be reset
         super().reset(seed=seed)
         entry = self.scene_pool.draw(self.np_random) if self.scene_pool is not None else None
-        scene, pre = (entry.scene, entry.pregrasp) if entry else self._sample_plannable_scene(self.np_random)
+        scene, pre = (
+            (entry.scene, entry.pregrasp) if entry is not None else self._sample_plannable_scene(self.np_random)
+        )
         self.scene, self.pregrasp, self._plan, self.plan_error = scene, pre, None, None
         self.plan_id, self.step_count = self.plan_id + 1, 0
         ctx = self._episode_context(pre)
@@ -472,3 +474,4 @@ class FM2GraspEnv(gym.Env, EzPickle):
         if not self._closed:
             self.robot.close()
         self._closed = True
+        self.scene_pool = None  # its scenes' maps: megabytes each

@@ -105,11 +105,7 @@ class EnvOptions:
             raise ValueError(
                 f"patch_size must be a whole number of cells in [1, {MAX_PATCH_SIZE}], got {self.patch_size!r}"
             )
-        if not _whole(self.scene_pool) or not 0 <= self.scene_pool <= MAX_SCENE_POOL:
-            raise ValueError(
-                f"scene_pool must be a whole number of scenes in [0, {MAX_SCENE_POOL}] (0: a new scene every "
-                f"episode), got {self.scene_pool!r}"
-            )
+        check_scene_pool(self.scene_pool)
         if not (_real(self.gamma) and 0 <= self.gamma <= 1):
             raise ValueError(f"gamma must be a discount factor in [0, 1], got {self.gamma!r}")
 
@@ -190,3 +186,12 @@ def _whole(v) -> bool:
 def _real(v) -> bool:
     """Whether ``v`` is a finite real number (a bool is not)."""
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and bool(np.isfinite(v))
+
+
+def check_scene_pool(value) -> None:
+    """A ValueError unless ``value`` is a whole number of scenes for ``scene_pool``, 0 to :data:`MAX_SCENE_POOL`."""
+    if not _whole(value) or not 0 <= value <= MAX_SCENE_POOL:
+        raise ValueError(
+            f"scene_pool must be a whole number of scenes in [0, {MAX_SCENE_POOL}] (0: a new scene every "
+            f"episode), got {value!r}"
+        )

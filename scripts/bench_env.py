@@ -159,6 +159,8 @@ def main():
     parser.add_argument("--scene-pool", type=int, default=20, help="the pooled env's pool size")
     parser.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"))
     args = parser.parse_args()
+    if args.scene_pool < 1:
+        parser.error(f"--scene-pool must be at least 1 scene, got {args.scene_pool}")
     try:
         import panda_gym  # noqa: F401
 

@@ -73,6 +73,8 @@ def main():
                 totals[name].append(out[0])
                 for s in STAGES:
                     stages[name][s].append(out[1].get(s, 0.0))
+    if not all(totals.values()):
+        raise SystemExit(f"a setting planned none of the scenes: {failed}")
     ms = {name: 1000 * statistics.median(v) for name, v in totals.items()}
     lines = [
         BEGIN,

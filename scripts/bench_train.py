@@ -81,7 +81,8 @@ def run(
         wrapper_kwargs={"max_episode_steps": episode_steps} if episode_steps else None,
     )
     if scene_pool:  # the pool's one-off planning is not what a run's hours go on
-        for e in vec.envs:  # workers == 1: the envs are in this process
+        assert workers == 1, "a pool is filled in this process: one worker"
+        for e in vec.envs:
             e.unwrapped.scene_pool.fill()
     timed = TimedVecEnv(vec)
     env = VecNormalize(timed, gamma=kwargs.get("gamma", 0.99)) if config.normalize_kwargs(params) is not None else timed
@@ -90,11 +91,12 @@ def run(
     if warm:
         model.learn(warm)  # the random steps before learning: not what a run spends its hours on
         timed.seconds = 0.0
-    start = time.perf_counter()
+    start, before = time.perf_counter(), model.num_timesteps
     model.learn(steps, reset_num_timesteps=False)
     wall = time.perf_counter() - start
+    done = model.num_timesteps - before  # whole rollouts: PPO's 4 x 512 steps make 6144 of --steps 6000
     env.close()
-    return {"steps_per_s": steps / wall, "env_share": timed.seconds / wall, "n_envs": n_envs}
+    return {"steps_per_s": done / wall, "env_share": timed.seconds / wall, "n_envs": n_envs}
 
 
 def short_episodes(steps: int, episode_steps: int, pool: int) -> list[str]:

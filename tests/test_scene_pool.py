@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from fm2gym.baselines import evaluate, train
-from fm2gym.envs.scene_pool import MAX_SCENE_POOL
+from fm2gym.envs.scene_pool import MAX_SCENE_POOL, POOL_ENTROPY
 
 import fm2gym  # noqa: F401 - registers the ids
 
@@ -50,7 +50,8 @@ def test_the_same_seed_gives_the_same_episode_with_a_pool():
 def test_pool_scenes_are_none_of_the_integer_seeds():
     pooled, plain = gym.make("fm2gym/Approach-v2", scene_pool=4), gym.make("fm2gym/Approach-v2")
     pool_objects = {tuple(pooled.unwrapped.scene_pool.entry(i).scene.object.position) for i in range(4)}
-    for seed in range(4):
+    # With the seeds' own bit generator, scene i would be the integer seed POOL_ENTROPY + i * 2**32's.
+    for seed in [*range(4), POOL_ENTROPY, POOL_ENTROPY + 2**32, POOL_ENTROPY + 3 * 2**32]:
         plain.reset(seed=seed)
         assert tuple(plain.unwrapped.scene.object.position) not in pool_objects
     pooled.close()
@@ -66,6 +67,14 @@ def test_a_bad_pool_size_is_named(bad):
 def test_training_takes_a_pool_and_evaluation_leaves_it(tmp_path):
     args = train.parse_args(["--algo", "ppo", "--env", "fm2gym/GraspDense-v2", "--scene-pool", "50"])
     assert train._env_kwargs(args, {}, {})["scene_pool"] == 50
+    # A bad size, from the command line or a sweep's env_kwargs, is refused before a run folder is made.
+    for argv in (["--scene-pool", "5000"], ["--hyperparams", '{"env_kwargs": {"scene_pool": -1}}']):
+        bad = train.parse_args(
+            ["--algo", "ppo", "--env", "fm2gym/GraspDense-v2", "--log-dir", str(tmp_path / "runs"), *argv]
+        )
+        with pytest.raises(ValueError, match="scene_pool must be a whole number"):
+            train.resolve_settings(bad)
+    assert not (tmp_path / "runs").exists()
     (tmp_path / "run.json").write_text(json.dumps({"env_kwargs": {"features": "none", "scene_pool": 50}}))
     (tmp_path / "model.zip").write_bytes(b"")
     assert evaluate.agent_env_kwargs(str(tmp_path / "model.zip")) == {"features": "none"}
