@@ -358,3 +358,19 @@ def test_the_planning_package_has_no_import_circle_and_imports_neither_fields_no
     # fields builds on the planner at run time: no annotation-only import of it.
     fields = _imported_modules(root / "fields.py")
     assert "fm2gym.planning.grasp_phase" in fields and "fm2gym.planner" not in fields
+
+
+def test_plain_fm_plans_the_same_scene_and_the_routes_sharpest_turn_is_reported():
+    scene = sample_scene(1000, "random", clutter=4)
+    fm2_plan = plan_grasp(scene)
+    fm_plan = plan_grasp(scene, PlannerConfig(path_method="fm"))
+    for plan in (fm2_plan, fm_plan):
+        assert plan.metrics["success"] == 1.0
+        assert plan.metrics["max_turn_deg"] == pytest.approx(np.degrees(plan.metrics["palm_max_turning_angle"]))
+    # Plain FM's waves run at uniform speed in free space; FM2's slow near the obstacles.
+    v_fm, v_fm2 = fm_plan.first_stage.waves.velocity, fm2_plan.first_stage.waves.velocity
+    free = v_fm > 0
+    assert np.all(v_fm[free] == 1.0) and np.any(v_fm2[free] < 1.0)
+    assert not np.array_equal(fm_plan.palm_positions, fm2_plan.palm_positions)
+    with pytest.raises(ValueError, match="path_method must be one of"):
+        PlannerConfig(path_method="astar")

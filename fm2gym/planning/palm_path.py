@@ -137,9 +137,9 @@ def approach_waves(
     axis: np.ndarray,
     cfg: PlannerConfig,
 ) -> tuple[fm2.Waves, np.ndarray | None]:
-    """The palm's FM2 waves toward ``pre_approach`` on ``cspace``, with the approach sleeve's walls where
-    ``cfg.sleeve_length`` asks for them and the palm's ``start`` neither lies in them nor is walled off by
-    them: (waves, the sleeve's walls or None)."""
+    """The palm's FM2 waves (plain FM's where ``cfg.path_method`` says so) toward ``pre_approach`` on
+    ``cspace``, with the approach sleeve's walls where ``cfg.sleeve_length`` asks for them and the palm's
+    ``start`` neither lies in them nor is walled off by them: (waves, the sleeve's walls or None)."""
     # The goal lies in the sleeve's free tube by construction; a palm that starts in its walls, or that the
     # walls cut off, goes without the sleeve.
     sleeve = sleeve_walls(grid, pre_approach, axis, cfg) if cfg.sleeve_length > 0 else None
@@ -147,12 +147,14 @@ def approach_waves(
         sleeve = None
     if sleeve is not None:
         try:
-            palm_waves = fm2.waves(cspace | sleeve, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+            palm_waves = fm2.waves(
+                cspace | sleeve, pre_approach, grid.spacing, grid.origin, cfg.saturation, method=cfg.path_method
+            )
             palm_waves.check_start(start)
         except fm2.NoPathError:
             sleeve = None
     if sleeve is None:
-        palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, saturation=cfg.saturation)
+        palm_waves = fm2.waves(cspace, pre_approach, grid.spacing, grid.origin, cfg.saturation, method=cfg.path_method)
         palm_waves.check_start(start)
     return palm_waves, sleeve
 

@@ -16,15 +16,17 @@ __all__ = ["law_metrics", "plan_metrics"]
 
 
 def plan_metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:
-    """The plan's path and grasp measures: the palm's path over the approach (:func:`fm2gym.metrics.path_metrics`),
-    the hand's least clearance (m) to the scene while approaching and grasping, the contact errors (m), the
-    grasp's epsilon quality, the stand-off (m), the steps and duration (s), how far from open (deg) the hand
-    was when it began to close, and whether the grasp succeeded."""
+    """The plan's path and grasp measures: the palm's path over the approach (:func:`fm2gym.metrics.path_metrics`;
+    ``max_turn_deg`` its largest turn between successive rows, deg), the hand's least clearance (m) to the
+    scene while approaching and grasping, the contact errors (m), the grasp's epsilon quality, the stand-off
+    (m), the steps and duration (s), how far from open (deg) the hand was when it began to close, and whether
+    the grasp succeeded."""
     spec, scene = plan.scene.hand, plan.scene
     out = {}
     approach = plan.phase != "grasp"
     palm = path_metrics(plan.palm_positions[approach])
     out.update({f"palm_{k}": v for k, v in palm.items()})
+    out["max_turn_deg"] = float(np.degrees(palm["max_turning_angle"]))  # the route's sharpest turn, anywhere
     pts, radii, _ = hand_points(spec, plan.followers, plan.palm_positions, plan.palm_rotation)
     d = scene.signed_distance(pts.reshape(-1, 3)).reshape(pts.shape[:2])  # (N, M)
     grasp = plan.phase == "grasp"

@@ -18,10 +18,21 @@ from fm2gym import fm2
 from fm2gym.grid import VoxelGrid
 from fm2gym.scene import Scene
 
-__all__ = ["PHASES", "Approach", "GraspPlanningError", "NoSwitchError", "Plan", "PlannerConfig", "Pregrasp"]
+__all__ = [
+    "PATH_METHODS",
+    "PHASES",
+    "Approach",
+    "GraspPlanningError",
+    "NoSwitchError",
+    "Plan",
+    "PlannerConfig",
+    "Pregrasp",
+]
 
 #: The plan's phases, in order: the approach's two stages and the grasp.
 PHASES = ("open", "close", "grasp")
+#: The palm's path planners of :class:`PlannerConfig` (``path_method``): the paper's FM2 and plain FM.
+PATH_METHODS = ("fm2", "fm")
 
 
 class GraspPlanningError(ValueError):
@@ -52,7 +63,9 @@ class PlannerConfig:
     that it meets the final straight stretch to the pre-grasp pose at a small turn (see
     :func:`fm2gym.planning.palm_path.sleeve_walls`). ``feature_spacing`` and ``feature_extent`` are the cell size
     and half width (m) of the fingertips' grid of the environments' FM2 fields (:mod:`fm2gym.fields`),
-    centred on the object.
+    centred on the object. ``path_method`` is the palm's path planner: ``"fm2"`` (the paper's, the default)
+    or ``"fm"`` (plain Fast Marching, the same grid at uniform speed: the shortest path, for comparisons; the
+    laws' and the fingertips' maps are the same either way).
     """
 
     approach_spacing: float = 0.015
@@ -73,6 +86,7 @@ class PlannerConfig:
     sleeve_length: float = 0.06
     feature_spacing: float = 0.008
     feature_extent: float = 0.1
+    path_method: str = "fm2"
 
     def __post_init__(self):
         positive = (
@@ -100,6 +114,8 @@ class PlannerConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"PlannerConfig.{name} must be a non-negative gain (rad per unit W), got {v!r}")
+        if self.path_method not in PATH_METHODS:
+            raise ValueError(f"PlannerConfig.path_method must be one of {PATH_METHODS}, got {self.path_method!r}")
 
 
 @dataclass(eq=False)
