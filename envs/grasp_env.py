@@ -16,7 +16,8 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 from fm2gym.envs.hand_robot import HandRobot
-from fm2gym.envs.observations import BASE_TERMS, FM2_TERMS, FM2Sampler, ObsTerm, ObsView, layout
+from fm2gym.envs.observations import BASE_TERMS, FM2_TERMS, FM2Sampler, ObsTerm, ObsView
+from fm2gym.envs.observations import layout as term_layout
 from fm2gym.envs.options import FEATURES, MAX_PATCH_SIZE, MAX_RENDER_SIZE, RENDER_MODES, EnvOptions
 from fm2gym.envs.rewards import CONTACT_INFO_KEYS, REWARD_INFO_KEYS, REWARDS, RewardContext
 from fm2gym.envs.scene_pool import ScenePool
@@ -141,6 +142,9 @@ class FM2GraspEnv(gym.Env, EzPickle):
         their inverse kinematics), which :class:`~fm2gym.expert.FM2Expert` follows, is made on first use; it
         is None where a fingertip's FM2 path does not exist (``env.plan_error`` says why; rare, with heavy
         clutter).
+        ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) sets the solids around the object: ``"table"`` (the
+        default) none but ``clutter``'s, kept 14 cm away; ``"clutter_near"`` three boxes 3-8 cm from it, one
+        between the palm's start and it; ``"bin"`` four walls around it, open above (``fm2gym/layouts.py``).
 
     Training scenes (``scene_pool``)
         0 (the default): every reset samples a new scene. ``scene_pool=N`` (1 to 1000): each reset draws one
@@ -176,6 +180,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         object: str = "random",
         hand: str | HandSpec = "three_finger",
         clutter: int = 0,
+        layout: str = "table",
         features: str = "fm2",
         reward_type: str = "sparse",
         patch_size: int = 3,
@@ -218,7 +223,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         self.action_model, self.action_space = self.robot.action_model, self.robot.action_space
         self._terms = tuple(t for t in self.obs_terms if self.features == "fm2" or not t.fm2)
         #: Where each term of ``observation`` lies in it: name -> slice (see the class docstring).
-        self.obs_layout = layout(self._terms, self.hand, self.patch_size)
+        self.obs_layout = term_layout(self._terms, self.hand, self.patch_size)
         self.observation_space = self._observation_space()
         self._sampler = FM2Sampler(self.patch_size, self.patch_spacing)
         #: The training scenes' pool (``scene_pool=N``, ``envs/scene_pool.py``), or None: a new scene every episode.
@@ -243,6 +248,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         """The options as the env's attributes, by their names (``task`` and ``reward_type`` as names)."""
         self.task, self.reward_type = self._task.name, self._reward.name
         self.object_kind, self.clutter, self.features = opts.object, opts.clutter, opts.features
+        self.layout = opts.layout
         self.patch_size, self.patch_spacing = opts.patch_size, opts.patch_spacing
         self.palm_speed, self.joint_step = opts.palm_speed, opts.joint_step
         t = self._task  # the thresholds not given: the task's own
@@ -312,7 +318,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         """The next scene sampled with ``rng``, with the first stage of its plan (a scene the planner cannot
         grasp is replaced by the next sample, :data:`SCENE_TRIES` in a row at most)."""
         for _ in range(SCENE_TRIES):
-            scene = sample_scene(rng, self.object_kind, clutter=self.clutter, hand=self.hand)
+            scene = sample_scene(rng, self.object_kind, clutter=self.clutter, hand=self.hand, layout=self.layout)
             try:
                 return scene, plan_pregrasp(scene, self.planner_config)
             except (fm2.NoPathError, GraspPlanningError):

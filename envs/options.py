@@ -18,6 +18,7 @@ from fm2gym.envs.scene_pool import MAX_SCENE_POOL
 from fm2gym.envs.tasks import TASKS, Task
 
 from fm2gym.hand import HandSpec, resolve_hand
+from fm2gym.layouts import LAYOUTS
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS
 
 __all__ = ["EnvOptions", "FEATURES", "MAX_PATCH_SIZE", "MAX_RENDER_SIZE", "RENDER_MODES"]
@@ -43,6 +44,7 @@ class EnvOptions:
     object: str = "random"
     hand: str | HandSpec = "three_finger"
     clutter: int = 0
+    layout: str = "table"
     features: str = "fm2"
     reward_type: str | Reward = "sparse"
     patch_size: int = 3
@@ -78,12 +80,14 @@ class EnvOptions:
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def _check_parts(self) -> None:
-        """The task, hand, object, features and reward: names they know, and versions they have."""
+        """The task, hand, object, layout, features and reward: names they know, and versions they have."""
         if not isinstance(self.task, Task) and not (isinstance(self.task, str) and self.task in TASKS):
             raise ValueError(f"task must be one of {tuple(TASKS)} or a fm2gym.envs.tasks.Task, got {self.task!r}")
         resolve_hand(self.hand)
         if self.object != "random" and self.object not in OBJECT_KINDS:
             raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {self.object!r}")
+        if self.layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
         if self.features not in FEATURES:
             raise ValueError(f"features must be one of {FEATURES}, got {self.features!r}")
         if not isinstance(self.reward_type, Reward) and not (

@@ -19,6 +19,7 @@ import numpy as np
 
 from fm2gym.grid import Box, HalfSpace
 from fm2gym.hand import DEG, HandSpec
+from fm2gym.layouts import LAYOUTS, bin_walls, near_obstacles
 from fm2gym.objects import KINDS, kind
 
 if TYPE_CHECKING:
@@ -114,7 +115,8 @@ def palm_rotation_for(obj: GraspObject, approach: Sequence[float] = (0.0, 0.0, -
 class Scene:
     """A grasping scene: ``object``, ``table_height`` (m, or None for no table), ``obstacles`` (clutter, grid
     primitives), the hand's start ``palm_start`` (m) and ``start_angles`` (n_fingers, 3; rad), the
-    ``approach`` direction, and the ``seed`` it was sampled from (None when built by hand)."""
+    ``approach`` direction, the ``seed`` it was sampled from (None when built by hand) and the ``layout``
+    its obstacles were sampled by (:mod:`fm2gym.layouts`; ``"table"`` when built by hand)."""
 
     object: GraspObject
     palm_start: tuple[float, float, float]
@@ -124,6 +126,7 @@ class Scene:
     approach: tuple[float, float, float] = (0.0, 0.0, -1.0)
     seed: int | None = None
     hand: HandSpec = field(default_factory=HandSpec.three_finger)
+    layout: str = "table"
 
     def __post_init__(self):
         if np.shape(self.start_angles) != (self.hand.n_fingers, 3):
@@ -171,6 +174,7 @@ def sample_scene(
     clutter: int = 0,
     table: bool = True,
     hand: HandSpec | None = None,
+    layout: str = "table",
 ) -> Scene:
     """A random scene, as the paper randomises its simulations: the object's place, size and yaw, the palm's
     start above the table, and start angles within limits that leave the hand partially closed.
@@ -180,7 +184,9 @@ def sample_scene(
     the table (the paper's "more complex environments"), kept clear of the object, at most ``MAX_CLUTTER``
     (the time to place them and to plan among them grows with their number). Sizes are such that the
     hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
-    to 50 mm.
+    to 50 mm. ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) adds the solids of :mod:`fm2gym.layouts` around
+    the object: ``"table"`` none (the default, the scenes as before layouts), ``"clutter_near"`` boxes 3-8 cm
+    from it, one between the palm's start and it, ``"bin"`` walls around it; it needs the table.
     """
     seed = None
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
@@ -191,26 +197,32 @@ def sample_scene(
         raise ValueError(f"object must be one of {OBJECT_KINDS + ('random',)}, got {object!r}")
     if not isinstance(clutter, (int, np.integer)) or isinstance(clutter, bool) or not 0 <= clutter <= MAX_CLUTTER:
         raise ValueError(f"clutter must be a whole number of obstacles in [0, {MAX_CLUTTER}], got {clutter!r}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    if layout != "table" and not table:
+        raise ValueError(f"layout {layout!r} stands on the table: it needs table=True")
     hand = hand or HandSpec.three_finger()
     kind = str(rng.choice(OBJECT_KINDS)) if object == "random" else object
     table_height = 0.0 if table else None
     base = table_height if table else 0.0
     obj = _sample_object(rng, kind, base)
-    obstacles = []
     centre = np.asarray(obj.position[:2])
+    start, solids = None, []  # the layout's own solids
+    if layout == "clutter_near":  # its first box stands between the start and the object: the start first
+        start = _sample_start(rng, centre, base)
+        solids = near_obstacles(rng, obj, base, math.atan2(start[1] - centre[1], start[0] - centre[0]))
+    elif layout == "bin":
+        solids = bin_walls(rng, obj, base)
+    obstacles = []
     while len(obstacles) < clutter:
         xy = rng.uniform(-0.2, 0.2, 2)
         if np.linalg.norm(xy - centre) < 0.14:
             continue  # keep the hand's room around the object
         half = rng.uniform((0.015, 0.015, 0.02), (0.035, 0.035, 0.07))
         obstacles.append(Box((float(xy[0]), float(xy[1]), base + float(half[2])), tuple(half), rotation=None))
-    # Start: above the table and away from the object, partially closed (as in the paper).
-    radius, bearing = rng.uniform(0.08, 0.16), rng.uniform(-math.pi, math.pi)
-    start = (
-        float(centre[0] + radius * math.cos(bearing)),
-        float(centre[1] + radius * math.sin(bearing)),
-        float(base + rng.uniform(0.28, 0.34)),
-    )
+    obstacles = solids + obstacles
+    if start is None:
+        start = _sample_start(rng, centre, base)
     lo, hi = hand.lower(), hand.upper()
     partial_lo = np.stack([lo[:, 0] * 0.3, np.full(hand.n_fingers, 55 * DEG), np.full(hand.n_fingers, 15 * DEG)], 1)
     partial_hi = np.stack([hi[:, 0] * 0.3, np.full(hand.n_fingers, 80 * DEG), np.full(hand.n_fingers, 45 * DEG)], 1)
@@ -223,4 +235,15 @@ def sample_scene(
         obstacles=tuple(obstacles),
         seed=seed,
         hand=hand,
+        layout=layout,
+    )
+
+
+def _sample_start(rng: np.random.Generator, centre: np.ndarray, base: float) -> tuple[float, float, float]:
+    """The palm's start: above the table and away from the object (as in the paper), m."""
+    radius, bearing = rng.uniform(0.08, 0.16), rng.uniform(-math.pi, math.pi)
+    return (
+        float(centre[0] + radius * math.cos(bearing)),
+        float(centre[1] + radius * math.sin(bearing)),
+        float(base + rng.uniform(0.28, 0.34)),
     )
