@@ -8,12 +8,12 @@ seeded by the scene's generator and documents its ranges:
 - ``"clutter_near"``: :data:`NEAR_OBSTACLES` boxes whose nearest face lies 3-8 cm (horizontally) from the
   object's bounding cylinder, the first on the palm start's side of the object (within 20 deg of the
   bearing to the start), the others at bearings at least 60 deg from every earlier one; each 2-5 cm
-  across and 4-12 cm tall.
+  across and 4-12 cm tall: below the palm at the pre-grasp pose, among the fingers' way down.
 - ``"bin"``: four walls around the object, open above: 8 mm thick, their inner faces 4-7 cm from the
   object's bounding cylinder, the rim 3-7 cm above the table, square to the world axes.
 
-The palm's start comes first for ``clutter_near`` (its first obstacle stands between the start and the
-object); the ``"table"`` layout draws in the order it always has, so its scenes are the same as before
+The palm's start (as on the table) comes first for ``clutter_near``, whose first box stands between it and
+the object; the ``"table"`` layout draws in the order it always has, so its scenes are the same as before
 layouts existed.
 """
 
@@ -42,11 +42,18 @@ def bounding_radius(obj) -> float:
     return float(math.hypot(size[0], size[1])) if obj.kind == "box" else float(size[0])
 
 
+def _box_at(obj, bearing: float, gap: float, half: np.ndarray, base: float) -> Box:
+    """An axis-aligned box standing on the table, its nearest face ``gap`` (m) from the object's bounding
+    cylinder along ``bearing`` (rad)."""
+    direction = np.array([math.cos(bearing), math.sin(bearing)])
+    reach = float(np.abs(direction) @ half[:2])  # the box's half extent along the bearing
+    xy = np.asarray(obj.position[:2], dtype=float) + (bounding_radius(obj) + gap + reach) * direction
+    return Box((float(xy[0]), float(xy[1]), base + float(half[2])), tuple(float(h) for h in half))
+
+
 def near_obstacles(rng: np.random.Generator, obj, base: float, start_bearing: float) -> list[Box]:
     """``"clutter_near"``'s boxes around ``obj`` on a table at height ``base`` (m), the first toward the palm's
     start (``start_bearing``, rad, from the object's centre)."""
-    centre = np.asarray(obj.position[:2], dtype=float)
-    radius = bounding_radius(obj)
     boxes, bearings = [], []
     while len(boxes) < NEAR_OBSTACLES:
         if not boxes:
@@ -56,13 +63,7 @@ def near_obstacles(rng: np.random.Generator, obj, base: float, start_bearing: fl
             if any(abs((bearing - b + math.pi) % (2 * math.pi) - math.pi) < math.radians(60) for b in bearings):
                 continue
         half = rng.uniform((0.01, 0.01, 0.02), (0.025, 0.025, 0.06))
-        gap = rng.uniform(*NEAR_GAP)
-        # The box's nearest face at ``gap`` from the bounding cylinder: its centre that much further out,
-        # by its half extent along the bearing (axis-aligned box).
-        direction = np.array([math.cos(bearing), math.sin(bearing)])
-        reach = float(np.abs(direction) @ half[:2])
-        xy = centre + (radius + gap + reach) * direction
-        boxes.append(Box((float(xy[0]), float(xy[1]), base + float(half[2])), tuple(float(h) for h in half)))
+        boxes.append(_box_at(obj, bearing, rng.uniform(*NEAR_GAP), half, base))
         bearings.append(bearing)
     return boxes
 

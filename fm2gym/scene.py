@@ -185,8 +185,8 @@ def sample_scene(
     (the time to place them and to plan among them grows with their number). Sizes are such that the
     hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
     to 50 mm. ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) adds the solids of :mod:`fm2gym.layouts` around
-    the object: ``"table"`` none (the default, the scenes as before layouts), ``"clutter_near"`` boxes 3-8 cm
-    from it, one between the palm's start and it, ``"bin"`` walls around it; it needs the table.
+    the object: ``"table"`` none (the default, the scenes as before layouts), ``"clutter_near"`` boxes 3-8
+    cm from it, one between the palm's start and it, ``"bin"`` walls around it; it needs the table.
     """
     seed = None
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
