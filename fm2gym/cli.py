@@ -2,8 +2,8 @@
 
 - ``fm2gym demo [--out DIR]``: every figure of the project.
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
-- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--hand three_finger] [--out DIR]``: plan one grasp,
-  draw the paper's Figs. 5-10 and write its metrics as JSON.
+- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--layout table] [--hand three_finger] [--out DIR]``:
+  plan one grasp, draw the paper's Figs. 5-10 and write its metrics as JSON.
 - ``fm2gym expert [--env fm2gym/ApproachGrasp-v3] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
   of the first episode.
@@ -77,17 +77,20 @@ def _figures(names, out: Path) -> list[Path]:
     return [getattr(figures, fn)(out) for name in names for fn in FIGURES[name]]
 
 
-def _plan(kind: str, seed: int, clutter: int, out: Path, hand: str = "three_finger") -> list[Path]:
+def _plan(
+    kind: str, seed: int, clutter: int, out: Path, hand: str = "three_finger", layout: str = "table"
+) -> list[Path]:
     from fm2gym.hand import resolve_hand
     from fm2gym.plan_figures import write_plan_figures
     from fm2gym.planner import plan_grasp
     from fm2gym.scene import sample_scene
 
     spec = resolve_hand(hand)
-    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec))
+    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec, layout=layout))
     m = plan.metrics
+    where = f"{hand} hand" + ("" if layout == "table" else f", {layout}")
     print(
-        f"planned {kind} seed {seed} ({hand} hand): success {bool(m['success'])}, {m['steps']:.0f} steps, "
+        f"planned {kind} seed {seed} ({where}): success {bool(m['success'])}, {m['steps']:.0f} steps, "
         f"palm path {m['palm_length']:.3f} m, min clearance {m['approach_min_clearance'] * 1000:.1f} mm, "
         f"contact error {m['contact_error_max'] * 1000:.2f} mm, epsilon {m['epsilon']:.3f}, "
         f"planning {m['time_total'] * 1000:.0f} ms",
@@ -173,6 +176,7 @@ def _collect(args, parser) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from fm2gym.hand import HANDS  # NumPy only
+    from fm2gym.layouts import LAYOUTS  # NumPy only
 
     fmt = HelpFormatter
     parser = argparse.ArgumentParser(
@@ -188,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     plan.add_argument("--object", choices=OBJECTS, default="box", help="the object to grasp")
     plan.add_argument("--seed", type=int, default=3, help="the scene's seed")
     plan.add_argument("--clutter", type=int, default=0, help="obstacles on the table (at most 20)")
+    plan.add_argument("--layout", choices=LAYOUTS, default="table", help="the solids around the object")
     plan.add_argument("--hand", choices=tuple(HANDS), default="three_finger", help="the hand that grasps")
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
     from fm2gym.baselines.report import BAND_REPS, REPS  # NumPy only
@@ -259,7 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not 0 <= args.clutter <= MAX_CLUTTER:
             parser.error(f"--clutter must be a number of obstacles in [0, {MAX_CLUTTER}], got {args.clutter}")
         _check_seed(parser, args.seed)
-        paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand)
+        paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand, args.layout)
     elif args.command == "demo":
         paths = (
             _figures(sorted(FIGURES), args.out)

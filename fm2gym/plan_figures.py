@@ -264,6 +264,8 @@ def write_plan_figures(plan: Plan, out_dir: str | Path) -> list[Path]:
         k: v if isinstance(v, str) else (None if not np.isfinite(v) else float(v)) for k, v in plan.metrics.items()
     }
     info = {"object": plan.scene.object.kind, "seed": plan.scene.seed, "size": list(plan.scene.object.size)}
+    if plan.scene.layout != "table":
+        info["layout"] = plan.scene.layout
     path = out / "metrics.json"
     path.write_text(json.dumps({"scene": info, "metrics": metrics}, indent=2) + "\n")
     return paths + [path]

@@ -85,3 +85,17 @@ def test_plan_draws_the_five_finger_hands_grasp(tmp_path, capsys):
     assert len(captured.out.split()) == 6 and "planned box seed 3 (five_finger hand): success True" in captured.err
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["metrics"]["success"] == 1.0 and data["metrics"]["contact_error_max"] <= 0.002
+
+
+def test_plan_draws_a_layouts_scene(tmp_path, capsys):
+    import json
+
+    import pytest
+
+    assert main(["plan", "--object", "cylinder", "--layout", "bin", "--out", str(tmp_path)]) == 0
+    assert "(three_finger hand, bin)" in capsys.readouterr().err
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["scene"]["layout"] == "bin" and data["metrics"]["success"] == 1.0
+    with pytest.raises(SystemExit):
+        main(["plan", "--layout", "shelf_"])
+    assert "invalid choice: 'shelf_'" in capsys.readouterr().err
