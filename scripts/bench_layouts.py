@@ -52,8 +52,8 @@ def route(scene, method: str) -> tuple[float, float, float, float, float] | None
     return float(clearance.min()), float(clearance.mean()), m["length"], turn, float(on_path.min())
 
 
-def measure(layout: str, kind: str, scenes: int, first: int) -> str:
-    """The table row of one layout and object."""
+def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, list[float]]:
+    """The table row of one layout and object, and the max turns (deg) of FM2's routes, one per planned scene."""
     rows = {m: [] for m in METHODS}
     failed = dict.fromkeys(METHODS, 0)
     for seed in range(first, first + scenes):
@@ -66,7 +66,7 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> str:
                 rows[m].append(out[m])
     a, b = np.array(rows["fm2"]), np.array(rows["fm"])
     if not len(a):
-        return f"| {layout} | {kind} | 0/{scenes} | - | - | - | - | - | - | - | {failed['fm2']} / {failed['fm']} |"
+        return f"| {layout} | {kind} | 0/{scenes} | - | - | - | - | - | - | - | {failed['fm2']} / {failed['fm']} |", []
     med = lambda x, i, k=1000: f"{np.median(x[:, i]) * k:.0f}"  # noqa: E731 - a table cell
     wider = int((a[:, 0] > b[:, 0] + 1e-9).sum())
     return (
@@ -75,7 +75,7 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> str:
         f"{np.median(a[:, 2]) * 100:.1f} / {np.median(b[:, 2]) * 100:.1f} | "
         f"{med(a, 3, 1)} / {med(b, 3, 1)} | {wider}/{len(a)} | {med(a, 4)} / {med(b, 4)} | "
         f"{np.median(a[:, 4] - b[:, 4]) * 1000:+.1f} | {failed['fm2']} / {failed['fm']} |"
-    )
+    ), list(a[:, 3])
 
 
 def main():
@@ -101,11 +101,31 @@ def main():
         "| its median of FM2 - FM (mm) | unplanned, FM2 / FM |",
         "|---|---|---:|---|---:|---|---|---|---:|---|---:|---|",
     ]
+    turns = {}
     for layout in LAYOUTS:
+        turns[layout] = []
         for kind in OBJECTS:
-            lines.append(measure(layout, kind, args.scenes, args.first_seed))
+            row, layout_turns = measure(layout, kind, args.scenes, args.first_seed)
+            lines.append(row)
+            turns[layout] += layout_turns
             print(lines[-1], flush=True)
-    lines += ["", END]
+    lines += [
+        "",
+        "FM2's routes' sharpest turn (`plan.metrics[\"max_turn_deg\"]`: between successive rows of the approach, "
+        "the final straight stretch included), per layout over its objects' planned scenes (target of issue 34: at "
+        "most 45 deg in 95% of the plans):",
+        "",
+        "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg |",
+        "|---|---:|---:|---:|---:|---:|",
+        *(
+            f"| {layout} | {len(t)} | {np.median(t):.0f} | {np.percentile(t, 95):.0f} | {max(t):.0f} | "
+            f"{100 * np.mean(np.array(t) <= 45):.0f}% |"
+            for layout, t in turns.items()
+            if t
+        ),
+        "",
+        END,
+    ]
     write(args.out, "\n".join(lines), BEGIN, END)
 
 
