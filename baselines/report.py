@@ -217,7 +217,7 @@ def _read_results(path: Path) -> dict:
         "success": _number(r["success"], 0, 1),
         "successes": _flags(r["successes"]),
         "seed": isinstance(r["seed"], int) and not isinstance(r["seed"], bool),
-        "n_timesteps": _number(r["n_timesteps"], 1),
+        "n_timesteps": _number(r["n_timesteps"], 0),  # 0: no environment step of learning (behaviour cloning)
         "eval_seeds": isinstance(r["eval_seeds"], list) and len(r["eval_seeds"]) == 2,
         "train_wall_s": _number(r.get("train_wall_s"), 1e-9, math.inf),
         "eval_wall_s": _number(r.get("eval_wall_s"), 0),
@@ -269,7 +269,11 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             wall_s=float(np.mean([t["train_wall_s"] + t["eval_wall_s"] for t in ts])),
             eval_episodes=len(ts[0]["successes"]),
             expert=(experts or {}).get((row["env"], row["object"])),
-            steps_per_s=float(np.mean([t["n_timesteps"] / t["train_wall_s"] for t in ts])),
+            steps_per_s=(
+                float(np.mean([t["n_timesteps"] / t["train_wall_s"] for t in ts]))
+                if all(t["n_timesteps"] for t in ts)
+                else None  # behaviour cloning: no environment step of learning
+            ),
         )
         row["minutes_to_target"] = _minutes_to_target(ts)
         rows.append(row)
@@ -504,11 +508,12 @@ def _rows_table(rows: list[dict]) -> list[str]:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
         to_target = "n/a" if r["actions"] == "sampled" else to_target  # no learning curve of its own
+        rate = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f}"
         setting = (f"{r['setting'] or '-'} | " if named else "") + (f"{r['actions'] or 'mean'} | " if acted else "")
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
-            f"{r['wall_s'] / 60:.1f} | {r['steps_per_s']:.0f} | {to_target} | {expert} | {_floor_cells(r)} |"
+            f"{r['wall_s'] / 60:.1f} | {rate} | {to_target} | {expert} | {_floor_cells(r)} |"
         )
     return lines
 

@@ -21,7 +21,9 @@ combination of the lists::
       shipped: {}
       batch512: {batch_size: 512}
 
-Each trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
+``algo: bc`` trials clone the FM2 expert instead (:mod:`fm2gym.baselines.sweep_bc`: each collects its own
+demonstrations, ``hyperparams`` ``demos``, ``epochs``, ``batch_size`` and ``lr``, and has no learning curve).
+Each other trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
 evaluates the final agent on the held-out seeds ``HELD_OUT_SEED + i`` (``i < eval_episodes``), which no
 training or tuning sees. It writes ``DIR/<name>/<trial>/``: ``run.json`` and ``evaluations.npz`` (from
 train.py) and ``results.json`` (the held-out success, by the policy's mean action and by sampled actions, and
@@ -61,6 +63,7 @@ from pathlib import Path
 
 import yaml
 from fm2gym.baselines import report
+from fm2gym.baselines.sweep_bc import check_bc
 
 #: The first held-out evaluation seed: episode i of every final evaluation starts from HELD_OUT_SEED + i.
 HELD_OUT_SEED = 200_000
@@ -69,6 +72,8 @@ REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
 #: Named sets of hyperparameter overrides: a grid key whose trials' folders end in ``_<setting>``.
 SETTINGS = "settings"
+#: The behaviour-cloning algorithm of a sweep (:mod:`fm2gym.baselines.sweep_bc`), besides SB3's.
+BC = "bc"
 #: Seconds a ``--address`` cluster has to take a connection.
 CONNECT_TIMEOUT_S = 5.0
 
@@ -99,7 +104,8 @@ def read_sweep(path: str | Path) -> dict:
     if unknown:
         expected = sorted((*GRID_KEYS, *SCALARS, SETTINGS))
         raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {expected}")
-    missing = [k for k in REQUIRED if k not in spec]
+    algos = spec.get("algo") if isinstance(spec.get("algo"), list) else [spec.get("algo")]
+    missing = [k for k in REQUIRED if k not in spec and not (k == "n_timesteps" and set(algos) == {BC})]
     if missing:
         raise ValueError(f"{str(path)!r}: missing keys {missing}")
     name = spec["name"]
@@ -175,6 +181,8 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
 
     torch.set_num_threads(1)
     folder = report._under(sweep_dir, Path(sweep_dir) / t["trial"])
+    if t["algo"] == BC:
+        return _finish(t, folder, _bc_results(t, folder))
     model_dir = folder / "model"
     argv = ["--algo", t["algo"], "--env", t["env"], "--features", t["features"], "--object", t["object"]]
     argv += ["--seed", str(t["seed"]), "--n-timesteps", str(t["n_timesteps"]), "--torch-threads", "1"]
@@ -212,6 +220,36 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "eval_wall_s": time.perf_counter() - start,
         "machine": _machine(),
     }
+    return _finish(t, folder, results)
+
+
+def _bc_results(t: dict, folder: Path) -> dict:
+    """A behaviour-cloning trial's results (:mod:`fm2gym.baselines.sweep_bc`), as :func:`run_trial` writes them."""
+    from fm2gym.baselines.sweep_bc import run_bc_trial
+
+    out = run_bc_trial(t, folder, HELD_OUT_SEED)
+    return {
+        **{k: t.get(k) for k in GRID_KEYS},
+        "setting": t.get("setting"),
+        "hyperparams": t.get("hyperparams") or {},
+        "reward_type": out["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
+        "n_timesteps": 0,
+        **{k: out[k] for k in ("demo_episodes", "demo_steps", "demo_seeds", "final_loss")},
+        "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
+        "success": out["summary"]["success_rate"],
+        "successes": [bool(r["success"]) for r in out["rows"]],
+        "success_ci95": out["summary"]["success_ci95"],
+        "train_wall_s": out["train_wall_s"],
+        "eval_wall_s": out["eval_wall_s"],
+        "machine": _machine(),
+    }
+
+
+def _finish(t: dict, folder: Path, results: dict) -> dict:
+    """Write a trial's ``results.json`` (last: its presence says the trial is done), then add the
+    sampled-action evaluation where the trial's model has one; returns the results."""
+    from fm2gym.baselines import train
+
     # Written last, beside its place and moved there: its presence says the trial is done.
     train.atomic_write(folder / "results.json", lambda p: p.write_text(json.dumps(results, indent=2)))
     (folder / "error.json").unlink(missing_ok=True)  # an earlier run's failure, now done
@@ -342,7 +380,8 @@ def check_trials(grid: list[dict]) -> None:
     from fm2gym.envs.rewards import REWARDS
 
     for t in grid:
-        config.algorithm(t["algo"])
+        if t["algo"] != BC:
+            config.algorithm(t["algo"])
         config.check_env_id(t["env"])
         if t["features"] not in ("fm2", "none"):
             raise ValueError(f"features must be fm2 or none, got {t['features']!r}")
@@ -350,6 +389,9 @@ def check_trials(grid: list[dict]) -> None:
             raise ValueError(f"reward_type must be one of {sorted(REWARDS)}, got {t['reward_type']!r}")
         where = f"setting {t['setting']!r}" if t.get("setting") else "hyperparams"
         where = f"{where} of trial {t['trial']}"
+        if t["algo"] == BC:
+            check_bc(t, where)
+            continue
         try:
             params = config.read_hyperparams(t["algo"], t["env"])
             params = config.with_overrides(t["algo"], params, t.get("hyperparams"))

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from fm2gym.baselines import report, sweep
+from fm2gym.baselines import report, sweep, sweep_bc
 from scipy.stats import trim_mean
 
 from fm2gym.cli import main
@@ -312,3 +312,46 @@ def test_minutes_to_target_reads_the_periodic_evaluations_and_the_time_per_step(
     # arithmetic makes 0.7999999999999999; it counts as reached.
     five = [dict(trials[0], seed=s, curve=(steps[:1], np.array([v]))) for s, v in enumerate([0.9, 0.8, 0.6, 0.9, 0.7])]
     assert report.aggregate(five, reps=200)["rows"][0]["minutes_to_target"] == pytest.approx(100 * 0.2 / 60)
+
+
+def test_a_behaviour_cloning_trial_collects_its_own_demos_and_reports_without_a_curve(tmp_path):
+    spec = {
+        "name": "bc",
+        "algo": "bc",
+        "env": "fm2gym/Grasp-v2",
+        "features": "none",
+        "seed": [0, 1],
+        "eval_episodes": 2,
+        "hyperparams": {"demos": 2, "epochs": 2, "batch_size": 64},
+    }
+    (tmp_path / "bc.yml").write_text(json.dumps(spec))  # YAML: a file needs no n_timesteps where all are bc
+    assert sweep.read_sweep(tmp_path / "bc.yml") == spec
+    grid = sweep.trials(spec)
+    sweep.check_trials(grid)
+    out = tmp_path / "bc"
+    results = [sweep.run_trial(t, str(out)) for t in grid]
+    for t, r in zip(grid, results, strict=True):
+        assert r["algo"] == "bc" and r["n_timesteps"] == 0 and r["demo_episodes"] == 2 and r["demo_steps"] > 0
+        first = sweep_bc.DEMO_SEED + t["seed"] * sweep_bc.DEMO_SEED_STRIDE
+        assert r["demo_seeds"] == [first, first + 1] and len(r["successes"]) == 2
+        assert (out / t["trial"] / "model" / "model.pt").is_file() and "successes_sampled" not in r
+    report.write_report(out, reps=500)
+    text = (out / "report.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| bc |"))
+    assert "| 2 | 0 |" in row and " | - | " in row  # two seeds, no environment step, no steps/s
+
+
+@pytest.mark.parametrize(
+    "hyperparams, message",
+    [
+        ({"demo": 5}, "'demo' is not a bc setting"),
+        ({"demos": 0}, "demos must be a whole number in"),
+        ({"epochs": 2.5}, "epochs must be a whole number in"),
+        ({"lr": -1.0}, "lr must be a positive, finite learning rate"),
+        ({"lr": float("nan")}, "lr must be a positive, finite learning rate"),
+    ],
+)
+def test_a_bad_behaviour_cloning_setting_is_named_before_any_trial(hyperparams, message):
+    spec = {"name": "bc", "algo": "bc", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
+    with pytest.raises(ValueError, match=message):
+        sweep.check_trials(sweep.trials({**spec, "hyperparams": hyperparams}))
