@@ -21,7 +21,8 @@ into the folder (``--out`` for pooled sweeps):
   two ways, the pair is made only where both rows have the same seeds);
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
-- ``wall_clock.png``: the same against training wall-clock minutes, and in the rows ``steps_per_s`` and
+- ``wall_clock.png``: the same against training wall-clock minutes (behaviour-cloning rows, which learn from
+  no environment step, have neither curve, and ``steps_per_s`` null), and in the rows ``steps_per_s`` and
   ``minutes_to_target``, the minutes until the periodic evaluations' IQM first reaches :data:`TARGET`: success
   per hour of this machine, by which the shipped hyperparameters are chosen;
 - ``report.md``: the tables and the figures.
@@ -217,7 +218,7 @@ def _read_results(path: Path) -> dict:
         "success": _number(r["success"], 0, 1),
         "successes": _flags(r["successes"]),
         "seed": isinstance(r["seed"], int) and not isinstance(r["seed"], bool),
-        "n_timesteps": _number(r["n_timesteps"], 0),  # 0: no environment step of learning (behaviour cloning)
+        "n_timesteps": _number(r["n_timesteps"], 0 if r.get("algo") == "bc" else 1),  # bc: no environment step
         "eval_seeds": isinstance(r["eval_seeds"], list) and len(r["eval_seeds"]) == 2,
         "train_wall_s": _number(r.get("train_wall_s"), 1e-9, math.inf),
         "eval_wall_s": _number(r.get("eval_wall_s"), 0),
@@ -507,7 +508,8 @@ def _rows_table(rows: list[dict]) -> list[str]:
     for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
-        to_target = "n/a" if r["actions"] == "sampled" else to_target  # no learning curve of its own
+        no_curve = r["actions"] == "sampled" or r["algo"] == "bc"  # no learning curve of its own
+        to_target = "n/a" if no_curve else to_target
         rate = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f}"
         setting = (f"{r['setting'] or '-'} | " if named else "") + (f"{r['actions'] or 'mean'} | " if acted else "")
         lines.append(

@@ -105,7 +105,8 @@ def read_sweep(path: str | Path) -> dict:
         expected = sorted((*GRID_KEYS, *SCALARS, SETTINGS))
         raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {expected}")
     algos = spec.get("algo") if isinstance(spec.get("algo"), list) else [spec.get("algo")]
-    missing = [k for k in REQUIRED if k not in spec and not (k == "n_timesteps" and set(algos) == {BC})]
+    only_bc = bool(algos) and all(a == BC for a in algos)  # n_timesteps is the RL trials' budget
+    missing = [k for k in REQUIRED if k not in spec and not (k == "n_timesteps" and only_bc)]
     if missing:
         raise ValueError(f"{str(path)!r}: missing keys {missing}")
     name = spec["name"]
@@ -232,6 +233,7 @@ def _bc_results(t: dict, folder: Path) -> dict:
         **{k: t.get(k) for k in GRID_KEYS},
         "setting": t.get("setting"),
         "hyperparams": t.get("hyperparams") or {},
+        "bc_settings": out["settings"],
         "reward_type": out["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
         "n_timesteps": 0,
         **{k: out[k] for k in ("demo_episodes", "demo_steps", "demo_seeds", "final_loss")},

@@ -5,11 +5,12 @@ held-out seeds like any other trial.
 A trial's settings (the sweep file's ``hyperparams`` or a named ``settings`` entry), with their defaults in
 :data:`BC_DEFAULTS`: ``demos`` (expert episodes, at most :data:`MAX_DEMOS`), ``epochs``, ``batch_size`` and
 ``lr``. Trial ``seed`` s collects from the seeds ``DEMO_SEED + s * DEMO_SEED_STRIDE + i`` (``i < demos``;
-disjoint from the held-out seeds 200000.., the floors' tuning seeds 300000.. and every other trial's), so
-each training seed has its demonstrations of its own, and seeds the fit. The dataset stays in the trial's
+disjoint from the held-out seeds 200000.., the floors' tuning seeds 300000.. and every other training seed's),
+so each training seed has its demonstrations of its own (the same seed's trials share theirs: a setting of 25
+episodes has the first 25 of one of 100), and seeds the fit. The dataset stays in the trial's
 ``model/`` folder (not for git) with the policy (``model.pt``); ``results.json`` records ``n_timesteps`` 0
-(no environment step of learning), ``demo_episodes`` and ``demo_steps``, and ``train_wall_s`` the
-collection and the fit together.
+(no environment step of learning), ``demo_episodes``, ``demo_steps``, ``demo_seeds``, the settings used
+(``bc_settings``), and ``train_wall_s`` the collection and the fit together.
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     rows = evaluate.run_agent(t["env"], str(model_dir / "model.pt"), t["eval_episodes"], held_out_seed, env_kwargs)
     summary = evaluate.summarize(rows)
     return {
+        "settings": s,
         "env_kwargs": env_kwargs,
         "n_timesteps": 0,
         "demo_episodes": s["demos"],

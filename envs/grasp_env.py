@@ -144,7 +144,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         clutter).
         ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) sets the solids around the object: ``"table"`` (the
         default) none but ``clutter``'s, kept 14 cm away; ``"clutter_near"`` three boxes 3-8 cm from it, one
-        between the palm's start and it; ``"bin"`` four walls around it, open above (``fm2gym/layouts.py``).
+        on the palm start's side; ``"bin"`` four walls around it, open above (``fm2gym/layouts.py``).
 
     Training scenes (``scene_pool``)
         0 (the default): every reset samples a new scene. ``scene_pool=N`` (1 to 1000): each reset draws one

@@ -8,7 +8,7 @@ seeded by the scene's generator and documents its ranges:
 - ``"clutter_near"``: :data:`NEAR_OBSTACLES` boxes whose nearest face lies 3-8 cm (horizontally) from the
   object's bounding cylinder, the first on the palm start's side of the object (within 20 deg of the
   bearing to the start), the others at bearings at least 60 deg from every earlier one; each 2-5 cm
-  across and 4-12 cm tall: below the palm at the pre-grasp pose, among the fingers' way down.
+  across and 4-12 cm tall, among the fingers' way down to the object.
 - ``"bin"``: four walls around the object, open above: 8 mm thick, their inner faces 4-7 cm from the
   object's bounding cylinder, the rim 3-7 cm above the table, square to the world axes.
 
@@ -43,11 +43,20 @@ def bounding_radius(obj) -> float:
 
 
 def _box_at(obj, bearing: float, gap: float, half: np.ndarray, base: float) -> Box:
-    """An axis-aligned box standing on the table, its nearest face ``gap`` (m) from the object's bounding
-    cylinder along ``bearing`` (rad)."""
+    """An axis-aligned box standing on the table along ``bearing`` (rad) from the object, its nearest point
+    ``gap`` (m, horizontally) from the object's bounding cylinder."""
+    centre = np.asarray(obj.position[:2], dtype=float)
     direction = np.array([math.cos(bearing), math.sin(bearing)])
-    reach = float(np.abs(direction) @ half[:2])  # the box's half extent along the bearing
-    xy = np.asarray(obj.position[:2], dtype=float) + (bounding_radius(obj) + gap + reach) * direction
+    target = bounding_radius(obj) + gap
+
+    def distance(d: float) -> float:  # from the object's axis to the box centred d along the bearing
+        return float(np.linalg.norm(np.maximum(np.abs(d * direction) - half[:2], 0.0)))
+
+    lo, hi = target, target + float(np.hypot(*half[:2]))  # distance() is below target at lo, above it at hi
+    for _ in range(60):  # bisection to well under a micrometre; distance() grows with d
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if distance(mid) < target else (lo, mid)
+    xy = centre + hi * direction
     return Box((float(xy[0]), float(xy[1]), base + float(half[2])), tuple(float(h) for h in half))
 
 

@@ -37,7 +37,7 @@ __all__ = [
     "palm_rotation_for",
 ]
 
-MAX_CLUTTER = 20  # obstacles a sampled scene may hold
+MAX_CLUTTER = 20  # clutter boxes a sampled scene may hold (its layout's solids besides, fm2gym.layouts)
 
 OBJECT_KINDS = tuple(KINDS)
 
@@ -186,7 +186,7 @@ def sample_scene(
     hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
     to 50 mm. ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) adds the solids of :mod:`fm2gym.layouts` around
     the object: ``"table"`` none (the default, the scenes as before layouts), ``"clutter_near"`` boxes 3-8
-    cm from it, one between the palm's start and it, ``"bin"`` walls around it; it needs the table.
+    cm from it, one on the palm start's side, ``"bin"`` walls around it; it needs the table.
     """
     seed = None
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
