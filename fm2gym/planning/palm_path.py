@@ -102,6 +102,8 @@ def approach_grid(scene, spec, rot, pre, cfg):
     n = int(np.ceil(length / cfg.approach_spacing))
     for k in range(1, n + 1):
         off = np.rint(k * shift).astype(int)
+        if np.any(np.abs(off) >= grid.shape):  # swept out of the grid (a coarse grid, a long hand): no cells
+            break
         src = tuple(slice(max(0, -o), s - max(0, o)) for o, s in zip(off, grid.shape, strict=True))
         dst = tuple(slice(max(0, o), s - max(0, -o)) for o, s in zip(off, grid.shape, strict=True))
         cspace[dst] |= grown[src]
