@@ -43,10 +43,9 @@ def check_bc(t: dict, where: str) -> None:
         v = s[name]
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= most:
             raise ValueError(f"{where}: {name} must be a whole number in [1, {most}], got {v!r}")
-    if not (isinstance(s["lr"], numbers.Real) and not isinstance(s["lr"], bool) and math.isfinite(s["lr"])):
-        raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {s['lr']!r}")
-    if s["lr"] <= 0:
-        raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {s['lr']!r}")
+    lr = s["lr"]
+    if not (isinstance(lr, numbers.Real) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
+        raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
 
 
 def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
