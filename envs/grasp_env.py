@@ -146,6 +146,13 @@ class FM2GraspEnv(gym.Env, EzPickle):
         default) none but ``clutter``'s, kept 14 cm away; ``"clutter_near"`` three boxes 3-8 cm from it, one
         on the palm start's side; ``"bin"`` four walls around it, open above (``fm2gym/layouts.py``).
 
+    The planner (``planner``)
+        None (the default): ``PlannerConfig()``, the planner every version's results were made with.
+        ``"paper_route"``: the palm's route as the paper draws it, its turns bounded and its stop read on the grey
+        level (:meth:`fm2gym.planner.PlannerConfig.paper_route`; docs/planner-notes.md); or any
+        :class:`~fm2gym.planner.PlannerConfig`, or a dict of its settings (a sweep file's ``env_kwargs``). The
+        plan, the expert and the FM2 features follow it.
+
     Training scenes (``scene_pool``)
         0 (the default): every reset samples a new scene. ``scene_pool=N`` (1 to 1000): each reset draws one
         of N fixed scenes (``env.scene_pool``, ``envs/scene_pool.py``), whose plan's first stage and FM2 maps
@@ -200,6 +207,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         camera_target: Sequence[float] | None = None,
         version: int = 1,
         scene_pool: int = 0,
+        planner: PlannerConfig | dict | str | None = None,
     ):
         # A pickled env carries its options and unpickles fresh, to be reset (PyBullet's client cannot be
         # pickled), as SB3's vectorised environments and multiprocessing do with environment factories.
@@ -213,7 +221,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         #: What each step's ``info`` carries for the rewards (HER's buffer and the demonstrations keep them).
         self.reward_info_keys = tuple(dict.fromkeys(REWARD_INFO_KEYS + tuple(self._reward.info_keys)))
         self._set_option_attributes(opts)
-        self.planner_config = PlannerConfig()
+        self.planner_config = opts.planner_config
         check_hand(self.hand, self.planner_config.grasp_spacing)  # a hand too large to plan for: refused now
         self.robot = HandRobot(
             self.hand, self._task.moves_palm, self.palm_speed, self.joint_step, gui=render_mode == "human"

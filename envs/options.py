@@ -19,6 +19,7 @@ from fm2gym.envs.tasks import TASKS, Task
 
 from fm2gym.hand import HandSpec, resolve_hand
 from fm2gym.layouts import LAYOUTS
+from fm2gym.planner import PlannerConfig
 from fm2gym.scene import MAX_CLUTTER, OBJECT_KINDS
 
 __all__ = ["EnvOptions", "FEATURES", "MAX_PATCH_SIZE", "MAX_RENDER_SIZE", "RENDER_MODES"]
@@ -36,7 +37,9 @@ class EnvOptions:
     ``distance_threshold`` and ``contact_tolerance`` are None for the task's own (its class attributes of those
     names: 0.01 m, 4 mm in Grasp v2). ``task``, ``hand`` and ``reward_type`` accept a registered name or an instance (a
     :class:`~fm2gym.envs.tasks.Task`, a :class:`~fm2gym.hand.HandSpec`, a :class:`~fm2gym.envs.rewards.Reward`);
-    :meth:`task_for`, :attr:`hand_spec` and :meth:`reward_for` resolve them for the env's ``version``. A bad
+    :meth:`task_for`, :attr:`hand_spec` and :meth:`reward_for` resolve them for the env's ``version``;
+    ``planner`` is None (``PlannerConfig()``), ``"paper_route"`` (:meth:`PlannerConfig.paper_route`), a
+    :class:`~fm2gym.planner.PlannerConfig` or a dict of its settings, and :attr:`planner_config` resolves it. A bad
     value raises ``ValueError`` naming the option, the value and what was expected.
     """
 
@@ -64,6 +67,7 @@ class EnvOptions:
     camera_target: Sequence[float] | None = None
     version: int = 1
     scene_pool: int = 0
+    planner: PlannerConfig | dict | str | None = None
 
     def __post_init__(self):
         self._check_parts()
@@ -80,7 +84,8 @@ class EnvOptions:
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def _check_parts(self) -> None:
-        """The task, hand, object, layout, features and reward: names they know, and versions they have."""
+        """The task, hand, object, layout, features, reward and planner: names they know, and versions they
+        have."""
         if not isinstance(self.task, Task) and not (isinstance(self.task, str) and self.task in TASKS):
             raise ValueError(f"task must be one of {tuple(TASKS)} or a fm2gym.envs.tasks.Task, got {self.task!r}")
         resolve_hand(self.hand)
@@ -99,6 +104,23 @@ class EnvOptions:
             raise ValueError(f"version must be one of {tuple(known)} (the env's Versions), got {self.version!r}")
         self.task_for(self.version)
         self.reward_for(self.version)
+        planner = self.planner
+        if not (planner is None or planner == "paper_route" or isinstance(planner, (PlannerConfig, dict))):
+            raise ValueError(
+                "planner must be None, 'paper_route', a fm2gym.planner.PlannerConfig or a dict of its settings, "
+                f"got {planner!r}"
+            )
+        if isinstance(planner, dict):
+            from dataclasses import fields
+
+            known = {f.name for f in fields(PlannerConfig)}
+            unknown = sorted(set(planner) - known)
+            if unknown:
+                raise ValueError(f"planner has no setting {unknown[0]!r}: PlannerConfig's are {sorted(known)}")
+        try:
+            self.planner_config  # noqa: B018 - PlannerConfig checks the settings' values now
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"planner: {err}") from None
 
     def _check_counts(self) -> None:
         """The obstacles, the patch's cells, the scene pool and the discount: whole numbers and a factor within
@@ -151,6 +173,17 @@ class EnvOptions:
                 continue
             if not (_real(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
+
+    @property
+    def planner_config(self) -> PlannerConfig:
+        """The planner's settings: ``planner`` resolved (its checks are :class:`PlannerConfig`'s)."""
+        if self.planner is None:
+            return PlannerConfig()
+        if isinstance(self.planner, PlannerConfig):
+            return self.planner
+        if isinstance(self.planner, dict):
+            return PlannerConfig(**self.planner)
+        return PlannerConfig.paper_route()
 
     @property
     def hand_spec(self) -> HandSpec:

@@ -2,7 +2,8 @@
 
 - ``fm2gym demo [--out DIR]``: every figure of the project.
 - ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
-- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--layout table] [--hand three_finger] [--out DIR]``:
+- ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--layout table] [--hand three_finger] [--paper-route]
+  [--out DIR]``:
   plan one grasp, draw the paper's Figs. 5-10 and write its metrics as JSON.
 - ``fm2gym expert [--env fm2gym/ApproachGrasp-v3] [--object random] [--episodes 20] [--out DIR]``: run the
   FM2 expert on seeded episodes in physics, print its success rate and metrics, and write a video (GIF)
@@ -78,20 +79,29 @@ def _figures(names, out: Path) -> list[Path]:
 
 
 def _plan(
-    kind: str, seed: int, clutter: int, out: Path, hand: str = "three_finger", layout: str = "table"
+    kind: str,
+    seed: int,
+    clutter: int,
+    out: Path,
+    hand: str = "three_finger",
+    layout: str = "table",
+    paper_route: bool = False,
 ) -> list[Path]:
     from fm2gym.hand import resolve_hand
     from fm2gym.plan_figures import write_plan_figures
-    from fm2gym.planner import plan_grasp
+    from fm2gym.planner import PlannerConfig, plan_grasp
     from fm2gym.scene import sample_scene
 
     spec = resolve_hand(hand)
-    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec, layout=layout))
+    cfg = PlannerConfig.paper_route() if paper_route else PlannerConfig()
+    plan = plan_grasp(sample_scene(seed, kind, clutter=clutter, hand=spec, layout=layout), cfg)
     m = plan.metrics
-    where = f"{hand} hand" + ("" if layout == "table" else f", {layout}")
+    where = f"{hand} hand" + ("" if layout == "table" else f", {layout}") + (", paper route" if paper_route else "")
     print(
         f"planned {kind} seed {seed} ({where}): success {bool(m['success'])}, {m['steps']:.0f} steps, "
-        f"palm path {m['palm_length']:.3f} m, min clearance {m['approach_min_clearance'] * 1000:.1f} mm, "
+        f"palm path {m['palm_length']:.3f} m, sharpest turn {m['max_turn_deg']:.0f} deg, "
+        f"min clearance {m['approach_min_clearance'] * 1000:.1f} mm, stop ({m['stop']}) "
+        f"{m['stop_error_mm']:.1g} mm from the pre-grasp pose, "
         f"contact error {m['contact_error_max'] * 1000:.2f} mm, epsilon {m['epsilon']:.3f}, "
         f"planning {m['time_total'] * 1000:.0f} ms",
         file=sys.stderr,
@@ -194,6 +204,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     plan.add_argument("--clutter", type=int, default=0, help="obstacles on the table (at most 20)")
     plan.add_argument("--layout", choices=LAYOUTS, default="table", help="the solids around the object")
     plan.add_argument("--hand", choices=tuple(HANDS), default="three_finger", help="the hand that grasps")
+    plan.add_argument(
+        "--paper-route",
+        action="store_true",
+        help="the palm's route as the paper draws it: turns bounded, the stop read on the grey level "
+        "(PlannerConfig.paper_route())",
+    )
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")
     from fm2gym.baselines.report import BAND_REPS, REPS  # NumPy only
 
@@ -264,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not 0 <= args.clutter <= MAX_CLUTTER:
             parser.error(f"--clutter must be a number of obstacles in [0, {MAX_CLUTTER}], got {args.clutter}")
         _check_seed(parser, args.seed)
-        paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand, args.layout)
+        paths = _plan(args.object, args.seed, args.clutter, args.out, args.hand, args.layout, args.paper_route)
     elif args.command == "demo":
         paths = (
             _figures(sorted(FIGURES), args.out)

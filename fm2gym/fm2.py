@@ -500,8 +500,12 @@ class Waves:
         grid = self.grid
         t0 = time.perf_counter()
         points = descend(self.arrival, start, grid.spacing, grid.origin, goal=self.goal, step=step)
-        timings = dict(self.timings, descent=time.perf_counter() - t0)
-        dist = self.distance
+        return self.along(points, dict(self.timings, descent=time.perf_counter() - t0))
+
+    def along(self, points: np.ndarray, timings: dict[str, float] | None = None) -> PlannedPath:
+        """The :class:`PlannedPath` through ``points`` (N, D; m, on this grid): the clearance, velocity map
+        and arrival time sampled at each, with ``timings`` (default: the waves')."""
+        grid, dist = self.grid, self.distance
         finite_dist = np.where(np.isinf(dist), np.finfo(float).max, dist)
         return PlannedPath(
             points=points,
@@ -509,7 +513,7 @@ class Waves:
             velocity=grid.sample(self.velocity, points),
             arrival=grid.sample(self.arrival.filled(self.arrival.max()), points),
             method=self.method,
-            timings=timings,
+            timings=dict(self.timings) if timings is None else timings,
         )
 
 

@@ -1,7 +1,7 @@
 """The FM2 expert's success in physics: N seeded episodes per task and object, written into BENCHMARKS.md.
 
-python scripts/bench_expert.py [--hand five_finger] [--layout bin] [--episodes 100] [--first-seeds 0 10000]
-    [--jobs 2] [--out BENCHMARKS.md]
+python scripts/bench_expert.py [--hand five_finger] [--layout bin] [--paper-route] [--episodes 100]
+    [--first-seeds 0 10000] [--jobs 2] [--out BENCHMARKS.md]
 
 Each block of seeds runs ``--episodes`` consecutive seeds from one of ``--first-seeds``: 0-99 are the seeds the
 physics settings were measured on, 10000-10099 seeds that no setting was tuned on.
@@ -9,7 +9,8 @@ physics settings were measured on, 10000-10099 seeds that no setting was tuned o
 ``--jobs`` runs that many (task, object) pairs at once, one process each; every pair's episodes are the same
 whatever the number of jobs (the wall time per episode is then measured on a busier machine). ``--hand``
 picks the hand (the ``fm2gym/FiveFinger...`` ids for ``five_finger``) and ``--layout`` the scenes' layout
-(:data:`fm2gym.layouts.LAYOUTS`); each hand and layout has its own section.
+(:data:`fm2gym.layouts.LAYOUTS`), and ``--paper-route`` plans with the env option ``planner="paper_route"``
+(the route's turns bounded, the stop read on the grey level); each hand, layout and planner has its own section.
 """
 
 from __future__ import annotations
@@ -36,10 +37,10 @@ HAND_PREFIX = {"three_finger": "", "five_finger": "FiveFinger"}  # per name of f
 OBJECTS = ("box", "cylinder", "sphere")
 
 
-def run(env_id: str, obj: str, first: int, episodes: int, layout: str = "table") -> dict:
+def run(env_id: str, obj: str, first: int, episodes: int, layout: str = "table", planner: str | None = None) -> dict:
     """The expert's success, failed seeds, mean length, wall time per episode (s) and replans over seeds
-    first..first+episodes-1, in ``layout``'s scenes."""
-    env = gym.make(env_id, object=obj, layout=layout)
+    first..first+episodes-1, in ``layout``'s scenes, planned with the env's ``planner`` option."""
+    env = gym.make(env_id, object=obj, layout=layout, planner=planner)
     expert = FM2Expert(env)
     wins, failed, lengths, t0 = 0, [], [], time.perf_counter()
     for seed in range(first, first + episodes):
@@ -67,6 +68,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hand", choices=tuple(HANDS), default="three_finger")
     parser.add_argument("--layout", choices=LAYOUTS, default="table", help="the scenes' layout")
+    parser.add_argument(
+        "--paper-route", action="store_true", help="plan the palm's route as the paper draws it (planner='paper_route')"
+    )
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--first-seeds", type=int, nargs="+", default=[0, 10000])
     parser.add_argument("--jobs", type=int, default=1)
@@ -75,13 +79,15 @@ def main():
     prefix = HAND_PREFIX[args.hand]
     tasks = [f"fm2gym/{prefix}{name}-v1" for name in TASK_NAMES]
     tag = "bench_expert" + ("" if args.hand == "three_finger" else f"_{args.hand}")
-    tag += "" if args.layout == "table" else f"_{args.layout}"
+    tag += ("" if args.layout == "table" else f"_{args.layout}") + ("_paper_route" if args.paper_route else "")
     command = f"--hand {args.hand}" + ("" if args.layout == "table" else f" --layout {args.layout}")
+    command += " --paper-route" if args.paper_route else ""
     begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
     lines = [
         begin,
         f"## FM2 expert in physics, {args.hand.replace('_', '-')} hand"
         + ("" if args.layout == "table" else f", {args.layout} layout")
+        + (", the paper's route" if args.paper_route else "")
         + f" (`scripts/bench_expert.py {command}`)",
         "",
         f"{args.episodes} seeds per task, object and block of seeds; {machine()}; {args.jobs} job(s) at once. "
@@ -91,9 +97,10 @@ def main():
         "|---|---|---|---:|---|---:|---:|---:|",
     ]
     runs = [(env_id, obj, first) for env_id in tasks for obj in OBJECTS for first in args.first_seeds]
-    pairs = [(*run_, args.episodes, args.layout) for run_ in runs]
+    planner = "paper_route" if args.paper_route else None
+    pairs = [(*run_, args.episodes, args.layout, planner) for run_ in runs]
     with multiprocessing.Pool(args.jobs) as pool:
-        for (env_id, obj, first, n, _), r in zip(pairs, pool.imap(_run, pairs), strict=True):
+        for (env_id, obj, first, n, *_), r in zip(pairs, pool.imap(_run, pairs), strict=True):
             pct = 100 * r["success"] / r["episodes"]
             failed = " ".join(map(str, r["failed"][:10])) + (" ..." if len(r["failed"]) > 10 else "")
             lines.append(

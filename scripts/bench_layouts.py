@@ -26,6 +26,8 @@ from fm2gym import fm2
 from fm2gym.layouts import LAYOUTS
 from fm2gym.metrics import path_metrics
 from fm2gym.planner import GraspPlanningError, PlannerConfig, plan_pregrasp
+from fm2gym.planning.plan_metrics import junction_turn
+from fm2gym.planning.types import PAPER_ROUTE_TURN
 from fm2gym.scene import sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -34,14 +36,24 @@ from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md he
 BEGIN, END = "<!-- bench_layouts:begin -->", "<!-- bench_layouts:end -->"
 OBJECTS = ("box", "cylinder", "sphere")
 METHODS = ("fm2", "fm")
+BOUND_DEG = round(float(np.degrees(PAPER_ROUTE_TURN)))
+#: The planners compared: FM2 and plain FM, and FM2 with its route's turns bounded and its stop read on the grey
+#: level (the route as the paper draws it).
+CONFIGS = {
+    "fm2": PlannerConfig(),
+    "fm": PlannerConfig(path_method="fm"),
+    "bounded": PlannerConfig.paper_route(),
+}
 CLUTTER = {"table": 3}
 
 
-def route(scene, method: str) -> tuple[float, float, float, float, float] | None:
-    """The palm route's (min clearance, mean clearance, length, max turn, min clearance of the planned path
-    alone) at ``method`` (m, m, m, deg, m), or None where the planner cannot plan the scene."""
+def route(scene, method: str) -> tuple[float, ...] | None:
+    """The palm route's min clearance, mean clearance, length, max turn, min clearance of the planned path
+    alone, the turns' relaxation's time, the turn where the path meets the final straight stretch and the
+    stop's distance from the pre-grasp pose, planned by ``method`` (a key of :data:`CONFIGS`; m, m, m, deg, m,
+    s, deg, m), or None where the planner cannot plan the scene."""
     try:
-        pre = plan_pregrasp(scene, PlannerConfig(path_method=method))
+        pre = plan_pregrasp(scene, CONFIGS[method])
     except (fm2.NoPathError, GraspPlanningError):
         return None
     pts, planned = pre.approach.palm_positions, pre.approach.palm_path.points
@@ -49,24 +61,31 @@ def route(scene, method: str) -> tuple[float, float, float, float, float] | None
     on_path = np.min([p.signed_distance(planned) for p in scene.obstacles], axis=0)
     m = path_metrics(pts)
     turn = float(np.degrees(m["max_turning_angle"]))
-    return float(clearance.min()), float(clearance.mean()), m["length"], turn, float(on_path.min())
+    relax = pre.timings.get("approach_turns", 0.0)
+    junction = junction_turn(planned, pre.pregrasp, pre.grid.spacing[0])[1]
+    out = (float(clearance.min()), float(clearance.mean()), m["length"], turn, float(on_path.min()), relax)
+    return (*out, junction, abs(pre.approach.stop_error))
 
 
-def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, list[float]]:
-    """The table row of one layout and object, and the max turns (deg) of FM2's routes, one per planned scene."""
-    rows = {m: [] for m in METHODS}
+def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[str, np.ndarray]]:
+    """The table row of one layout and object, and per planner of :data:`CONFIGS` the route measures of
+    :func:`route` (K, 8), one row per scene it plans."""
+    rows = {m: [] for m in CONFIGS}
     failed = dict.fromkeys(METHODS, 0)
     for seed in range(first, first + scenes):
         scene = sample_scene(seed, kind, clutter=CLUTTER.get(layout, 0), layout=layout)
-        out = {m: route(scene, m) for m in METHODS}
+        out = {m: route(scene, m) for m in CONFIGS}
         for m in METHODS:
             failed[m] += out[m] is None
-        if all(v is not None for v in out.values()):
+        if all(out[m] is not None for m in METHODS):
             for m in METHODS:
                 rows[m].append(out[m])
-    a, b = np.array(rows["fm2"]), np.array(rows["fm"])
+        if out["bounded"] is not None:
+            rows["bounded"].append(out["bounded"])
+    per = {m: np.reshape(v, (-1, 8)) for m, v in rows.items()}
+    a, b = per["fm2"], per["fm"]
     if not len(a):
-        return f"| {layout} | {kind} | 0/{scenes} | - | - | - | - | - | - | - | {failed['fm2']} / {failed['fm']} |", []
+        return f"| {layout} | {kind} | 0/{scenes} | - | - | - | - | - | - | - | {failed['fm2']} / {failed['fm']} |", per
     med = lambda x, i, k=1000: f"{np.median(x[:, i]) * k:.0f}"  # noqa: E731 - a table cell
     wider = int((a[:, 0] > b[:, 0] + 1e-9).sum())
     return (
@@ -75,7 +94,16 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, list[
         f"{np.median(a[:, 2]) * 100:.1f} / {np.median(b[:, 2]) * 100:.1f} | "
         f"{med(a, 3, 1)} / {med(b, 3, 1)} | {wider}/{len(a)} | {med(a, 4)} / {med(b, 4)} | "
         f"{np.median(a[:, 4] - b[:, 4]) * 1000:+.1f} | {failed['fm2']} / {failed['fm']} |"
-    ), list(a[:, 3])
+    ), per
+
+
+def turn_row(layout: str, measures: np.ndarray) -> str:
+    """A turns table's row: the sharpest turns (deg, :func:`route`'s fourth column) of a layout's plans."""
+    t = measures[:, 3]
+    return (
+        f"| {layout} | {len(t)} | {np.median(t):.0f} | {np.percentile(t, 95):.0f} | {t.max():.0f} | "
+        f"{100 * np.mean(t <= 45):.0f}% |"
+    )
 
 
 def main():
@@ -101,14 +129,15 @@ def main():
         "| its median of FM2 - FM (mm) | unplanned, FM2 / FM |",
         "|---|---|---:|---|---:|---|---|---|---:|---|---:|---|",
     ]
-    turns = {}
+    routes = {}  # per layout and planner, its routes' measures over the layout's objects
     for layout in LAYOUTS:
-        turns[layout] = []
+        per_kind = []
         for kind in OBJECTS:
-            row, layout_turns = measure(layout, kind, args.scenes, args.first_seed)
+            row, per = measure(layout, kind, args.scenes, args.first_seed)
             lines.append(row)
-            turns[layout] += layout_turns
+            per_kind.append(per)
             print(lines[-1], flush=True)
+        routes[layout] = {m: np.concatenate([p[m] for p in per_kind]) for m in CONFIGS}
     lines += [
         "",
         "FM2's routes' sharpest turn (`plan.metrics[\"max_turn_deg\"]`: between successive rows of the approach, "
@@ -117,11 +146,33 @@ def main():
         "",
         "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg |",
         "|---|---:|---:|---:|---:|---:|",
+        *(turn_row(layout, r["fm2"]) for layout, r in routes.items() if len(r["fm2"])),
+        "",
+        "### The route's turns",
+        "",
+        "The same scenes planned with the route as the paper draws it: the FM2 route's turns bounded "
+        f'(`PlannerConfig(route_max_turn=np.radians({BOUND_DEG}), stop="grey_level")`, '
+        "`fm2gym/planning/route_turns.py`: the path relaxed where two successive 4 mm pieces turn by more than "
+        f"{BOUND_DEG} deg) and the stop read on the grey level along a route that runs on toward the object; every "
+        "scene it plans. Its sharpest turn between the approach's rows, the largest turn where the path meets the "
+        'final straight stretch (`plan.metrics["final_segment_turn_deg"]`), the largest distance of the stop '
+        'from the pre-grasp pose (`plan.metrics["stop_error_mm"]`) and how many stops lie more than 1 µm from it, '
+        "the route's minimum and mean clearance and "
+        'length (medians) and the relaxation\'s time (median ms a plan, `timings["approach_turns"]`, 0 where the '
+        "path is within the bound already):",
+        "",
+        "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg | min clearance (mm) "
+        "| largest junction turn (deg) | largest stop error (mm) | stops over 1 µm off | mean clearance (mm) "
+        "| length (cm) | relaxation (ms) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *(
-            f"| {layout} | {len(t)} | {np.median(t):.0f} | {np.percentile(t, 95):.0f} | {max(t):.0f} | "
-            f"{100 * np.mean(np.array(t) <= 45):.0f}% |"
-            for layout, t in turns.items()
-            if t
+            turn_row(layout, r["bounded"])
+            + f" {np.median(r['bounded'][:, 0]) * 1000:.0f} | {r['bounded'][:, 6].max():.1f} | "
+            f"{r['bounded'][:, 7].max() * 1000:.2g} | {int((r['bounded'][:, 7] > 1e-9).sum())} | "
+            f"{np.median(r['bounded'][:, 1]) * 1000:.0f} | "
+            f"{np.median(r['bounded'][:, 2]) * 100:.1f} | {np.median(r['bounded'][:, 5]) * 1000:.2f} |"
+            for layout, r in routes.items()
+            if len(r["bounded"])
         ),
         "",
         END,

@@ -99,3 +99,15 @@ def test_plan_draws_a_layouts_scene(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["plan", "--layout", "shelf_"])
     assert "invalid choice: 'shelf_'" in capsys.readouterr().err
+
+
+def test_plan_draws_the_route_as_the_paper_does(tmp_path, capsys):
+    import json
+
+    # Seed 40015's box among near boxes: a 161 deg turn at the sleeve's mouth by default.
+    args = ["plan", "--layout", "clutter_near", "--seed", "40015", "--paper-route", "--out", str(tmp_path)]
+    assert main(args) == 0
+    assert "(three_finger hand, clutter_near, paper route)" in capsys.readouterr().err
+    m = json.loads((tmp_path / "metrics.json").read_text())["metrics"]
+    assert m["stop"] == "grey_level" and abs(m["stop_error_mm"]) < 1e-3
+    assert m["max_turn_deg"] <= 45 and m["success"] == 1.0

@@ -27,7 +27,17 @@ from fm2gym.metrics import arc_lengths
 from fm2gym.planning.hand_clearance import hand_clearance
 from fm2gym.planning.types import Approach, GraspPlanningError, NoSwitchError, PlannerConfig
 
-__all__ = ["LeaderRoute", "Rows", "approach_laws", "check_stop", "closing", "leader_route", "opening", "stop_row"]
+__all__ = [
+    "LeaderRoute",
+    "Rows",
+    "approach_laws",
+    "check_stop",
+    "closing",
+    "crossing",
+    "leader_route",
+    "opening",
+    "stop_row",
+]
 
 
 @dataclass(eq=False)
@@ -60,6 +70,10 @@ class LeaderRoute:
         pts = np.stack([np.interp(s_rows, self.arc, self.points[:, k]) for k in range(3)], axis=-1).reshape(-1, 3)
         return ds, s_rows, pts, self.w_leader(pts)
 
+    def point(self, s: float) -> np.ndarray:
+        """The route's point at arc length ``s`` (m)."""
+        return np.array([np.interp(s, self.arc, self.points[:, k]) for k in range(3)])
+
     def tip_grey(self, qs: np.ndarray) -> np.ndarray:
         """Each fingertip's least grey level over the stretch's palm poses, for angles (K, F, 3): (K, F)."""
         tips = self.spec.fingertips(qs, np.zeros(3), self.rot)[:, None] + self.stretch[None, :, None, :]  # (K, S, F, 3)
@@ -84,6 +98,8 @@ def leader_route(scene, spec, rot, grid, palm_path, pregrasp, cfg: PlannerConfig
     ``grid``'s box and the fingertips' map along the final straight stretch. Raises
     :class:`GraspPlanningError` when the route is not finite."""
     route = np.vstack([palm_path.points, pregrasp[None]])
+    if cfg.stop == "grey_level":  # on past the pose toward the object: the grey level says where to stop
+        route = np.vstack([route, np.asarray(scene.object.position, dtype=float)[None]])
     arc = arc_lengths(route)
     w_leader = formation.laws_map(scene, grid.lower, grid.upper, cfg.laws_saturation)
     radii = np.array([f.radius for f in spec.fingers])
@@ -119,7 +135,7 @@ def approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
     if switch is not None:
         switch_step = len(rows.p)
         closing(route, spec, cfg, rows, q, switch)
-    check_stop(rows, switch_step, route.stop_grey, pregrasp)
+    stop_error = check_stop(rows, switch_step, route.stop_grey, pregrasp, rot[:, 2], cfg)
     pos, ang, ph, wl, gl, tg = map(np.array, (rows.p, rows.q, rows.stage, rows.w, rows.grad, rows.tips))
     clear = hand_clearance(spec, scene, pos, rot, ang)
     if clear.min() <= 0:
@@ -127,7 +143,9 @@ def approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
         raise GraspPlanningError(
             f"the approach's laws bring the hand {-clear[k] * 1000:.1f} mm into a solid at step {k} ({ph[k]} stage)"
         )
-    return Approach(pos, ang, ph, wl, gl, tg, int(switch_step), len(rows.p) - 1, route.stop_grey, palm_path)
+    return Approach(
+        pos, ang, ph, wl, gl, tg, int(switch_step), len(rows.p) - 1, route.stop_grey, palm_path, stop_error=stop_error
+    )
 
 
 def opening(route: LeaderRoute, spec: HandSpec, cfg: PlannerConfig, rows: Rows, q: np.ndarray):
@@ -161,11 +179,17 @@ def closing(route: LeaderRoute, spec: HandSpec, cfg: PlannerConfig, rows: Rows, 
     until ``W`` at the leader reaches the stop (:func:`stop_row`); each finger closes until its fingertip's
     grey level passes its maximum, then holds. The rows appended to ``rows``."""
     s_k, p_k, w_k, g_k = switch
-    ds_c, _, p_close, w_close = route.leader(s_k, cfg.close_step)
+    ds_c, s_close, p_close, w_close = route.leader(s_k, cfg.close_step)
     p_c = np.vstack([p_k, p_close])
     w_c = np.concatenate([[w_k], w_close])
     g_c = np.concatenate([[g_k], np.diff(w_c) / ds_c])
     n_close = stop_row(w_c, route.stop_grey)
+    if cfg.stop == "grey_level" and 1 < n_close and w_c[n_close - 1] < route.stop_grey:
+        # The crossing lies within the stop row's step: there, on the route, where W reaches the stop value.
+        s_cross = crossing(route, float(np.r_[s_k, s_close][n_close - 2]), float(s_close[n_close - 2]))
+        p_c[n_close - 1] = route.point(s_cross)
+        w_c[n_close - 1] = float(route.w_leader(p_c[n_close - 1 : n_close])[0])
+        g_c[n_close - 1] = (w_c[n_close - 1] - w_c[n_close - 2]) / (s_cross - np.r_[s_k, s_close][n_close - 2])
     dws = np.diff(np.concatenate([[rows.w[-1]], w_c[:n_close]]))
     active = np.ones(spec.n_fingers, bool)
     j = 0
@@ -216,17 +240,37 @@ def stop_row(w_c: np.ndarray, stop_grey: float) -> int:
     return int(stops[0]) + 1 if len(stops) else len(w_c)
 
 
-def check_stop(rows: Rows, switch_step: int | None, stop_grey: float, pregrasp: np.ndarray) -> None:
-    """Raises :class:`NoSwitchError` where the grey level at the leader never fell, and
-    :class:`GraspPlanningError` where the stop fired before the pre-grasp pose."""
+def crossing(route: LeaderRoute, s0: float, s1: float, iterations: int = 60) -> float:
+    """The arc length (m) in [``s0``, ``s1``] at which ``W`` at the leader reaches the route's stop value,
+    ``W`` above it at ``s0`` and not above it at ``s1``: bisection to within 1e-9 m or ``iterations`` halvings."""
+    for _ in range(iterations):
+        if s1 - s0 <= 1e-9:
+            break
+        mid = 0.5 * (s0 + s1)
+        if route.w_leader(route.point(mid)[None])[0] <= route.stop_grey:
+            s1 = mid
+        else:
+            s0 = mid
+    return s1
+
+
+def check_stop(
+    rows: Rows, switch_step: int | None, stop_grey: float, pregrasp: np.ndarray, axis: np.ndarray, cfg: PlannerConfig
+) -> float:
+    """The stop's signed distance past the pre-grasp pose along the approach ``axis`` (m). Raises
+    :class:`NoSwitchError` where the grey level at the leader never fell, and :class:`GraspPlanningError`
+    where the stop fired away from the pre-grasp pose (beyond 1e-6 m on a route that ends there,
+    ``PlannerConfig.stop="pregrasp"``; beyond one ``close_step`` with ``"grey_level"``)."""
     p, w = rows.p[-1], rows.w[-1]
     if switch_step is None:
         raise NoSwitchError(
             f"the grey level at the leader never fell before the stop (W from {rows.w[0]:.3f} to {w:.3f}): "
             "no switch from opening to closing"
         )
-    if np.linalg.norm(p - pregrasp) > 1e-6:
+    off = float(np.linalg.norm(p - pregrasp))
+    if off > (cfg.close_step if cfg.stop == "grey_level" else 1e-6):
+        where = "past" if float((p - pregrasp) @ axis) > 0 else "before"
         raise GraspPlanningError(
-            f"the stop (grey level {stop_grey:.3f} at the leader) fired {np.linalg.norm(p - pregrasp) * 1000:.1f} mm "
-            "before the pre-grasp pose"
+            f"the stop (grey level {stop_grey:.3f} at the leader) fired {off * 1000:.1f} mm {where} the pre-grasp pose"
         )
+    return float((p - pregrasp) @ axis) if cfg.stop == "grey_level" else 0.0

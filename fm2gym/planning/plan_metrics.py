@@ -12,7 +12,7 @@ from fm2gym.metrics import arc_lengths, path_metrics
 from fm2gym.planning.hand_clearance import hand_points
 from fm2gym.planning.types import Approach, Plan, PlannerConfig
 
-__all__ = ["law_metrics", "plan_metrics"]
+__all__ = ["junction_turn", "law_metrics", "plan_metrics"]
 
 
 def plan_metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:
@@ -58,12 +58,11 @@ def plan_metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:
     return out
 
 
-def law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
-    """What the laws did: the switch and the stop, and the final straight segment of the palm's route: its
-    length (m) and its turn (deg) from the FM2 path's chord over its last two cells of the approach grid
-    (``spacing`` m each; finer, the chord would measure the descent's last sub-cell step, not the path)."""
-    fm2_pts = app.palm_path.points
-    seg = plan.pregrasp - fm2_pts[-1]
+def junction_turn(fm2_pts: np.ndarray, pregrasp: np.ndarray, spacing: float) -> tuple[float, float]:
+    """The final straight segment's length (m), from the FM2 path's end ``fm2_pts[-1]`` to ``pregrasp``, and
+    its turn (deg) from the FM2 path's chord over its last two cells of the approach grid (``spacing`` m each;
+    finer, the chord would measure the descent's last sub-cell step, not the path)."""
+    seg = pregrasp - fm2_pts[-1]
     seg_len = float(np.linalg.norm(seg))
     turn = 0.0
     if seg_len > 1e-9:
@@ -73,11 +72,22 @@ def law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
         if np.linalg.norm(chord) > 1e-12:
             c = chord @ seg / (np.linalg.norm(chord) * seg_len)
             turn = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    return seg_len, turn
+
+
+def law_metrics(plan: Plan, app: Approach, spacing: float) -> dict:
+    """What the laws did: the switch and the stop (``stop``: ``PlannerConfig.stop``; ``stop_error_mm`` its
+    distance past the pre-grasp pose, mm), and the final straight segment of the palm's route: its
+    length (m) and its turn (deg, :func:`junction_turn`)."""
+    seg_len, turn = junction_turn(app.palm_path.points, plan.pregrasp, spacing)
     return {
         "switch": "grey_gradient",
         "switch_step": int(app.switch_step),
         "stop_step": int(app.stop_step),
         "stop_grey": float(app.stop_grey),
+        # How the approach ended (PlannerConfig.stop) and, read on the grey level, how far past the pose (mm).
+        "stop": plan.first_stage.config.stop,
+        "stop_error_mm": float(app.stop_error * 1000),
         "final_segment_length": seg_len,
         "final_segment_turn_deg": turn,
     }

@@ -10,6 +10,7 @@ modules.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,8 +20,10 @@ from fm2gym.grid import VoxelGrid
 from fm2gym.scene import Scene
 
 __all__ = [
+    "PAPER_ROUTE_TURN",
     "PATH_METHODS",
     "PHASES",
+    "STOPS",
     "Approach",
     "GraspPlanningError",
     "NoSwitchError",
@@ -33,6 +36,12 @@ __all__ = [
 PHASES = ("open", "close", "grasp")
 #: The palm's path planners of :class:`PlannerConfig` (``path_method``): the paper's FM2 and plain FM.
 PATH_METHODS = ("fm2", "fm")
+#: The approach's stops of :class:`PlannerConfig` (``stop``): the route's end at the pre-grasp pose, or the
+#: grey level's crossing of the stop value along a route that runs on toward the object.
+STOPS = ("pregrasp", "grey_level")
+#: The bound on the turns of :meth:`PlannerConfig.paper_route` (rad, 25 deg between 4 mm pieces): it keeps the
+#: palm's rows within 45 deg (BENCHMARKS.md, "The route's turns").
+PAPER_ROUTE_TURN = float(np.radians(25))
 
 
 class GraspPlanningError(ValueError):
@@ -65,7 +74,16 @@ class PlannerConfig:
     and half width (m) of the fingertips' grid of the environments' FM2 fields (:mod:`fm2gym.fields`),
     centred on the object. ``path_method`` is the palm's path planner: ``"fm2"`` (the paper's, the default)
     or ``"fm"`` (plain Fast Marching, the same grid at uniform speed: the shortest path, for comparisons; the
-    laws' and the fingertips' maps are the same either way).
+    laws' and the fingertips' maps are the same either way). ``route_max_turn`` (rad, in (0, pi), or None:
+    the default, no bound) bounds the turn between successive ``palm_step``-long pieces of the palm's FM2
+    path, relaxing it where it turns more sharply (:mod:`fm2gym.planning.route_turns`); 25 deg keeps every
+    turn of the palm's rows within 45 deg on the layouts' scenes (BENCHMARKS.md, "The route's turns").
+    ``stop`` is how the approach ends: ``"pregrasp"`` (the default) the leader's route ends at the pre-grasp
+    pose, where the laws' grey level equals the stop value, so the stop is the route's last row;
+    ``"grey_level"`` (the paper's reading) the route runs on past it along the approach axis to the object's
+    centre and the approach stops where the grey level at the leader first reaches the stop value, located
+    within its step (:func:`fm2gym.planning.laws.stop_row`), its distance from the pre-grasp pose
+    ``Approach.stop_error`` (m); a stop further than one ``close_step`` from the pose is refused.
     """
 
     approach_spacing: float = 0.015
@@ -87,6 +105,14 @@ class PlannerConfig:
     feature_spacing: float = 0.008
     feature_extent: float = 0.1
     path_method: str = "fm2"
+    route_max_turn: float | None = None
+    stop: str = "pregrasp"
+
+    @classmethod
+    def paper_route(cls, **settings) -> PlannerConfig:
+        """The settings with the palm's route as the paper draws it (and ``settings`` besides): its turns bounded
+        (``route_max_turn``, :data:`PAPER_ROUTE_TURN`) and the stop read on the grey level (``stop``)."""
+        return cls(**{"route_max_turn": PAPER_ROUTE_TURN, "stop": "grey_level", **settings})
 
     def __post_init__(self):
         positive = (
@@ -114,6 +140,15 @@ class PlannerConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"PlannerConfig.{name} must be a non-negative gain (rad per unit W), got {v!r}")
+        turn = self.route_max_turn
+        if turn is not None and (
+            isinstance(turn, (bool, np.bool_)) or not isinstance(turn, numbers.Real) or not (0 < turn < np.pi)
+        ):
+            raise ValueError(
+                f"PlannerConfig.route_max_turn must be an angle in (0, pi) rad, or None for no bound, got {turn!r}"
+            )
+        if self.stop not in STOPS:
+            raise ValueError(f"PlannerConfig.stop must be one of {STOPS}, got {self.stop!r}")
         if self.path_method not in PATH_METHODS:
             raise ValueError(f"PlannerConfig.path_method must be one of {PATH_METHODS}, got {self.path_method!r}")
 
@@ -126,7 +161,9 @@ class Approach:
     ``tip_grey`` (N, F) the fingertips' map at each fingertip, at the row's angles and the least over the
     final straight stretch's palm poses (where the fingertips will be). ``switch_step`` is the first "close" row (the
     paper's rule: the first negative gradient) and ``stop_step`` the last row (the grey level at the leader
-    reached ``stop_grey``, the stop the workspace analysis gives). ``palm_path`` is the leader's FM2 path."""
+    reached ``stop_grey``, the stop the workspace analysis gives), ``stop_error`` (m) the stop's signed
+    distance past the pre-grasp pose along the approach axis (0 where the route ends there: ``PlannerConfig.stop``)
+    and ``palm_path`` the leader's FM2 path."""
 
     palm_positions: np.ndarray
     angles: np.ndarray
@@ -138,6 +175,7 @@ class Approach:
     stop_step: int
     stop_grey: float
     palm_path: fm2.PlannedPath
+    stop_error: float = 0.0
 
 
 @dataclass(eq=False)

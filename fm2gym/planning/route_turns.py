@@ -1,0 +1,83 @@
+"""A bound on the palm route's turns (``PlannerConfig.route_max_turn``): the leader's FM2 path, where it turns
+more sharply than the bound, resampled into pieces ``PlannerConfig.palm_step`` long and relaxed locally until
+no two successive pieces turn by more than the bound, each move kept inside the free configuration space.
+
+Why: the descent turns sharply where it enters the approach sleeve's tube (a V of up to 170 deg, a cell
+across, where the arrival time folds into the tube's valley: docs/planner-notes.md, "Layouts, and where FM2
+and FM differ"), and the palm's rows follow it. The relaxation moves each point of a sharp turn and its two
+neighbours on either side halfway toward the midpoint of its neighbours (Laplacian smoothing), only where
+the point and both its pieces stay on free cells, until the turns are within the bound or no point can
+move. A path that is within the bound already is returned as it is.
+
+World frame, metres, radians; numpy only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fm2gym.grid import VoxelGrid
+
+__all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "piece_turns"]
+
+#: The most relaxation sweeps over a path's sharp turns (each moves every point near one at most once): the
+#: bound on the pass's time, about 1 ms a path on the approach grid (BENCHMARKS.md, "The route's turns").
+MAX_RELAX_SWEEPS = 400
+
+
+def piece_turns(points: np.ndarray) -> np.ndarray:
+    """The turn (rad) at each inner point of a polyline (N, D): the angle between its two pieces; pieces of
+    zero length are dropped first."""
+    d = np.diff(np.asarray(points, dtype=float), axis=0)
+    n = np.linalg.norm(d, axis=1)
+    d = d[n > 0] / n[n > 0, None]
+    return np.arccos(np.clip((d[:-1] * d[1:]).sum(axis=1), -1.0, 1.0))
+
+
+def _resample(points: np.ndarray, step: float) -> np.ndarray:
+    """The polyline at equal arc steps of at most ``step`` (m), its ends kept."""
+    pts = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 0]]
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    u = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / step)) + 1))
+    return np.stack([np.interp(u, arc, pts[:, k]) for k in range(pts.shape[1])], axis=1)
+
+
+def _free(grid: VoxelGrid, blocked: np.ndarray, pts: np.ndarray) -> bool:
+    """Whether every point lies in the grid's span on a free cell (its nearest cell centre's)."""
+    idx = np.rint(grid.world_to_index(pts)).astype(int)
+    if np.any(idx < 0) or np.any(idx >= np.asarray(grid.shape)):
+        return False
+    return not blocked[tuple(idx.T)].any()
+
+
+def _piece_free(grid: VoxelGrid, blocked: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the straight piece from ``a`` to ``b`` stays on free cells (sampled every quarter cell)."""
+    n = int(np.ceil(np.linalg.norm(b - a) / (0.25 * float(np.min(grid.spacing))))) + 1
+    return _free(grid, blocked, a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+
+
+def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_turn: float, step: float) -> np.ndarray:
+    """``points`` (N, 3; m), a path on ``grid`` whose ``blocked`` cells it must not enter, with no turn over
+    ``max_turn`` (rad) between successive pieces ``step`` (m) long where it can be relaxed so; unchanged
+    where it has no such turn. Its ends stay where they are."""
+    pts = np.asarray(points, dtype=float)
+    if len(pts) < 3 or piece_turns(pts).max(initial=0.0) <= max_turn:
+        return pts
+    pts = _resample(pts, step)
+    for _ in range(MAX_RELAX_SWEEPS):
+        turns = piece_turns(pts)
+        if len(turns) != len(pts) - 2:  # relaxation never folds two points onto one; resampling guards it
+            pts = _resample(pts, step)
+            continue
+        sharp = np.flatnonzero(turns > max_turn) + 1
+        if not len(sharp):
+            break
+        moved = False
+        for i in sorted({j for k in sharp for j in range(k - 2, k + 3) if 0 < j < len(pts) - 1}):
+            q = pts[i] + 0.25 * (pts[i - 1] + pts[i + 1] - 2 * pts[i])
+            if _piece_free(grid, blocked, pts[i - 1], q) and _piece_free(grid, blocked, q, pts[i + 1]):
+                pts[i] = q
+                moved = True
+        if not moved:
+            break
+    return pts
