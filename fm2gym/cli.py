@@ -1,7 +1,7 @@
 """The ``fm2gym`` command line.
 
 - ``fm2gym demo [--out DIR]``: every figure of the project.
-- ``fm2gym figures {fm2,hand} [--out DIR]``: one family of figures.
+- ``fm2gym figures {fm2,hand,layouts} [--out DIR]``: one family of figures.
 - ``fm2gym plan [--object box] [--seed 3] [--clutter 0] [--layout table] [--hand three_finger] [--paper-route]
   [--out DIR]``:
   plan one grasp, draw the paper's Figs. 5-10 and write its metrics as JSON.
@@ -28,7 +28,11 @@ from pathlib import Path
 
 from fm2gym.help_format import HelpFormatter
 
-FIGURES = {"fm2": ("fm2_2d", "fm2_3d"), "hand": ("hand_stick", "hand_workspaces")}
+FIGURES = {
+    "fm2": ("fm2_2d", "fm2_3d"),
+    "hand": ("hand_stick", "hand_workspaces"),
+    "layouts": ("layout_routes",),
+}
 OBJECTS = ("box", "cylinder", "sphere", "random")
 
 
@@ -196,7 +200,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     demo = sub.add_parser("demo", help="make every figure of the project into --out", formatter_class=fmt)
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder to write into")
     fig = sub.add_parser("figures", help="make one family of figures", formatter_class=fmt)
-    fig.add_argument("which", choices=sorted(FIGURES), help="the family: the FM2 core's or the hand's")
+    fig.add_argument(
+        "which", choices=sorted(FIGURES), help="the family: the FM2 core's, the hand's or the layouts' routes"
+    )
     fig.add_argument("--out", type=Path, default=Path("runs/figures"), help="folder to write into")
     plan = sub.add_parser("plan", help="plan one grasp and draw the paper's Figs. 5-10", formatter_class=fmt)
     plan.add_argument("--object", choices=OBJECTS, default="box", help="the object to grasp")

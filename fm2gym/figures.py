@@ -22,7 +22,18 @@ if TYPE_CHECKING:
 
     from fm2gym.hand import HandSpec
 
-__all__ = ["FINGER_COLOURS", "demo_scene_2d", "demo_scene_3d", "draw_box", "draw_sphere", "fm2_2d", "fm2_3d", "pyplot"]
+__all__ = [
+    "FINGER_COLOURS",
+    "LAYOUT_SCENES",
+    "demo_scene_2d",
+    "demo_scene_3d",
+    "draw_box",
+    "draw_sphere",
+    "fm2_2d",
+    "fm2_3d",
+    "layout_routes",
+    "pyplot",
+]
 
 
 def demo_scene_2d() -> tuple[VoxelGrid, np.ndarray, np.ndarray, np.ndarray]:
@@ -312,5 +323,69 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
     out = Path(out_dir) / f"workspaces_{spec.name}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+# --- the layouts -------------------------------------------------------------------------------------------
+#: The scene drawn per layout by :func:`layout_routes`: (seed, object, clutter boxes); seed 40015's routes turn
+#: sharply at the approach sleeve's mouth by default (docs/planner-notes.md).
+LAYOUT_SCENES = {"table": (40015, "box", 3), "clutter_near": (40015, "box", 0), "bin": (40015, "box", 0)}
+
+
+def layout_routes(out_dir: str | Path) -> Path:
+    """One scene per layout (:data:`LAYOUT_SCENES`) with the palm's route to the pre-grasp pose planned three
+    ways: FM2 (the default), plain FM, and the paper's route (:meth:`fm2gym.planner.PlannerConfig.paper_route`),
+    each labelled with its sharpest turn and least clearance to the obstacles (where the routes coincide, the
+    paper's dashed over FM2's); above in perspective, below from above."""
+    from fm2gym.layouts import LAYOUTS
+    from fm2gym.metrics import path_metrics
+    from fm2gym.planner import PlannerConfig, plan_pregrasp
+    from fm2gym.scene import sample_scene
+
+    plt = pyplot()
+    planners = {
+        "FM2": (PlannerConfig(), dict(color="tab:red", lw=3.5)),
+        "FM": (PlannerConfig(path_method="fm"), dict(color="tab:orange", lw=2)),
+        "FM2, the paper's route": (PlannerConfig.paper_route(), dict(color="tab:green", lw=1.6, ls="--")),
+    }
+    fig = plt.figure(figsize=(6 * len(LAYOUTS), 11.5), constrained_layout=True)
+    for i, layout in enumerate(LAYOUTS):
+        seed, kind, clutter = LAYOUT_SCENES[layout]
+        scene = sample_scene(seed, kind, clutter=clutter, layout=layout)
+        routes = {name: plan_pregrasp(scene, cfg).approach.palm_positions for name, (cfg, _) in planners.items()}
+        pts = np.vstack([np.asarray(scene.palm_start)[None], np.asarray(scene.object.position)[None], *routes.values()])
+        lo, hi = pts.min(axis=0) - 0.06, pts.max(axis=0) + 0.02
+        half, mid = 0.5 * (hi - lo).max(), 0.5 * (lo + hi)
+        for row, view in enumerate(((22, -60), (90, -90))):
+            ax = fig.add_subplot(2, len(LAYOUTS), row * len(LAYOUTS) + i + 1, projection="3d")
+            draw_box(ax, scene.object.primitive(), color="0.35", alpha=0.6, edgecolor="0.2", linewidth=0.3)
+            for solid in scene.obstacles:
+                draw_box(ax, solid, color="0.7", alpha=0.25, edgecolor="0.4", linewidth=0.3)
+            for name, rows in routes.items():
+                turn = np.degrees(path_metrics(rows)["max_turning_angle"])
+                clear = min(o.signed_distance(rows).min() for o in scene.obstacles) if scene.obstacles else np.inf
+                label = f"{name}: sharpest turn {turn:.0f} deg, clearance {clear * 1000:.0f} mm"
+                ax.plot(*rows.T, label=label, **planners[name][1])
+            ax.scatter(*scene.palm_start, color="black", s=30, depthshade=False)
+            ax.set(
+                xlim=(mid[0] - half, mid[0] + half),
+                ylim=(mid[1] - half, mid[1] + half),
+                zlim=(scene.table_height, scene.table_height + 2 * half),
+                xlabel="x (m)",
+                ylabel="y (m)",
+                zlabel="z (m)",
+            )
+            ax.set_box_aspect((1, 1, 1))
+            ax.view_init(elev=view[0], azim=view[1])
+            if row == 1:
+                ax.set(zticks=[], zlabel="")
+            if row == 0:
+                ax.set_title(f"{layout} (seed {seed}, {kind}" + (f", {clutter} clutter boxes)" if clutter else ")"))
+                ax.legend(loc="upper left", fontsize=7.5)
+    fig.suptitle("The palm's route in each layout: FM2, plain FM, and the paper's route (turns bounded)")
+    out = Path(out_dir) / "layout_routes.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
     plt.close(fig)
     return out

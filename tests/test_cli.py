@@ -111,3 +111,10 @@ def test_plan_draws_the_route_as_the_paper_does(tmp_path, capsys):
     m = json.loads((tmp_path / "metrics.json").read_text())["metrics"]
     assert m["stop"] == "grey_level" and abs(m["stop_error_mm"]) < 1e-3
     assert m["max_turn_deg"] <= 45 and m["success"] == 1.0
+
+
+def test_figures_layouts_draws_each_layouts_routes(tmp_path, capsys):
+    assert main(["figures", "layouts", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert [p.rsplit("/", 1)[-1] for p in printed] == ["layout_routes.png"]
+    assert (tmp_path / "layout_routes.png").stat().st_size > 50_000
