@@ -148,10 +148,10 @@ class FM2GraspEnv(gym.Env, EzPickle):
 
     The planner (``planner``)
         None (the default): ``PlannerConfig()``, the planner every version's results were made with.
-        ``"paper_route"``: the palm's route as the paper draws it, its turns bounded and its stop read on the grey
-        level (:meth:`fm2gym.planner.PlannerConfig.paper_route`; docs/planner-notes.md); or any
-        :class:`~fm2gym.planner.PlannerConfig`, or a dict of its settings (a sweep file's ``env_kwargs``). The
-        plan, the expert and the FM2 features follow it.
+        ``"paper_route"``: the palm's route as the paper draws it, its turns bounded, its stop read on the grey
+        level and the laws' map made from the scene's own solids (:meth:`fm2gym.planner.PlannerConfig.paper_route`;
+        docs/planner-notes.md); or any :class:`~fm2gym.planner.PlannerConfig`, or a dict of its settings (a sweep
+        file's ``env_kwargs``). The plan, the expert and the FM2 features follow it.
 
     Training scenes (``scene_pool``)
         0 (the default): every reset samples a new scene. ``scene_pool=N`` (1 to 1000): each reset draws one

@@ -213,7 +213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     plan.add_argument(
         "--paper-route",
         action="store_true",
-        help="the palm's route as the paper draws it: turns bounded, the stop read on the grey level "
+        help="the palm's route as the paper draws it: turns bounded, the stop read on the grey level, the laws' map "
+        "from the scene's solids "
         "(PlannerConfig.paper_route())",
     )
     plan.add_argument("--out", type=Path, default=Path("runs/plan"), help="folder for the figures and metrics.json")

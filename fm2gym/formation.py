@@ -61,15 +61,19 @@ if TYPE_CHECKING:
 __all__ = ["laws_map", "tip_map", "opening_step", "closing_step", "tip_past_maximum"]
 
 
-def laws_map(scene: Scene, lower: ArrayLike, upper: ArrayLike, saturation: float) -> Callable[[np.ndarray], np.ndarray]:
-    """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids and to the walls of
-    the box ``lower``-``upper`` (m; its floor and four sides, not its top), over ``saturation`` (m), in
-    [0, 1]."""
+def laws_map(
+    scene: Scene, lower: ArrayLike, upper: ArrayLike, saturation: float, box_walls: bool = True
+) -> Callable[[np.ndarray], np.ndarray]:
+    """``W`` at points (..., 3) on the laws' map: the distance (m) to the scene's solids (the table and the
+    layout's among them) and, with ``box_walls``, to the walls of the box ``lower``-``upper`` (m; its floor and
+    four sides, not its top), over ``saturation`` (m), in [0, 1]."""
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
     def w(points: ArrayLike) -> np.ndarray:
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
+        if not box_walls:
+            return fm2.grey_level(scene.signed_distance(flat[:, None, :])[:, 0], saturation).reshape(p.shape[:-1])
         # The floor and the four sides; the environment has no ceiling (the space above the hand is open).
         walls = np.minimum((flat - lower).min(axis=1), (upper - flat)[:, :2].min(axis=1))
         # The solids' distances a point at a time (a stack of one-point products): the same rounding however

@@ -102,7 +102,8 @@ def fig5_velocity_slice(plan: Plan, out: Path) -> Path:
     grid = VoxelGrid.from_bounds((c[0], lower[1], lower[2]), (c[0] + 1e-4, upper[1], upper[2]), 0.0025)
     pts = grid.cell_centres().reshape(-1, 3)
     pts[:, 0] = c[0]
-    w = formation.laws_map(scene, lower, upper, cfg.laws_saturation)(pts).reshape(grid.shape)[0]
+    w = formation.laws_map(scene, lower, upper, cfg.laws_saturation, cfg.laws_walls == "box")(pts)
+    w = w.reshape(grid.shape)[0]
     fig, ax = plt.subplots(figsize=(8, 6.5), constrained_layout=True)
     ys = grid.origin[1] + grid.spacing[1] * np.arange(grid.shape[1])
     zs = grid.origin[2] + grid.spacing[2] * np.arange(grid.shape[2])

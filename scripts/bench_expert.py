@@ -10,7 +10,8 @@ physics settings were measured on, 10000-10099 seeds that no setting was tuned o
 whatever the number of jobs (the wall time per episode is then measured on a busier machine). ``--hand``
 picks the hand (the ``fm2gym/FiveFinger...`` ids for ``five_finger``) and ``--layout`` the scenes' layout
 (:data:`fm2gym.layouts.LAYOUTS`), and ``--paper-route`` plans with the env option ``planner="paper_route"``
-(the route's turns bounded, the stop read on the grey level); each hand, layout and planner has its own section.
+(the route's turns bounded, the stop read on the grey level, the laws' map from the scene's solids); each hand,
+layout and planner has its own section.
 """
 
 from __future__ import annotations

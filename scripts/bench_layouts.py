@@ -27,7 +27,7 @@ from fm2gym.layouts import LAYOUTS
 from fm2gym.metrics import path_metrics
 from fm2gym.planner import GraspPlanningError, PlannerConfig, plan_pregrasp
 from fm2gym.planning.plan_metrics import junction_turn
-from fm2gym.planning.types import PAPER_ROUTE_TURN
+from fm2gym.planning.types import PAPER_ROUTE_TURN, Pregrasp
 from fm2gym.scene import sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -38,20 +38,22 @@ OBJECTS = ("box", "cylinder", "sphere")
 METHODS = ("fm2", "fm")
 BOUND_DEG = round(float(np.degrees(PAPER_ROUTE_TURN)))
 #: The planners compared: FM2 and plain FM, and FM2 with its route's turns bounded and its stop read on the grey
-#: level (the route as the paper draws it).
+#: level (the route as the paper draws it), also with the laws' map's box walls.
 CONFIGS = {
     "fm2": PlannerConfig(),
     "fm": PlannerConfig(path_method="fm"),
     "bounded": PlannerConfig.paper_route(),
+    "bounded_box_walls": PlannerConfig.paper_route(laws_walls="box"),
 }
 CLUTTER = {"table": 3}
 
 
-def route(scene, method: str) -> tuple[float, ...] | None:
+def route(scene, method: str) -> tuple[tuple[float, ...], Pregrasp] | None:
     """The palm route's min clearance, mean clearance, length, max turn, min clearance of the planned path
     alone, the turns' relaxation's time, the turn where the path meets the final straight stretch and the
-    stop's distance from the pre-grasp pose, planned by ``method`` (a key of :data:`CONFIGS`; m, m, m, deg, m,
-    s, deg, m), or None where the planner cannot plan the scene."""
+    stop's distance from the pre-grasp pose and the range of the laws' grey level at the leader while the hand
+    opens, planned by ``method`` (a key of :data:`CONFIGS`; m, m, m, deg, m, s, deg, m, 1), with the first
+    stage itself, or None where the planner cannot plan the scene."""
     try:
         pre = plan_pregrasp(scene, CONFIGS[method])
     except (fm2.NoPathError, GraspPlanningError):
@@ -64,17 +66,29 @@ def route(scene, method: str) -> tuple[float, ...] | None:
     relax = pre.timings.get("approach_turns", 0.0)
     junction = junction_turn(planned, pre.pregrasp, pre.grid.spacing[0])[1]
     out = (float(clearance.min()), float(clearance.mean()), m["length"], turn, float(on_path.min()), relax)
-    return (*out, junction, abs(pre.approach.stop_error))
+    app = pre.approach
+    w_open = app.leader_grey[app.phase == "open"]
+    return (*out, junction, abs(app.stop_error), float(np.ptp(w_open)) if len(w_open) else 0.0), pre
 
 
 def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[str, np.ndarray]]:
     """The table row of one layout and object, and per planner of :data:`CONFIGS` the route measures of
-    :func:`route` (K, 8), one row per scene it plans."""
+    :func:`route` (K, 9), one row per scene it plans."""
     rows = {m: [] for m in CONFIGS}
     failed = dict.fromkeys(METHODS, 0)
+    same_switch = [0, 0]  # the paper route's scenes planned with the box's walls too; the same switch and pre-shape
     for seed in range(first, first + scenes):
         scene = sample_scene(seed, kind, clutter=CLUTTER.get(layout, 0), layout=layout)
-        out = {m: route(scene, m) for m in CONFIGS}
+        planned = {m: route(scene, m) for m in CONFIGS}
+        out = {m: None if v is None else v[0] for m, v in planned.items()}
+        if planned["bounded"] is not None and planned["bounded_box_walls"] is not None:
+            own, boxed = planned["bounded"][1].approach, planned["bounded_box_walls"][1].approach
+            same_switch[0] += 1
+            same_switch[1] += bool(
+                own.switch_step == boxed.switch_step
+                and np.array_equal(own.palm_positions, boxed.palm_positions)
+                and np.abs(own.angles[-1] - boxed.angles[-1]).max() <= 1e-9
+            )
         for m in METHODS:
             failed[m] += out[m] is None
         if all(out[m] is not None for m in METHODS):
@@ -82,7 +96,8 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[
                 rows[m].append(out[m])
         if out["bounded"] is not None:
             rows["bounded"].append(out["bounded"])
-    per = {m: np.reshape(v, (-1, 8)) for m, v in rows.items()}
+    per = {m: np.reshape(v, (-1, 9)) for m, v in rows.items()}
+    per["same_switch"] = np.array([same_switch])
     a, b = per["fm2"], per["fm"]
     if not len(a):
         return f"| {layout} | {kind} | 0/{scenes} | - | - | - | - | - | - | - | {failed['fm2']} / {failed['fm']} |", per
@@ -137,7 +152,7 @@ def main():
             lines.append(row)
             per_kind.append(per)
             print(lines[-1], flush=True)
-        routes[layout] = {m: np.concatenate([p[m] for p in per_kind]) for m in CONFIGS}
+        routes[layout] = {m: np.concatenate([p[m] for p in per_kind]) for m in (*CONFIGS, "same_switch")}
     lines += [
         "",
         "FM2's routes' sharpest turn (`plan.metrics[\"max_turn_deg\"]`: between successive rows of the approach, "
@@ -150,25 +165,32 @@ def main():
         "",
         "### The route's turns",
         "",
-        "The same scenes planned with the route as the paper draws it: the FM2 route's turns bounded "
-        f'(`PlannerConfig(route_max_turn=np.radians({BOUND_DEG}), stop="grey_level")`, '
-        "`fm2gym/planning/route_turns.py`: the path relaxed where two successive 4 mm pieces turn by more than "
-        f"{BOUND_DEG} deg) and the stop read on the grey level along a route that runs on toward the object; every "
+        "The same scenes planned with the route as the paper draws it (`PlannerConfig.paper_route()`): the FM2 "
+        f"route's turns bounded (`route_max_turn=np.radians({BOUND_DEG})`, `fm2gym/planning/route_turns.py`: the path "
+        f"relaxed where two successive 4 mm pieces turn by more than {BOUND_DEG} deg), the stop read on the grey "
+        'level along a route that runs on toward the object (`stop="grey_level"`) and the laws\' map made from the '
+        'scene\'s own solids (`laws_walls="scene"`); every '
         "scene it plans. Its sharpest turn between the approach's rows, the largest turn where the path meets the "
         'final straight stretch (`plan.metrics["final_segment_turn_deg"]`), the largest distance of the stop '
         'from the pre-grasp pose (`plan.metrics["stop_error_mm"]`) and how many stops lie more than 1 µm from it, '
+        "in how many plans the laws' grey level at the leader stays the same while the hand opens (the paper route's "
+        "and, on the scenes both FM2 and FM plan, the default's), in how many the switch, the palm's rows and the "
+        'pre-shape are those the paper route gives with the box\'s walls (`laws_walls="box"`), '
         "the route's minimum and mean clearance and "
         'length (medians) and the relaxation\'s time (median ms a plan, `timings["approach_turns"]`, 0 where the '
         "path is within the bound already):",
         "",
         "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg | min clearance (mm) "
-        "| largest junction turn (deg) | largest stop error (mm) | stops over 1 µm off | mean clearance (mm) "
+        "| largest junction turn (deg) | largest stop error (mm) | stops over 1 µm off "
+        "| W flat while opening, paper / default | switch and pre-shape as with the box's walls | mean clearance (mm) "
         "| length (cm) | relaxation (ms) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---:|---:|---:|",
         *(
             turn_row(layout, r["bounded"])
             + f" {np.median(r['bounded'][:, 0]) * 1000:.0f} | {r['bounded'][:, 6].max():.1f} | "
             f"{r['bounded'][:, 7].max() * 1000:.2g} | {int((r['bounded'][:, 7] > 1e-9).sum())} | "
+            f"{int((r['bounded'][:, 8] == 0).sum())} / {int((r['fm2'][:, 8] == 0).sum())} | "
+            f"{r['same_switch'][:, 1].sum()}/{r['same_switch'][:, 0].sum()} | "
             f"{np.median(r['bounded'][:, 1]) * 1000:.0f} | "
             f"{np.median(r['bounded'][:, 2]) * 100:.1f} | {np.median(r['bounded'][:, 5]) * 1000:.2f} |"
             for layout, r in routes.items()

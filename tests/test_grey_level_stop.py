@@ -77,3 +77,23 @@ def test_a_bad_planner_option_is_refused(planner, message):
 
     with pytest.raises(ValueError, match=message):
         gym.make("fm2gym/Grasp-v2", planner=planner)
+
+
+@pytest.mark.parametrize("walls", ["Box", "walls", None])
+def test_a_bad_laws_walls_is_refused(walls):
+    with pytest.raises(ValueError, match=r"PlannerConfig.laws_walls must be one of \('box', 'scene'\)"):
+        PlannerConfig(laws_walls=walls)
+
+
+def test_the_laws_map_of_the_scenes_own_solids_leaves_the_switch_where_it_was():
+    # Without the box's walls the grey level stays at 1 while the hand opens far from every solid; it first
+    # falls near the object, where the box's walls are too far to count, so the switch and the pre-shape hold.
+    scene = sample_scene(40002, "cylinder", layout="clutter_near")
+    boxed = plan_grasp(scene, PlannerConfig.paper_route(laws_walls="box")).first_stage.approach
+    own = plan_grasp(scene, PlannerConfig.paper_route()).first_stage.approach
+    assert PlannerConfig.paper_route().laws_walls == "scene"
+    opening = own.phase == "open"
+    assert np.ptp(own.leader_grey[opening]) == 0.0 and np.ptp(boxed.leader_grey[boxed.phase == "open"]) > 0.01
+    assert own.switch_step == boxed.switch_step
+    np.testing.assert_array_equal(own.palm_positions, boxed.palm_positions)
+    np.testing.assert_allclose(own.angles[-1], boxed.angles[-1], atol=1e-9)

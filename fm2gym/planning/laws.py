@@ -101,7 +101,7 @@ def leader_route(scene, spec, rot, grid, palm_path, pregrasp, cfg: PlannerConfig
     if cfg.stop == "grey_level":  # on past the pose toward the object: the grey level says where to stop
         route = np.vstack([route, np.asarray(scene.object.position, dtype=float)[None]])
     arc = arc_lengths(route)
-    w_leader = formation.laws_map(scene, grid.lower, grid.upper, cfg.laws_saturation)
+    w_leader = formation.laws_map(scene, grid.lower, grid.upper, cfg.laws_saturation, cfg.laws_walls == "box")
     radii = np.array([f.radius for f in spec.fingers])
     stop_grey = float(w_leader(pregrasp))
 

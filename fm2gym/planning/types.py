@@ -20,6 +20,7 @@ from fm2gym.grid import VoxelGrid
 from fm2gym.scene import Scene
 
 __all__ = [
+    "LAWS_WALLS",
     "PAPER_ROUTE_TURN",
     "PATH_METHODS",
     "PHASES",
@@ -39,6 +40,9 @@ PATH_METHODS = ("fm2", "fm")
 #: The approach's stops of :class:`PlannerConfig` (``stop``): the route's end at the pre-grasp pose, or the
 #: grey level's crossing of the stop value along a route that runs on toward the object.
 STOPS = ("pregrasp", "grey_level")
+#: The walls of the laws' map of :class:`PlannerConfig` (``laws_walls``): the approach grid's box's, or the
+#: scene's own solids alone.
+LAWS_WALLS = ("box", "scene")
 #: The bound on the turns of :meth:`PlannerConfig.paper_route` (rad, 25 deg between 4 mm pieces): it keeps the
 #: palm's rows within 45 deg (BENCHMARKS.md, "The route's turns").
 PAPER_ROUTE_TURN = float(np.radians(25))
@@ -84,6 +88,10 @@ class PlannerConfig:
     centre and the approach stops where the grey level at the leader first reaches the stop value, located
     within its step (:func:`fm2gym.planning.laws.stop_row`), its distance from the pre-grasp pose
     ``Approach.stop_error`` (m); a stop further than one ``close_step`` from the pose is refused.
+    ``laws_walls`` is what the laws' map measures the distance to besides the scene's solids: ``"box"`` (the
+    default) also the floor and sides of the approach grid's box, which the palm's start bounds
+    (:func:`fm2gym.formation.laws_map`; docs/planner-notes.md, "The laws' map and its walls"); ``"scene"`` the
+    scene's own solids alone (the table, the layout's walls, the clutter and the object).
     """
 
     approach_spacing: float = 0.015
@@ -107,12 +115,14 @@ class PlannerConfig:
     path_method: str = "fm2"
     route_max_turn: float | None = None
     stop: str = "pregrasp"
+    laws_walls: str = "box"
 
     @classmethod
     def paper_route(cls, **settings) -> PlannerConfig:
         """The settings with the palm's route as the paper draws it (and ``settings`` besides): its turns bounded
-        (``route_max_turn``, :data:`PAPER_ROUTE_TURN`) and the stop read on the grey level (``stop``)."""
-        return cls(**{"route_max_turn": PAPER_ROUTE_TURN, "stop": "grey_level", **settings})
+        (``route_max_turn``, :data:`PAPER_ROUTE_TURN`), the stop read on the grey level (``stop``) and the laws'
+        map made from the scene's own solids (``laws_walls``)."""
+        return cls(**{"route_max_turn": PAPER_ROUTE_TURN, "stop": "grey_level", "laws_walls": "scene", **settings})
 
     def __post_init__(self):
         positive = (
@@ -147,6 +157,8 @@ class PlannerConfig:
             raise ValueError(
                 f"PlannerConfig.route_max_turn must be an angle in (0, pi) rad, or None for no bound, got {turn!r}"
             )
+        if self.laws_walls not in LAWS_WALLS:
+            raise ValueError(f"PlannerConfig.laws_walls must be one of {LAWS_WALLS}, got {self.laws_walls!r}")
         if self.stop not in STOPS:
             raise ValueError(f"PlannerConfig.stop must be one of {STOPS}, got {self.stop!r}")
         if self.path_method not in PATH_METHODS:
