@@ -34,6 +34,9 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # policy, normalize, env_kwargs and monitor_kwargs; it refuses the rest (wrappers, callbacks, frame stacks,
 # action noise) with a message rather than silently ignoring them.
 ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "monitor_kwargs"}
+# fm2gym's own additions, not constructor arguments either: ``dapg``, PPO with the expert's demonstrations
+# (fm2gym.baselines.dapg).
+FM2GYM_KEYS = {"dapg"}
 SET_BY_TRAIN = {"seed", "verbose", "tensorboard_log", "device", "_init_setup_model"}  # as in the zoo
 ZOO_KEYS_UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "noise_type", "noise_std"}
 
@@ -198,7 +201,11 @@ def check_keys(algo: str, params: dict, where: str) -> None:
     """A ValueError (prefixed by ``where``) for a key of ``params`` that is not a setting of ``algo`` in the
     zoo's format: set by the command line, a zoo key train.py does not support, or misspelled."""
     cls = algorithm(algo)
-    allowed = ZOO_KEYS | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"} - SET_BY_TRAIN)
+    allowed = (
+        ZOO_KEYS
+        | FM2GYM_KEYS
+        | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "kwargs"} - SET_BY_TRAIN)
+    )
     for key in params:
         if key in SET_BY_TRAIN:
             raise ValueError(f"{where}: {key!r} is set by the command line, not the file")
@@ -228,7 +235,7 @@ def model_kwargs(params: dict) -> dict:
     """The constructor arguments of a checked settings dict, with the zoo's strings turned into objects."""
     from stable_baselines3.common.utils import LinearSchedule
 
-    out = {k: v for k, v in params.items() if k not in ZOO_KEYS}
+    out = {k: v for k, v in params.items() if k not in ZOO_KEYS | FM2GYM_KEYS}
     out["policy"] = params.get("policy", "MultiInputPolicy")
     for key in ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs"):
         if isinstance(out.get(key), str):
@@ -289,6 +296,14 @@ def check_values(algo: str, params: dict, where: str) -> None:
 
     def refuse(key, what, value=None):
         raise ValueError(f"{where}: {key} must be {what}, got {params.get(key) if value is None else value!r}")
+
+    if "dapg" in params:
+        from fm2gym.baselines.dapg import check_dapg
+
+        try:
+            check_dapg(algo, params["dapg"])
+        except ValueError as err:
+            raise ValueError(f"{where}: {err}") from None
 
     for key in COUNTS:
         if key in params and not _whole(params[key], 1):

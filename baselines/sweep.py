@@ -213,6 +213,8 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "hyperparams": t.get("hyperparams") or {},
         "reward_type": run["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
         "n_timesteps": int(run.get("num_timesteps", t["n_timesteps"])),
+        # A run that learned from the expert's demonstrations too (dapg) names them: steps not counted above.
+        **{k: run[k] for k in ("demo_episodes", "demo_steps", "demo_seeds") if k in run},
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
         "success": summary["success_rate"],
         "successes": [bool(r["success"]) for r in rows],

@@ -182,6 +182,10 @@ def main(argv: Sequence[str] | None = None) -> Path:
         model = make_model(args, settings, env)
         callbacks = make_callbacks(args, settings, model, env, eval_env)
         run = run_record(args, settings)
+        if "dapg" in settings.params:  # the expert's demonstrations: BC first, then a decaying BC term
+            dapg, demo_record = make_dapg(args, settings, model)
+            callbacks.append(dapg)
+            run.update(demo_record)
         start = time.perf_counter()
         run.update(learn(args, settings, model, callbacks, run, stop))  # a SIGTERM after it lets the save finish
         wall = time.perf_counter() - start
@@ -250,7 +254,10 @@ def _check_options(args: argparse.Namespace) -> None:
         if value is not None and value < least:
             raise ValueError(f"--{name.replace('_', '-')} must be at least {least}, got {value}")
     if args.demos is not None and args.algo == "ppo":
-        raise ValueError("--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc)")
+        raise ValueError(
+            "--demos seeds a replay buffer: it needs an off-policy algorithm (sac or tqc); PPO learns from "
+            'demonstrations with the dapg hyperparameter (--hyperparams \'{"dapg": {"demos": 25}}\')'
+        )
     if args.demos is not None and not args.demos.is_dir():
         raise ValueError(f"--demos {str(args.demos)!r} is not a directory of Minari datasets")
     if args.resume is not None and not args.resume.is_file():
@@ -367,6 +374,41 @@ def make_model(args: argparse.Namespace, settings: Settings, env: VecEnv) -> Bas
         added = seed_replay_buffer(model, args.demos, args.env)
         print(f"seeded the replay buffer with {added} expert transitions from {args.demos}", file=sys.stderr)
     return model
+
+
+def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm) -> tuple[BaseCallback, dict]:
+    """PPO with the FM2 expert's demonstrations (``dapg``, :mod:`fm2gym.baselines.dapg`): the episodes collected
+    into the run's ``demos/`` (kept there for a resumed run), the policy's mean fitted to them (a new run only),
+    and the decaying behaviour-cloning callback; with what ``run.json`` records of them."""
+    from fm2gym.baselines import dapg
+    from fm2gym.baselines.sweep_bc import DEMO_SEED, DEMO_SEED_STRIDE
+
+    from fm2gym.demos import collect
+
+    s = dapg.dapg_settings(settings.params["dapg"])
+    folder = settings.run_dir / "demos"
+    first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
+    if not folder.is_dir() or args.resume is None:
+        env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
+        import shutil
+
+        shutil.rmtree(folder, ignore_errors=True)
+        collect(
+            args.env, s["demos"], folder, "fm2gym/dapg/expert-v0", seed=first, env_kwargs=env_kwargs, progress=False
+        )
+    obs, actions = dapg.demo_arrays(folder, model.observation_space, model.action_space)
+    record = {
+        "dapg": s,
+        "demo_episodes": s["demos"],
+        "demo_steps": len(actions),
+        "demo_seeds": [first, first + s["demos"] - 1],
+    }
+    if args.resume is None:
+        losses = dapg.bc_pretrain(model, obs, actions, s, args.seed)
+        record["bc_pretrain_loss"] = [losses[0], losses[-1]]
+    callback = dapg.DecayingBC(obs, actions, s, args.seed)
+    callback.rollouts = model.num_timesteps // (model.n_steps * model.n_envs)  # a resumed run's decay goes on
+    return callback, record
 
 
 def make_callbacks(
