@@ -4,11 +4,14 @@ expert's actions (behaviour cloning), then PPO learns with a behaviour-cloning t
 
 The smallest form on SB3, since no library that installs with our pins offers it (``imitation`` needs the old
 ``gym``): PPO itself is SB3's, untouched. Before each rollout, :class:`DecayingBC` takes ``bc_steps`` gradient
-steps of the policy's optimiser on ``weight_k * MSE(mean action, expert action)`` over batches of the
-demonstrations, ``weight_k = bc_weight * bc_decay ** k`` at the k-th rollout (DAPG's decaying demonstration
-term, here as steps of its own between PPO's updates rather than a term of PPO's loss). The rollout is then
-collected with the policy it leaves, so PPO's ratios start at 1. The policy's log standard deviation is left to
-PPO (fitted only the mean: a cloned spread would start PPO without exploration).
+steps on ``MSE(mean action, expert action)`` over batches of the demonstrations, with an Adam optimiser of its
+own whose learning rate is ``bc_lr * weight_k``, ``weight_k = bc_weight * bc_decay ** k`` at the k-th rollout
+(DAPG's decaying demonstration term, here as steps of its own between PPO's updates rather than a term of PPO's
+loss; the weight scales the step rather than the loss because Adam's steps do not depend on the loss's scale,
+and PPO's optimiser is not used, so that its momentum does not carry PPO's last steps into the BC steps). Once
+``weight_k`` falls under :data:`MIN_WEIGHT` times ``bc_weight`` the term stops. The rollout is then collected
+with the policy it leaves, so PPO's ratios start at 1. The policy's log standard deviation is left to PPO (only
+the mean is fitted: a cloned spread would start PPO without exploration).
 
 A run's ``dapg`` hyperparameter (a sweep setting's ``{dapg: {...}}``, PPO only) asks for it; its keys, with the
 defaults of :data:`DAPG_DEFAULTS`: ``demos`` (expert episodes, collected by the run from the seeds
@@ -30,7 +33,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-__all__ = ["DAPG_DEFAULTS", "DecayingBC", "bc_pretrain", "check_dapg", "dapg_settings", "demo_arrays"]
+__all__ = ["DAPG_DEFAULTS", "MIN_WEIGHT", "DecayingBC", "bc_pretrain", "check_dapg", "dapg_settings", "demo_arrays"]
 
 DAPG_DEFAULTS = {
     "demos": 25,
@@ -41,6 +44,9 @@ DAPG_DEFAULTS = {
     "bc_decay": 0.95,
     "bc_steps": 10,
 }
+#: The fraction of ``bc_weight`` under which the decaying term stops (after ``log(1e-3) / log(bc_decay)``
+#: rollouts: 135 at the default decay).
+MIN_WEIGHT = 1e-3
 _WHOLE = {"demos": 10_000, "bc_epochs": 10_000, "bc_batch_size": 1 << 20, "bc_steps": 10_000}  # and their bounds
 
 
@@ -67,15 +73,19 @@ def check_dapg(algo: str, value) -> None:
         v = s[name]
         inside = low < v < math.inf if name == "bc_lr" else low <= v <= high and math.isfinite(v)
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or not inside:
-            bound = "positive" if name == "bc_lr" else f"in [{low:g}, {high:g}]"
-            raise ValueError(f"dapg: {name} must be a finite number {bound}, got {v!r}")
+            what = "a positive, finite number" if name == "bc_lr" else f"a finite number in [{low:g}, {high:g}]"
+            raise ValueError(f"dapg: {name} must be {what}, got {v!r}")
 
 
 def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Every (observation, action) pair of the Minari datasets in ``dataset_dir``: the observations by key
     (N, ...) and the actions (N, A); a dataset of other spaces is refused."""
+    from gymnasium import spaces
+
     from fm2gym import demos
 
+    if not isinstance(observation_space, spaces.Dict):
+        raise ValueError(f"dapg: the agent's observations must be a Dict space (fm2gym's), got {observation_space}")
     obs, actions = {}, []
     for dataset in demos.load_all(dataset_dir):
         if (dataset.observation_space, dataset.action_space) != (observation_space, action_space):
@@ -115,9 +125,9 @@ def bc_pretrain(model, obs: dict[str, np.ndarray], actions: np.ndarray, settings
     vec = env
     while vec is not None and not isinstance(vec, VecNormalize):
         vec = getattr(vec, "venv", None)
-    if vec is not None and vec.norm_obs:
-        for k, rms in vec.obs_rms.items() if isinstance(vec.obs_rms, dict) else [(None, vec.obs_rms)]:
-            rms.update(obs[k] if k is not None else obs)
+    if vec is not None and vec.norm_obs:  # a Dict space: one running mean and variance per normalised key
+        for k, rms in vec.obs_rms.items():
+            rms.update(obs[k])
     policy = model.policy
     optimiser = torch.optim.Adam(policy.parameters(), lr=settings["bc_lr"])
     rng = np.random.default_rng(seed)
@@ -137,32 +147,49 @@ def bc_pretrain(model, obs: dict[str, np.ndarray], actions: np.ndarray, settings
 
 
 class DecayingBC(BaseCallback):
-    """Before each rollout, ``bc_steps`` steps of the policy's optimiser on the behaviour-cloning loss weighted
-    by ``bc_weight * bc_decay ** k`` (k: the rollouts so far), on batches of the demonstrations drawn by
-    ``seed``; logs the weight and the loss (``dapg/``)."""
+    """Before each rollout, ``bc_steps`` steps of an Adam optimiser of its own on the behaviour-cloning loss at
+    the learning rate ``bc_lr * bc_weight * bc_decay ** k`` (k: the rollouts so far; none once under
+    :data:`MIN_WEIGHT` of ``bc_weight``), on batches of the demonstrations drawn by ``seed``; logs the weight
+    and the loss (``dapg/``). A resumed run sets ``rollouts`` to go on with the decay (its Adam moments and
+    batch draws start afresh)."""
 
     def __init__(self, obs: dict[str, np.ndarray], actions: np.ndarray, settings: dict, seed: int):
         super().__init__()
         self.obs, self.actions, self.settings = obs, actions, settings
         self.rng = np.random.default_rng(seed)
         self.rollouts = 0
+        self.optimiser = None  # made with the model's policy, on the first rollout
+        #: Each rollout's weight (0: no step), and how many BC steps were taken.
+        self.weights: list[float] = []
+        self.steps_taken = 0
+
+    def weight(self) -> float:
+        """This rollout's weight; 0 without steps, or once under :data:`MIN_WEIGHT` of ``bc_weight``."""
+        s = self.settings
+        w = s["bc_weight"] * s["bc_decay"] ** self.rollouts
+        return w if s["bc_steps"] and w > 0 and w >= MIN_WEIGHT * s["bc_weight"] else 0.0
 
     def _on_rollout_start(self) -> None:
-        s = self.settings
-        weight = s["bc_weight"] * s["bc_decay"] ** self.rollouts
+        s, weight = self.settings, self.weight()
         self.rollouts += 1
-        if s["bc_steps"] == 0 or weight == 0.0:
+        self.weights.append(weight)
+        if weight == 0.0:
             return
         policy, env = self.model.policy, self.model.get_env()
+        if self.optimiser is None:
+            self.optimiser = torch.optim.Adam(policy.parameters(), lr=s["bc_lr"])
+        for group in self.optimiser.param_groups:
+            group["lr"] = s["bc_lr"] * weight
         total = 0.0
         for _ in range(s["bc_steps"]):
             idx = self.rng.integers(len(self.actions), size=min(s["bc_batch_size"], len(self.actions)))
             loss = _bc_loss(policy, _normalised(env, {k: v[idx] for k, v in self.obs.items()}), self.actions[idx])
-            policy.optimizer.zero_grad()
-            (weight * loss).backward()
+            self.optimiser.zero_grad()
+            loss.backward()
             torch.nn.utils.clip_grad_norm_(policy.parameters(), self.model.max_grad_norm)
-            policy.optimizer.step()
+            self.optimiser.step()
             total += float(loss.detach())
+        self.steps_taken += s["bc_steps"]
         self.logger.record("dapg/bc_weight", weight)
         self.logger.record("dapg/bc_loss", total / s["bc_steps"])
 

@@ -39,6 +39,7 @@ import argparse
 import inspect
 import json
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -280,6 +281,8 @@ def _check_resume(args: argparse.Namespace, params: dict, env_kwargs: dict) -> N
             config.wrote_vecnormalize(record),
             config.normalize_kwargs(params) is not None,
         )
+        theirs["dapg"] = (record.get("hyperparams") or {}).get("dapg")
+        ours["dapg"] = params.get("dapg")
     differ = [f"{key} {theirs[key]!r} (this run: {ours[key]!r})" for key in theirs if theirs[key] != ours[key]]
     if differ:
         raise ValueError(
@@ -388,10 +391,8 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     s = dapg.dapg_settings(settings.params["dapg"])
     folder = settings.run_dir / "demos"
     first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
-    if not folder.is_dir() or args.resume is None:
+    if args.resume is None or _demo_episodes(folder) != s["demos"]:  # a resumed run keeps its own
         env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
-        import shutil
-
         shutil.rmtree(folder, ignore_errors=True)
         collect(
             args.env, s["demos"], folder, "fm2gym/dapg/expert-v0", seed=first, env_kwargs=env_kwargs, progress=False
@@ -409,6 +410,16 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     callback = dapg.DecayingBC(obs, actions, s, args.seed)
     callback.rollouts = model.num_timesteps // (model.n_steps * model.n_envs)  # a resumed run's decay goes on
     return callback, record
+
+
+def _demo_episodes(folder: Path) -> int | None:
+    """How many episodes the Minari datasets in ``folder`` hold; None where there is none to read."""
+    from fm2gym import demos
+
+    try:
+        return sum(d.total_episodes for d in demos.load_all(folder)) if folder.is_dir() else None
+    except ValueError:
+        return None
 
 
 def make_callbacks(

@@ -105,7 +105,8 @@ class EnvOptions:
         self.task_for(self.version)
         self.reward_for(self.version)
         planner = self.planner
-        if not (planner is None or planner == "paper_route" or isinstance(planner, (PlannerConfig, dict))):
+        paper = isinstance(planner, str) and planner == "paper_route"
+        if not (planner is None or paper or isinstance(planner, (PlannerConfig, dict))):
             raise ValueError(
                 "planner must be None, 'paper_route', a fm2gym.planner.PlannerConfig or a dict of its settings, "
                 f"got {planner!r}"
@@ -114,9 +115,9 @@ class EnvOptions:
             from dataclasses import fields
 
             known = {f.name for f in fields(PlannerConfig)}
-            unknown = sorted(set(planner) - known)
+            unknown = sorted(map(repr, set(planner) - known))
             if unknown:
-                raise ValueError(f"planner has no setting {unknown[0]!r}: PlannerConfig's are {sorted(known)}")
+                raise ValueError(f"planner has no setting {unknown[0]}: PlannerConfig's are {sorted(known)}")
         try:
             self.planner_config  # noqa: B018 - PlannerConfig checks the settings' values now
         except (TypeError, ValueError) as err:

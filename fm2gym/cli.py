@@ -105,7 +105,7 @@ def _plan(
         f"planned {kind} seed {seed} ({where}): success {bool(m['success'])}, {m['steps']:.0f} steps, "
         f"palm path {m['palm_length']:.3f} m, sharpest turn {m['max_turn_deg']:.0f} deg, "
         f"min clearance {m['approach_min_clearance'] * 1000:.1f} mm, stop ({m['stop']}) "
-        f"{m['stop_error_mm']:.1g} mm from the pre-grasp pose, "
+        f"{m['stop_error_mm']:.2g} mm from the pre-grasp pose, "
         f"contact error {m['contact_error_max'] * 1000:.2f} mm, epsilon {m['epsilon']:.3f}, "
         f"planning {m['time_total'] * 1000:.0f} ms",
         file=sys.stderr,

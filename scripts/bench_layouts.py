@@ -188,7 +188,7 @@ def main():
         *(
             turn_row(layout, r["bounded"])
             + f" {np.median(r['bounded'][:, 0]) * 1000:.0f} | {r['bounded'][:, 6].max():.1f} | "
-            f"{r['bounded'][:, 7].max() * 1000:.2g} | {int((r['bounded'][:, 7] > 1e-9).sum())} | "
+            f"{r['bounded'][:, 7].max() * 1000:.2g} | {int((r['bounded'][:, 7] > 1e-6).sum())} | "
             f"{int((r['bounded'][:, 8] == 0).sum())} / {int((r['fm2'][:, 8] == 0).sum())} | "
             f"{r['same_switch'][:, 1].sum()}/{r['same_switch'][:, 0].sum()} | "
             f"{np.median(r['bounded'][:, 1]) * 1000:.0f} | "

@@ -15,7 +15,7 @@ from fm2gym.baselines.dapg import DAPG_DEFAULTS, check_dapg
         ({"demos": 2.5}, r"dapg: demos must be a whole number"),
         ({"bc_steps": -1}, r"dapg: bc_steps must be a whole number in \[0, 10000\]"),
         ({"bc_decay": 1.5}, r"dapg: bc_decay must be a finite number in \[0, 1\], got 1.5"),
-        ({"bc_lr": 0}, r"dapg: bc_lr must be a finite number positive, got 0"),
+        ({"bc_lr": 0}, r"dapg: bc_lr must be a positive, finite number, got 0"),
         ({"bc_weight": float("nan")}, r"dapg: bc_weight must be a finite number in \[0, inf\]"),
         ([25], r"dapg must be a mapping of its settings"),
     ],
@@ -46,3 +46,33 @@ def test_a_dapg_run_clones_the_expert_then_learns_with_a_decaying_term(tmp_path)
     first, last = run["bc_pretrain_loss"]
     assert last < first  # the policy's mean moved toward the expert's actions
     assert (run_dir / "demos").is_dir() and run["num_timesteps"] == 1024
+
+
+def test_the_demonstrations_line_up_and_the_bc_term_decays_then_stops(tmp_path):
+    import gymnasium as gym
+    import numpy as np
+    from fm2gym.baselines.dapg import DecayingBC, bc_pretrain, dapg_settings, demo_arrays
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import fm2gym  # noqa: F401 - registers the ids
+    from fm2gym.demos import collect
+
+    env_id = "fm2gym/ApproachGraspDense-v3"
+    collect(env_id, 1, tmp_path / "demos", "fm2gym/test/expert-v0", seed=430000, progress=False)
+    venv = VecNormalize(make_vec_env(env_id, n_envs=1, seed=0))
+    model = PPO("MultiInputPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0)
+    obs, actions = demo_arrays(tmp_path / "demos", model.observation_space, model.action_space)
+    first, _ = gym.make(env_id).reset(seed=430000)  # each observation with the action taken from it
+    for key, value in first.items():
+        np.testing.assert_allclose(obs[key][0], value, rtol=1e-6)
+    assert len(actions) == len(obs["observation"])
+    settings = dapg_settings({"bc_decay": 0.5, "bc_steps": 3, "bc_epochs": 2})
+    losses = bc_pretrain(model, obs, actions, settings, seed=0)
+    assert losses[-1] < losses[0] and venv.obs_rms["observation"].count > len(actions)  # normaliser saw the demos
+    callback = DecayingBC(obs, actions, settings, seed=0)
+    model.learn(16 * 12, callback=callback)
+    assert callback.weights[:3] == [1.0, 0.5, 0.25]
+    assert callback.weights[10:] == [0.0, 0.0]  # 0.5 ** 10 < MIN_WEIGHT: the term has stopped
+    assert callback.steps_taken == 3 * 10 and callback.optimiser is not model.policy.optimizer

@@ -40,7 +40,7 @@ def test_a_stop_away_from_the_pose_is_refused():
         check_stop(rows, 1, 0.3, pregrasp, axis, PlannerConfig(stop="grey_level"))
     rows.p[-1] = np.array([0.0, 0.0, -0.0015])  # within one close_step (2 mm): the stop's error
     assert check_stop(rows, 1, 0.3, pregrasp, axis, PlannerConfig(stop="grey_level")) == pytest.approx(0.0015)
-    with pytest.raises(GraspPlanningError, match=r"1.5 mm past"):
+    with pytest.raises(GraspPlanningError, match=r"1.5 mm before"):  # a route that ends at the pose stops short
         check_stop(rows, 1, 0.3, pregrasp, axis, PlannerConfig())
 
 
@@ -97,3 +97,14 @@ def test_the_laws_map_of_the_scenes_own_solids_leaves_the_switch_where_it_was():
     assert own.switch_step == boxed.switch_step
     np.testing.assert_array_equal(own.palm_positions, boxed.palm_positions)
     np.testing.assert_allclose(own.angles[-1], boxed.angles[-1], atol=1e-9)
+
+
+def test_no_switch_before_the_pose_is_no_switch_whichever_the_stop():
+    # W saturated at the pose (a saturation of 5 mm): it first falls past the pose, on the grey-level route's
+    # run-on toward the object; that is no switch before the stop, as with the route that ends at the pose.
+    from fm2gym.planner import NoSwitchError, plan_pregrasp
+
+    scene = sample_scene(40000, "box")
+    for stop in ("pregrasp", "grey_level"):
+        with pytest.raises(NoSwitchError, match="no switch from opening to closing"):
+            plan_pregrasp(scene, PlannerConfig(laws_saturation=0.005, stop=stop))

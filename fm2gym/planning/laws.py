@@ -6,8 +6,10 @@ fingers from the grey level ``W`` of the laws' map at the leader (the scene's so
 walls): :func:`opening` applies eqs. (4)-(5) while ``W`` does not fall; the first negative gradient (the
 switch) hands over to :func:`closing`, eqs. (6)-(7), which closes each finger until its fingertip's grey
 level passes its maximum; :func:`stop_row` ends the approach where ``W`` at the leader reaches its value at
-the pre-grasp pose (the stand-off of the workspace analysis), and :func:`check_stop` refuses an approach
-that never switched or stopped short. Lengths in metres, angles in radians, grey levels in [0, 1].
+the pre-grasp pose (the stand-off of the workspace analysis): the route's end, or with
+``PlannerConfig.stop="grey_level"`` the crossing (:func:`crossing`) on a route that runs on toward the object;
+:func:`check_stop` refuses an approach that never switched or stopped away from the pose. Lengths in
+metres, angles in radians, grey levels in [0, 1].
 
 The rows are read in batches, row for row what a step-by-step reading gives (the same arithmetic per point):
 the leader's route and grey level do not depend on the fingers, so each stage's are read at once; while
@@ -43,7 +45,8 @@ __all__ = [
 @dataclass(eq=False)
 class LeaderRoute:
     """The leader's route and the maps the laws read along it: ``points`` (R, 3) the FM2 path and the
-    pre-grasp pose, ``arc`` (R,) their arc lengths (m) and ``end`` the last; ``w_leader`` the laws' map and
+    pre-grasp pose (and, with ``PlannerConfig.stop="grey_level"``, the object's centre the route runs on to),
+    ``arc`` (R,) their arc lengths (m), ``end`` the last and ``pose_arc`` the pose's; ``w_leader`` the laws' map and
     ``stop_grey`` its value at the pre-grasp pose; ``stretch`` (S, 3) palm poses along the final straight
     stretch (5 mm apart or a little more) and ``final_grey`` the fingertips' map there, for the hand ``spec``
     turned by ``rot``."""
@@ -57,6 +60,7 @@ class LeaderRoute:
     stop_grey: float
     stretch: np.ndarray
     final_grey: Callable[[np.ndarray], np.ndarray]
+    pose_arc: float
 
     def leader(self, s: float, step: float):
         """From arc length ``s`` to the route's end, ``step`` (m) at a time: the steps, their arc lengths, the
@@ -94,7 +98,8 @@ class Rows:
 
 
 def leader_route(scene, spec, rot, grid, palm_path, pregrasp, cfg: PlannerConfig) -> LeaderRoute:
-    """The leader's route (the FM2 path, then the approach axis to the pre-grasp pose) with the laws' map on
+    """The leader's route (the FM2 path, then the approach axis to the pre-grasp pose, and on to the object's
+    centre with ``PlannerConfig.stop="grey_level"``) with the laws' map on
     ``grid``'s box and the fingertips' map along the final straight stretch. Raises
     :class:`GraspPlanningError` when the route is not finite."""
     route = np.vstack([palm_path.points, pregrasp[None]])
@@ -117,7 +122,8 @@ def leader_route(scene, spec, rot, grid, palm_path, pregrasp, cfg: PlannerConfig
     end = float(arc[-1])
     if not np.isfinite(end):
         raise GraspPlanningError(f"the leader's route is not finite (length {end}): no approach to follow")
-    return LeaderRoute(spec, rot, route, arc, end, w_leader, stop_grey, stretch, final_grey)
+    pose_arc = float(arc[len(palm_path.points)])  # the pre-grasp pose's, the end or (grey_level) before it
+    return LeaderRoute(spec, rot, route, arc, end, w_leader, stop_grey, stretch, final_grey, pose_arc)
 
 
 def approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
@@ -132,6 +138,8 @@ def approach_laws(scene, spec, rot, grid, palm_path, pregrasp, cfg) -> Approach:
     rows = Rows([route.points[0]], [q], ["open"], [w0], [0.0])
     switch_step = None
     q, switch = opening(route, spec, cfg, rows, q)
+    if cfg.stop == "grey_level" and switch is not None and switch[0] > route.pose_arc:  # past the pose: too late
+        switch = None
     if switch is not None:
         switch_step = len(rows.p)
         closing(route, spec, cfg, rows, q, switch)
@@ -152,7 +160,7 @@ def opening(route: LeaderRoute, spec: HandSpec, cfg: PlannerConfig, rows: Rows, 
     """Opening, eqs. (4)-(5), ``palm_step`` at a time from the route's start, until the first negative
     gradient of ``W`` along the motion (the switch): the rows appended to ``rows`` with their fingertips'
     grey levels. Returns the angles at the last opening row and the switch's step (its arc length, leader
-    point (1, 3), ``W`` and gradient), or None where ``W`` never falls."""
+    point (1, 3), ``W``, gradient and the arc length of the row before it), or None where ``W`` never falls."""
     ds, s_open, p_open, w_open = route.leader(0.0, cfg.palm_step)
     if not len(s_open):
         rows.tips = list(route.tip_grey(q[None]))
@@ -171,25 +179,28 @@ def opening(route: LeaderRoute, spec: HandSpec, cfg: PlannerConfig, rows: Rows, 
     if not len(falls):
         return q, None
     k = n_open
-    return q, (float(s_open[k]), p_open[k : k + 1], w_open[k], grads[k])
+    return q, (float(s_open[k]), p_open[k : k + 1], w_open[k], grads[k], float(s_open[k - 1]) if k else 0.0)
 
 
 def closing(route: LeaderRoute, spec: HandSpec, cfg: PlannerConfig, rows: Rows, q: np.ndarray, switch) -> None:
     """Closing, eqs. (6)-(7): the switch's step (at the opening's step length), then ``close_step`` steps
     until ``W`` at the leader reaches the stop (:func:`stop_row`); each finger closes until its fingertip's
     grey level passes its maximum, then holds. The rows appended to ``rows``."""
-    s_k, p_k, w_k, g_k = switch
+    s_k, p_k, w_k, g_k, s_before = switch
     ds_c, s_close, p_close, w_close = route.leader(s_k, cfg.close_step)
     p_c = np.vstack([p_k, p_close])
     w_c = np.concatenate([[w_k], w_close])
     g_c = np.concatenate([[g_k], np.diff(w_c) / ds_c])
     n_close = stop_row(w_c, route.stop_grey)
-    if cfg.stop == "grey_level" and 1 < n_close and w_c[n_close - 1] < route.stop_grey:
-        # The crossing lies within the stop row's step: there, on the route, where W reaches the stop value.
-        s_cross = crossing(route, float(np.r_[s_k, s_close][n_close - 2]), float(s_close[n_close - 2]))
-        p_c[n_close - 1] = route.point(s_cross)
-        w_c[n_close - 1] = float(route.w_leader(p_c[n_close - 1 : n_close])[0])
-        g_c[n_close - 1] = (w_c[n_close - 1] - w_c[n_close - 2]) / (s_cross - np.r_[s_k, s_close][n_close - 2])
+    i = n_close - 1  # the stop row
+    s_rows, w_before = np.r_[s_before, s_k, s_close], (w_c[i - 1] if i else rows.w[-1])
+    if cfg.stop == "grey_level" and w_c[i] < route.stop_grey < w_before:
+        # The crossing lies within the stop row's step (the switch's own, if the stop is there): there, on the
+        # route, where W reaches the stop value.
+        s_cross = crossing(route, float(s_rows[i]), float(s_rows[i + 1]))
+        p_c[i] = route.point(s_cross)
+        w_c[i] = float(route.w_leader(p_c[i : i + 1])[0])
+        g_c[i] = (w_c[i] - w_before) / (s_cross - s_rows[i])
     dws = np.diff(np.concatenate([[rows.w[-1]], w_c[:n_close]]))
     active = np.ones(spec.n_fingers, bool)
     j = 0
@@ -269,7 +280,8 @@ def check_stop(
         )
     off = float(np.linalg.norm(p - pregrasp))
     if off > (cfg.close_step if cfg.stop == "grey_level" else 1e-6):
-        where = "past" if float((p - pregrasp) @ axis) > 0 else "before"
+        # A route that ends at the pose stops before it; one that runs on, past it where it went down the axis.
+        where = "past" if cfg.stop == "grey_level" and float((p - pregrasp) @ axis) > 0 else "before"
         raise GraspPlanningError(
             f"the stop (grey level {stop_grey:.3f} at the leader) fired {off * 1000:.1f} mm {where} the pre-grasp pose"
         )

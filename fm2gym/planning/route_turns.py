@@ -21,7 +21,8 @@ from fm2gym.grid import VoxelGrid
 __all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "piece_turns"]
 
 #: The most relaxation sweeps over a path's sharp turns (each moves every point near one at most once): the
-#: bound on the pass's time, about 1 ms a path on the approach grid (BENCHMARKS.md, "The route's turns").
+#: bound on the pass's time, about 1 ms a path on the approach grid at a 25 deg bound (BENCHMARKS.md, "The route's
+#: turns"), a few seconds at a bound of a fraction of a degree, which no path can keep.
 MAX_RELAX_SWEEPS = 400
 
 
@@ -57,9 +58,11 @@ def _piece_free(grid: VoxelGrid, blocked: np.ndarray, a: np.ndarray, b: np.ndarr
 
 
 def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_turn: float, step: float) -> np.ndarray:
-    """``points`` (N, 3; m), a path on ``grid`` whose ``blocked`` cells it must not enter, with no turn over
-    ``max_turn`` (rad) between successive pieces ``step`` (m) long where it can be relaxed so; unchanged
-    where it has no such turn. Its ends stay where they are."""
+    """``points`` (N, 3; m), a path on ``grid`` whose ``blocked`` cells it must not enter, resampled into
+    pieces at most ``step`` (m) long and relaxed until no two successive ones turn by more than ``max_turn``
+    (rad), as far as free cells and :data:`MAX_RELAX_SWEEPS` sweeps allow (a best effort: the result's
+    :func:`piece_turns` say what it reached); returned as it is where no turn exceeds the bound. Its ends stay
+    where they are."""
     pts = np.asarray(points, dtype=float)
     if len(pts) < 3 or piece_turns(pts).max(initial=0.0) <= max_turn:
         return pts

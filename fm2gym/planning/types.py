@@ -56,6 +56,11 @@ class NoSwitchError(GraspPlanningError):
     """The paper's switch never fired: the grey level at the leader did not fall before the stop."""
 
 
+def _real(v) -> bool:
+    """Whether ``v`` is a real number (a bool is not)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Planner settings; lengths in metres, angles in radians.
@@ -81,13 +86,17 @@ class PlannerConfig:
     laws' and the fingertips' maps are the same either way). ``route_max_turn`` (rad, in (0, pi), or None:
     the default, no bound) bounds the turn between successive ``palm_step``-long pieces of the palm's FM2
     path, relaxing it where it turns more sharply (:mod:`fm2gym.planning.route_turns`); 25 deg keeps every
-    turn of the palm's rows within 45 deg on the layouts' scenes (BENCHMARKS.md, "The route's turns").
+    turn of the palm's rows within 45 deg on the layouts' scenes (BENCHMARKS.md, "The route's turns"). The bound
+    is kept where the relaxation can keep it within free cells and ``MAX_RELAX_SWEEPS`` sweeps (about 1 ms a
+    plan at 25 deg; seconds for a bound of a fraction of a degree); ``plan.metrics["max_turn_deg"]`` says what
+    the rows turn.
     ``stop`` is how the approach ends: ``"pregrasp"`` (the default) the leader's route ends at the pre-grasp
     pose, where the laws' grey level equals the stop value, so the stop is the route's last row;
     ``"grey_level"`` (the paper's reading) the route runs on past it along the approach axis to the object's
     centre and the approach stops where the grey level at the leader first reaches the stop value, located
-    within its step (:func:`fm2gym.planning.laws.stop_row`), its distance from the pre-grasp pose
-    ``Approach.stop_error`` (m); a stop further than one ``close_step`` from the pose is refused.
+    within its step (:func:`fm2gym.planning.laws.crossing`), its distance from the pre-grasp pose
+    ``Approach.stop_error`` (m); a stop further than one ``close_step`` from the pose is refused, and the
+    grasp phase starts from the pose itself (the palm's last row moves by the stop's error).
     ``laws_walls`` is what the laws' map measures the distance to besides the scene's solids: ``"box"`` (the
     default) also the floor and sides of the approach grid's box, which the palm's start bounds
     (:func:`fm2gym.formation.laws_map`; docs/planner-notes.md, "The laws' map and its walls"); ``"scene"`` the
@@ -142,26 +151,24 @@ class PlannerConfig:
         )
         for name in positive + ("dt", "margin"):
             v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
+            if not (_real(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"PlannerConfig.{name} must be positive, got {v!r}")
-        if not (np.isfinite(self.sleeve_length) and self.sleeve_length >= 0):
+        if not (_real(self.sleeve_length) and np.isfinite(self.sleeve_length) and self.sleeve_length >= 0):
             raise ValueError(f"PlannerConfig.sleeve_length must be a length >= 0 (m), got {self.sleeve_length!r}")
         for name in ("k1", "k2"):
             v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
+            if not (_real(v) and np.isfinite(v) and v >= 0):
                 raise ValueError(f"PlannerConfig.{name} must be a non-negative gain (rad per unit W), got {v!r}")
         turn = self.route_max_turn
-        if turn is not None and (
-            isinstance(turn, (bool, np.bool_)) or not isinstance(turn, numbers.Real) or not (0 < turn < np.pi)
-        ):
+        if turn is not None and not (_real(turn) and 0 < turn < np.pi):
             raise ValueError(
                 f"PlannerConfig.route_max_turn must be an angle in (0, pi) rad, or None for no bound, got {turn!r}"
             )
-        if self.laws_walls not in LAWS_WALLS:
+        if not (isinstance(self.laws_walls, str) and self.laws_walls in LAWS_WALLS):
             raise ValueError(f"PlannerConfig.laws_walls must be one of {LAWS_WALLS}, got {self.laws_walls!r}")
-        if self.stop not in STOPS:
+        if not (isinstance(self.stop, str) and self.stop in STOPS):
             raise ValueError(f"PlannerConfig.stop must be one of {STOPS}, got {self.stop!r}")
-        if self.path_method not in PATH_METHODS:
+        if not (isinstance(self.path_method, str) and self.path_method in PATH_METHODS):
             raise ValueError(f"PlannerConfig.path_method must be one of {PATH_METHODS}, got {self.path_method!r}")
 
 
