@@ -235,7 +235,7 @@ def test_every_shipped_sweep_file_reads_and_names_known_settings():
         assert spec["name"] == path.stem, path
         grid = sweep.trials(spec)
         sweep.check_trials(grid)
-        assert all(t.get("n_timesteps", 0) <= 1_000_000 for t in grid)  # issue 15's budget per trial (bc: none)
+        assert all(t.get("n_timesteps", 0) <= 2_000_000 for t in grid)  # issue 33: at most 2M steps a trial (bc: none)
 
 
 def test_named_settings_are_a_grid_key_with_their_own_folders_and_comparison(tmp_path):
