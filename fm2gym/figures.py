@@ -78,6 +78,15 @@ def pyplot() -> ModuleType:
     return plt
 
 
+def save_png(fig, out_dir: str | Path, name: str, dpi: int) -> Path:
+    """Write ``fig`` as ``out_dir/name`` (the folder made if need be) at ``dpi``, close it, and return the path."""
+    out = Path(out_dir) / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    pyplot().close(fig)
+    return out
+
+
 def _extent(grid: VoxelGrid):
     (x0, y0), (x1, y1) = grid.lower, grid.upper
     hx, hy = 0.5 * np.asarray(grid.spacing)
@@ -140,11 +149,7 @@ def fm2_2d(out_dir: str | Path) -> Path:
     for ax in axes.flat:
         ax.plot(*start, "go", ms=8)
         ax.plot(*goal, "b*", ms=12)
-    out = Path(out_dir) / "fm2_2d.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_png(fig, out_dir, "fm2_2d.png", dpi=110)
 
 
 def draw_box(ax: Axes3D, box: Box, **kw) -> None:
@@ -199,11 +204,7 @@ def fm2_3d(out_dir: str | Path) -> Path:
         if i == 0:
             ax.legend(loc="upper left", fontsize=8)
     fig.suptitle("FM2 in 3-D: the path keeps clear of the obstacles and turns smoothly")
-    out = Path(out_dir) / "fm2_3d.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_png(fig, out_dir, "fm2_3d.png", dpi=110)
 
 
 # --- the hand ---------------------------------------------------------------------------------------------
@@ -272,11 +273,7 @@ def hand_stick(out_dir: str | Path, spec: HandSpec | None = None) -> Path:
         for point, text in zip(joints[:3], ("γ, β", "α", "α (coupled)"), strict=True):
             ax.text(*point, f"  {text}", color="black", fontsize=9, weight="bold")
     fig.suptitle(f"{spec.name}: leader (red square) at the palm centre, followers (dots) at the joints")
-    out = Path(out_dir) / f"hand_{spec.name}.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_png(fig, out_dir, f"hand_{spec.name}.png", dpi=100)
 
 
 def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: float = 0.005) -> Path:
@@ -320,11 +317,7 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
     )
     side.legend(fontsize=8)
     fig.suptitle("Finger workspaces in the palm frame: the walls of the grasp phase")
-    out = Path(out_dir) / f"workspaces_{spec.name}.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_png(fig, out_dir, f"workspaces_{spec.name}.png", dpi=100)
 
 
 # --- the layouts -------------------------------------------------------------------------------------------
@@ -384,8 +377,4 @@ def layout_routes(out_dir: str | Path) -> Path:
                 ax.set_title(f"{layout} (seed {seed}, {kind}" + (f", {clutter} clutter boxes)" if clutter else ")"))
                 ax.legend(loc="upper left", fontsize=7.5)
     fig.suptitle("The palm's route in each layout: FM2, plain FM, and the paper's route (turns bounded)")
-    out = Path(out_dir) / "layout_routes.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=80)
-    plt.close(fig)
-    return out
+    return save_png(fig, out_dir, "layout_routes.png", dpi=80)
