@@ -322,15 +322,22 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
 
 # --- the layouts -------------------------------------------------------------------------------------------
 #: The scene drawn per layout by :func:`layout_routes`: (seed, object, clutter boxes); seed 40015's routes turn
-#: sharply at the approach sleeve's mouth by default (docs/planner-notes.md).
-LAYOUT_SCENES = {"table": (40015, "box", 3), "clutter_near": (40015, "box", 0), "bin": (40015, "box", 0)}
+#: sharply at the approach sleeve's mouth by default (docs/planner-notes.md); in the shelf, seed 40010's approach
+#: is tilted 30 deg toward its opening.
+LAYOUT_SCENES = {
+    "table": (40015, "box", 3),
+    "clutter_near": (40015, "box", 0),
+    "bin": (40015, "box", 0),
+    "shelf": (40010, "box", 0),
+}
 
 
 def layout_routes(out_dir: str | Path) -> Path:
     """One scene per layout (:data:`LAYOUT_SCENES`) with the palm's route to the pre-grasp pose planned three
     ways: FM2 (the default), plain FM, and the paper's route (:meth:`fm2gym.planner.PlannerConfig.paper_route`),
     each labelled with its sharpest turn and least clearance to the obstacles (where the routes coincide, the
-    paper's dashed over FM2's); above in perspective, below from above."""
+    paper's dashed over FM2's); above in perspective, below from above (the shelf from its side, under its
+    top)."""
     from fm2gym.layouts import LAYOUTS
     from fm2gym.metrics import path_metrics
     from fm2gym.planner import PlannerConfig, plan_pregrasp
@@ -350,7 +357,9 @@ def layout_routes(out_dir: str | Path) -> Path:
         pts = np.vstack([np.asarray(scene.palm_start)[None], np.asarray(scene.object.position)[None], *routes.values()])
         lo, hi = pts.min(axis=0) - 0.06, pts.max(axis=0) + 0.02
         half, mid = 0.5 * (hi - lo).max(), 0.5 * (lo + hi)
-        for row, view in enumerate(((22, -60), (90, -90))):
+        to_start = np.asarray(scene.palm_start) - np.asarray(scene.object.position)
+        side = float(np.degrees(np.arctan2(to_start[1], to_start[0]))) - 90.0
+        for row, view in enumerate(((22, -60), (0, side) if layout == "shelf" else (90, -90))):
             ax = fig.add_subplot(2, len(LAYOUTS), row * len(LAYOUTS) + i + 1, projection="3d")
             draw_box(ax, scene.object.primitive(), color="0.35", alpha=0.6, edgecolor="0.2", linewidth=0.3)
             for solid in scene.obstacles:
@@ -371,7 +380,7 @@ def layout_routes(out_dir: str | Path) -> Path:
             )
             ax.set_box_aspect((1, 1, 1))
             ax.view_init(elev=view[0], azim=view[1])
-            if row == 1:
+            if row == 1 and layout != "shelf":
                 ax.set(zticks=[], zlabel="")
             if row == 0:
                 ax.set_title(f"{layout} (seed {seed}, {kind}" + (f", {clutter} clutter boxes)" if clutter else ")"))

@@ -11,10 +11,20 @@ seeded by the scene's generator and documents its ranges:
   across and 4-12 cm tall, among the fingers' way down to the object.
 - ``"bin"``: four walls around the object, open above: 8 mm thick, their inner faces 4-7 cm from the
   object's bounding cylinder, the rim 3-7 cm above the table, square to the world axes.
+- ``"shelf"``: a compartment around the object, open toward the palm's start (the front: its bearing from
+  the object's centre): a back, two sides and a top, 8 mm thick, square to the front. The sides' inner faces
+  lie 9-12 cm from the object's bounding cylinder, the back's 8-11 cm behind it, the front edge 2-5 cm in
+  front of it, the top's underside 24-30 cm above the table (the open hand, 13 cm across and 10 cm long,
+  fits under it above the object; the open hand is kept 8 cm from solids by the planner's configuration
+  space, hence the room). The palm starts in front, 26-34 cm from the object (horizontally) and 16-22 cm
+  above the table, under the top: it comes in from the front, and it cannot come down from above. The start
+  lies beyond the laws' saturation (15 cm) from the shelf, where the grey level at the leader is 1, so that
+  the laws open the hand before the shelf closes it (from 18-26 cm, 2 and 7 of 30 cylinder and ball scenes
+  had a pre-shape curled past a contact, and no grasp; docs/planner-notes.md, "The shelf").
 
-The palm's start (as on the table) comes first for ``clutter_near``, whose first box stands between it and
-the object; the ``"table"`` layout draws in the order it always has, so its scenes are the same as before
-layouts existed.
+The palm's start comes first for ``clutter_near``, whose first box stands between it and the object, and
+for ``shelf``, which opens toward it; the ``"table"`` layout draws in the order it always has, so its scenes
+are the same as before layouts existed.
 """
 
 from __future__ import annotations
@@ -25,15 +35,43 @@ import numpy as np
 
 from fm2gym.grid import Box
 
-__all__ = ["LAYOUTS", "NEAR_OBSTACLES", "bin_walls", "bounding_radius", "near_obstacles"]
+__all__ = [
+    "APPROACH_TILTS",
+    "EPISODE_SCALE",
+    "LAYOUTS",
+    "NEAR_OBSTACLES",
+    "bin_walls",
+    "bounding_radius",
+    "near_obstacles",
+    "shelf_walls",
+]
 
 #: The layouts :func:`fm2gym.scene.sample_scene` builds.
-LAYOUTS = ("table", "clutter_near", "bin")
+LAYOUTS = ("table", "clutter_near", "bin", "shelf")
 #: The boxes of ``"clutter_near"``.
 NEAR_OBSTACLES = 3
 #: The gap (m) from the object's bounding cylinder to a near obstacle's nearest face, and to a bin's walls.
 NEAR_GAP, BIN_GAP = (0.03, 0.08), (0.04, 0.07)
 BIN_WALL, BIN_RIM = 0.008, (0.03, 0.07)
+#: The shelf's gaps (m) from the object's bounding cylinder to its sides' and its back's inner faces and to its
+#: front edge, its top's underside above the table (m), and the palm start's distance from the object
+#: (horizontally) and height above the table (m).
+SHELF_SIDE, SHELF_BACK, SHELF_FRONT = (0.09, 0.12), (0.08, 0.11), (0.02, 0.05)
+SHELF_TOP, SHELF_START, SHELF_START_HEIGHT = (0.24, 0.30), (0.26, 0.34), (0.16, 0.22)
+#: The approach axes' tilts (rad, from the scene's approach toward the palm start's side) the planner tries on
+#: each layout, in order, where ``PlannerConfig.approach_tilts`` is None: the vertical approach alone (the
+#: paper's) but in the shelf, whose top leaves the vertical approach no room above some objects
+#: (docs/planner-notes.md, "Approach axes").
+#: How much longer than on the table an episode must be allowed to run on each layout (the ids' step limits,
+#: ``gym.make(..., max_episode_steps=...)``): the shelf's approach runs 146 plan steps (median; 98 on the table),
+#: its closing stage starting where the grey level first falls, 15 cm out from the shelf's mouth.
+EPISODE_SCALE = {"table": 1.0, "clutter_near": 1.0, "bin": 1.0, "shelf": 1.6}
+APPROACH_TILTS = {
+    "table": (0.0,),
+    "clutter_near": (0.0,),
+    "bin": (0.0,),
+    "shelf": (0.0, math.radians(15), math.radians(30)),
+}
 
 
 def bounding_radius(obj) -> float:
@@ -90,4 +128,32 @@ def bin_walls(rng: np.random.Generator, obj, base: float) -> list[Box]:
         Box((cx - inner - t, cy, z), (t, outer, h)),
         Box((cx, cy + inner + t, z), (inner, t, h)),
         Box((cx, cy - inner - t, z), (inner, t, h)),
+    ]
+
+
+def shelf_walls(rng: np.random.Generator, obj, base: float, front_bearing: float) -> list[Box]:
+    """``"shelf"``'s back, sides and top around ``obj`` on a table at height ``base`` (m), open toward
+    ``front_bearing`` (rad, from the object's centre)."""
+    radius = bounding_radius(obj)
+    side, back = radius + rng.uniform(*SHELF_SIDE), radius + rng.uniform(*SHELF_BACK)  # inner faces from the centre
+    front = radius + rng.uniform(*SHELF_FRONT)
+    top = rng.uniform(*SHELF_TOP)
+    t = BIN_WALL / 2
+    u = np.array([math.cos(front_bearing), math.sin(front_bearing), 0.0])  # toward the front
+    v = np.array([-u[1], u[0], 0.0])
+    rot = tuple(tuple(float(x) for x in row) for row in np.stack([u, v, (0.0, 0.0, 1.0)], axis=1))  # hashable
+    centre = np.array([obj.position[0], obj.position[1], base])
+    depth = (front + back + 2 * t) / 2  # the sides' and the top's half length, front edge to the back's rear
+    mid = (front - back - 2 * t) / 2  # their centre, along u from the object's
+    height = (top + 2 * t) / 2  # the back's and the sides' half height, up to the top's upper face
+
+    def box(along: float, across: float, up: float, half) -> Box:
+        c = centre + along * u + across * v + up * np.array([0.0, 0.0, 1.0])
+        return Box(tuple(float(x) for x in c), tuple(float(h) for h in half), rotation=rot)
+
+    return [
+        box(-back - t, 0.0, height, (t, side + 2 * t, height)),
+        box(mid, side + t, height, (depth, t, height)),
+        box(mid, -side - t, height, (depth, t, height)),
+        box(mid, 0.0, top + t, (depth, side + 2 * t, t)),
     ]

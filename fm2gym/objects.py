@@ -19,16 +19,19 @@ if TYPE_CHECKING:
     from fm2gym.grid import Primitive
     from fm2gym.hand import HandSpec
 
-__all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "contact_candidates", "kind"]
+__all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "contact_candidates", "kind", "nearest_axes"]
 
 
 class ObjectKind:
     """What the code needs of a kind: ``name``, ``size_names`` (its size's values, m), the ranges sizes are
     drawn from in a random scene, and the methods below. Objects stand upright, turned by a yaw.
     ``spread_patterns`` and ``spread_per_pattern`` are the spread search's angle patterns and sets per
-    pattern (:func:`fm2gym.contacts.spread_candidates`) for hands of more than three fingers."""
+    pattern (:func:`fm2gym.contacts.spread_candidates`) for hands of more than three fingers. ``upright``: its
+    sides are vertical (a box's, a cylinder's), so that a tilted palm's contacts are slid along them
+    (:meth:`contact_candidates`); not a ball's."""
 
     name = "object"
+    upright = True
     size_names: tuple[str, ...] = ()
     size_ranges: tuple[tuple[float, float], ...] = ()
     spread_patterns: tuple[tuple[float, float, float], ...] = contacts.SPREAD_PATTERNS
@@ -59,7 +62,11 @@ class ObjectKind:
         (:meth:`three_finger_candidates`); more: the spread search through the hand's reach
         (:func:`fm2gym.contacts.spread_candidates`, palm stand-offs of 50-110 mm every millimetre)."""
         if hand.n_fingers == 3:
-            yield from contacts.centred(self.three_finger_candidates(size, rotation))
+            axes = nearest_axes(rotation)
+            if axes is None or np.abs(rotation - axes).max() <= 1e-9:  # the palm square to the object's axes
+                yield from contacts.centred(self.three_finger_candidates(size, rotation))
+                return
+            yield from self._tilted_candidates(size, rotation, axes)
             return
         radii = [f.radius for f in hand.fingers]
         found = contacts.spread_candidates(
@@ -78,6 +85,26 @@ class ObjectKind:
     def three_finger_candidates(self, size: Sequence[float], rotation: np.ndarray) -> Iterable[contacts.Contacts]:
         """A three-finger hand's candidate contact sets (palm axes), best guess first."""
         raise NotImplementedError
+
+    def _tilted_candidates(self, size, rotation: np.ndarray, axes: np.ndarray) -> Iterator[contacts.Contacts]:
+        """The three-finger sets for a palm tilted from the object's ``axes`` (its upright sides no longer along
+        the approach): the sets made for the palm square to them, turned with the palm so that they lie on
+        the object's sides, and each contact slid along the object's vertical (up to :data:`EDGE_MARGIN`
+        from its top and bottom) so that all lie equally deep along the approach, as the fingers' workspaces
+        reach them; their barycentre stays at the centre. A kind whose surface the tilt does not change (a
+        ball) keeps the palm's own sets."""
+        if not self.upright:
+            yield from contacts.centred(self.three_finger_candidates(size, rotation))
+            return
+        tilt = rotation @ axes.T
+        up = axes[:, 2]  # the object's vertical, in the squared palm's axes
+        lean = float((tilt @ up)[2])
+        half = self.half_height(size) - EDGE_MARGIN
+        for c in contacts.centred(self.three_finger_candidates(size, axes)):
+            depth = c.points @ tilt[2]  # along the approach, once turned
+            points = c.points + np.outer((depth.mean() - depth) / lean, up)
+            if np.all(np.abs(points @ up) <= half):
+                yield contacts.Contacts(points @ tilt.T, c.normals @ tilt.T, c.label, c.ranked)
 
     def surface(
         self, size: Sequence[float], rotation: np.ndarray, theta: np.ndarray, dz: np.ndarray
@@ -103,6 +130,18 @@ class ObjectKind:
 #: The least distance (m) of a box contact from the vertical edges of its face, where a contact search
 #: (:func:`fm2gym.contacts.spread_candidates`) places them.
 EDGE_MARGIN = 0.002
+
+
+def nearest_axes(rotation: np.ndarray) -> np.ndarray | None:
+    """The signed permutation (3, 3) nearest ``rotation`` (each row's largest entry's sign kept, the others 0):
+    the palm's axes squared to the object's, or None where that is not a rotation (a palm turned 45 deg)."""
+    rotation = np.asarray(rotation, dtype=float)
+    axes = np.zeros((3, 3))
+    cols = np.argmax(np.abs(rotation), axis=1)
+    axes[np.arange(3), cols] = np.sign(rotation[np.arange(3), cols])
+    if len(set(cols.tolist())) < 3 or np.linalg.det(axes) < 0.5:
+        return None
+    return axes
 
 
 class BoxKind(ObjectKind):
@@ -174,6 +213,7 @@ class CylinderKind(ObjectKind):
 
 class SphereKind(ObjectKind):
     name = "sphere"
+    upright = False
     size_names = ("radius",)
     size_ranges = ((0.018, 0.025),)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from fm2gym.grid import Box, HalfSpace
 from fm2gym.hand import DEG, HandSpec
-from fm2gym.layouts import LAYOUTS, bin_walls, near_obstacles
+from fm2gym.layouts import LAYOUTS, SHELF_START, SHELF_START_HEIGHT, bin_walls, near_obstacles, shelf_walls
 from fm2gym.objects import KINDS, kind
 
 if TYPE_CHECKING:
@@ -186,7 +186,8 @@ def sample_scene(
     hand's 90 mm aperture spans them: boxes up to 35 x 40 x 70 mm, cylinders up to 44 mm across, balls up
     to 50 mm. ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) adds the solids of :mod:`fm2gym.layouts` around
     the object: ``"table"`` none (the default, the scenes as before layouts), ``"clutter_near"`` boxes 3-8
-    cm from it, one on the palm start's side, ``"bin"`` walls around it; it needs the table.
+    cm from it, one on the palm start's side, ``"bin"`` walls around it, ``"shelf"`` a compartment open toward
+    the palm's start; it needs the table.
     """
     seed = None
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
@@ -213,6 +214,9 @@ def sample_scene(
         solids = near_obstacles(rng, obj, base, math.atan2(start[1] - centre[1], start[0] - centre[0]))
     elif layout == "bin":
         solids = bin_walls(rng, obj, base)
+    elif layout == "shelf":  # it opens toward the start, which stands in front of it
+        start = _sample_start(rng, centre, base, SHELF_START, SHELF_START_HEIGHT)
+        solids = shelf_walls(rng, obj, base, math.atan2(start[1] - centre[1], start[0] - centre[0]))
     obstacles = []
     while len(obstacles) < clutter:
         xy = rng.uniform(-0.2, 0.2, 2)
@@ -239,11 +243,18 @@ def sample_scene(
     )
 
 
-def _sample_start(rng: np.random.Generator, centre: np.ndarray, base: float) -> tuple[float, float, float]:
-    """The palm's start: above the table and away from the object (as in the paper), m."""
-    radius, bearing = rng.uniform(0.08, 0.16), rng.uniform(-math.pi, math.pi)
+def _sample_start(
+    rng: np.random.Generator,
+    centre: np.ndarray,
+    base: float,
+    radii: tuple[float, float] = (0.08, 0.16),
+    heights: tuple[float, float] = (0.28, 0.34),
+) -> tuple[float, float, float]:
+    """The palm's start: above the table and ``radii`` (m, horizontally) away from the object (as in the
+    paper), m."""
+    radius, bearing = rng.uniform(*radii), rng.uniform(-math.pi, math.pi)
     return (
         float(centre[0] + radius * math.cos(bearing)),
         float(centre[1] + radius * math.sin(bearing)),
-        float(base + rng.uniform(0.28, 0.34)),
+        float(base + rng.uniform(*heights)),
     )

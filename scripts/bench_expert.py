@@ -28,7 +28,7 @@ import numpy as np
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert, run_episode
 from fm2gym.hand import HANDS
-from fm2gym.layouts import LAYOUTS
+from fm2gym.layouts import EPISODE_SCALE, LAYOUTS
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_fm2 import machine, write  # noqa: E402 - the shared BENCHMARKS.md header and section writer
@@ -41,7 +41,8 @@ OBJECTS = ("box", "cylinder", "sphere")
 def run(env_id: str, obj: str, first: int, episodes: int, layout: str = "table", planner: str | None = None) -> dict:
     """The expert's success, failed seeds, mean length, wall time per episode (s) and replans over seeds
     first..first+episodes-1, in ``layout``'s scenes, planned with the env's ``planner`` option."""
-    env = gym.make(env_id, object=obj, layout=layout, planner=planner)
+    steps = round(gym.spec(env_id).max_episode_steps * EPISODE_SCALE[layout])  # the layout's longer episodes
+    env = gym.make(env_id, object=obj, layout=layout, planner=planner, max_episode_steps=steps)
     expert = FM2Expert(env)
     wins, failed, lengths, t0 = 0, [], [], time.perf_counter()
     for seed in range(first, first + episodes):
@@ -92,7 +93,12 @@ def main():
         + f" (`scripts/bench_expert.py {command}`)",
         "",
         f"{args.episodes} seeds per task, object and block of seeds; {machine()}; {args.jobs} job(s) at once. "
-        "Target: 95% each.",
+        "Target: 95% each."
+        + (
+            ""
+            if EPISODE_SCALE[args.layout] == 1
+            else f" Episodes {EPISODE_SCALE[args.layout]}x the ids' step limits (`fm2gym.layouts.EPISODE_SCALE`)."
+        ),
         "",
         "| task | object | seeds | success | failed seeds | mean length (steps) | wall time / episode (s) | replans |",
         "|---|---|---|---:|---|---:|---:|---:|",

@@ -7,8 +7,23 @@ import numpy as np
 import pytest
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.layouts import BIN_GAP, BIN_RIM, LAYOUTS, NEAR_GAP, NEAR_OBSTACLES, bounding_radius
-from fm2gym.planner import plan_grasp
+from fm2gym import fm2
+from fm2gym.layouts import (
+    BIN_GAP,
+    BIN_RIM,
+    LAYOUTS,
+    NEAR_GAP,
+    NEAR_OBSTACLES,
+    SHELF_BACK,
+    SHELF_FRONT,
+    SHELF_SIDE,
+    SHELF_START,
+    SHELF_START_HEIGHT,
+    SHELF_TOP,
+    bounding_radius,
+)
+from fm2gym.planner import GraspPlanningError, plan_grasp
+from fm2gym.planning.pipeline import plan_pregrasp
 from fm2gym.scene import sample_scene
 
 
@@ -53,6 +68,60 @@ def test_bin_walls_surround_the_object_open_above(seed):
     low = line.copy()
     low[..., 2] = scene.table_height + 0.01
     assert all(min(w.signed_distance(seg).min() for w in walls) < 0 for seg in low)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_shelf_opens_toward_the_start_under_its_top(seed):
+    scene = sample_scene(seed, "random", layout="shelf")
+    obj, walls = scene.object, scene.obstacles
+    assert len(walls) == 4 and scene.layout == "shelf"
+    centre, start = np.asarray(obj.position), np.asarray(scene.palm_start)
+    front = (start - centre) * (1, 1, 0)
+    assert SHELF_START[0] - 1e-9 <= np.linalg.norm(front) <= SHELF_START[1] + 1e-9
+    assert SHELF_START_HEIGHT[0] <= start[2] - scene.table_height <= SHELF_START_HEIGHT[1]
+    u = front / np.linalg.norm(front)
+    v = np.array([-u[1], u[0], 0.0])
+    r = bounding_radius(obj)
+
+    def first_hit(direction, height):  # the distance (m) from the object's axis to the first wall that way
+        p = centre * (1, 1, 0) + (0, 0, scene.table_height + height)
+        d = np.linspace(0.0, 0.5, 5001)
+        inside = np.min([w.signed_distance(p + np.outer(d, direction)) for w in walls], axis=0) < 0
+        return float(d[np.argmax(inside)]) if inside.any() else math.inf
+
+    # The sides and the back stand their documented gaps from the object; the front is open, under the top.
+    assert SHELF_SIDE[0] - 0.002 <= first_hit(v, 0.05) - r <= SHELF_SIDE[1] + 0.002
+    assert SHELF_SIDE[0] - 0.002 <= first_hit(-v, 0.05) - r <= SHELF_SIDE[1] + 0.002
+    assert SHELF_BACK[0] - 0.002 <= first_hit(-u, 0.05) - r <= SHELF_BACK[1] + 0.002
+    assert first_hit(u, 0.05) == math.inf and first_hit(u, start[2] - scene.table_height) == math.inf
+    top = first_hit(np.array([0.0, 0.0, 1.0]), 0.0)
+    assert SHELF_TOP[0] - 0.002 <= top <= SHELF_TOP[1] + 0.002 and top > start[2] - scene.table_height
+    # The front edge: the sides end 2-5 cm in front of the object's bounding cylinder.
+    side = walls[1]
+    ends = [
+        side.signed_distance((centre + d * u + (r + SHELF_SIDE[0]) * v)[None] * (1, 1, 0) + (0, 0, 0.05))
+        for d in (r + SHELF_FRONT[0] - 0.002, r + SHELF_FRONT[1] + 0.02)
+    ]
+    assert ends[1][0] > 0
+
+
+def test_the_shelf_tilts_the_approach_where_its_top_leaves_no_room_above():
+    tilted = planned = 0
+    for seed in range(10):
+        try:
+            pre = plan_pregrasp(sample_scene(seed, "box", layout="shelf"))
+        except (fm2.NoPathError, GraspPlanningError) as err:  # no axis plans
+            assert str(err).count("tilted") == 3
+            continue
+        planned += 1
+        axis = pre.palm_rotation[:, 2]
+        tilt = math.degrees(math.acos(-axis[2]))
+        assert min(abs(tilt - t) for t in (0, 15, 30)) < 1e-6
+        if tilt > 0:
+            tilted += 1  # leaning toward the front, where the palm starts
+            start = np.asarray(pre.scene.palm_start) - np.asarray(pre.scene.object.position)
+            assert float(axis[:2] @ start[:2]) < 0
+    assert tilted >= 1 and planned >= 8
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

@@ -19,7 +19,7 @@ from fm2gym.hand import HandSpec
 from fm2gym.objects import kind
 from fm2gym.planning.hand_clearance import closed_hand, final_clearance, finger_gaps, hand_clearance
 from fm2gym.planning.types import GraspPlanningError, PlannerConfig
-from fm2gym.scene import Scene
+from fm2gym.scene import Scene, palm_rotation_for
 from fm2gym.workspace import standoff_range
 
 __all__ = ["RANKED_CLEARANCE", "SPREAD_CLEARANCE", "choose_grasp", "choose_palm_rotation", "half_extents"]
@@ -33,13 +33,18 @@ SPREAD_CLEARANCE = 0.002
 QUARTER_TURN = ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
-def choose_palm_rotation(scene: Scene, spec: HandSpec, cfg: PlannerConfig, timings: dict):
-    """The palm faces the approach with its x axis along the object's, or turned a quarter, whichever grasps
-    (:func:`choose_grasp`, the first orientation first). Returns (rotation, contacts, tip targets, stand-off);
-    raises :class:`GraspPlanningError` with both orientations' reasons when neither grasps."""
-    base = scene.palm_rotation
+def choose_palm_rotation(scene: Scene, spec: HandSpec, cfg: PlannerConfig, timings: dict, approach=None):
+    """The palm faces the approach (``approach``, the scene's where None) with its x axis along the object's,
+    or turned a quarter, whichever grasps (:func:`choose_grasp`, the first orientation first; on a given
+    ``approach``, the one whose fingers close more nearly level first, across the faces of an upright
+    object). Returns (rotation, contacts, tip targets, stand-off); raises :class:`GraspPlanningError` with
+    both orientations' reasons when neither grasps."""
+    base = scene.palm_rotation if approach is None else palm_rotation_for(scene.object, approach)
+    rotations = [base, base @ np.array(QUARTER_TURN)]
+    if approach is not None:  # the fingers close along the palm's y axis: level first
+        rotations.sort(key=lambda rot: abs(float(rot[2, 1])))
     errors = []
-    for rot in (base, base @ np.array(QUARTER_TURN)):
+    for rot in rotations:
         try:
             contacts, tip_targets, standoff, _, _ = choose_grasp(scene, spec, rot, cfg, timings)
             return rot, contacts, tip_targets, standoff

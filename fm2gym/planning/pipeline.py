@@ -10,15 +10,17 @@ import time
 
 import numpy as np
 
+from fm2gym.fm2 import NoPathError
+from fm2gym.layouts import APPROACH_TILTS
 from fm2gym.planning.grasp_choice import choose_palm_rotation
 from fm2gym.planning.grasp_phase import grasp_phase, grasp_waves
 from fm2gym.planning.laws import approach_laws
 from fm2gym.planning.palm_path import palm_route
 from fm2gym.planning.plan_metrics import law_metrics, plan_metrics
-from fm2gym.planning.types import Plan, PlannerConfig, Pregrasp
+from fm2gym.planning.types import GraspPlanningError, Plan, PlannerConfig, Pregrasp
 from fm2gym.scene import Scene
 
-__all__ = ["plan_grasp", "plan_pregrasp"]
+__all__ = ["approach_axes", "approach_tilts", "plan_grasp", "plan_pregrasp"]
 
 
 def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp:
@@ -31,15 +33,53 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
     hand into a solid.
     """
     cfg = config or PlannerConfig()
+    tilts = approach_tilts(scene, cfg)
+    errors = []
+    for tilt, axis in zip(tilts, approach_axes(scene, tilts), strict=True):
+        try:
+            return _along_axis(scene, cfg, None if tilt == 0 else axis)  # untilted: the scene's own palm rotation
+        except (NoPathError, GraspPlanningError) as err:
+            if len(tilts) == 1:
+                raise
+            errors.append((err, f"tilted {np.degrees(tilt):.0f} deg: {err}"))
+    last = errors[-1][0]  # the last axis's refusal, of its kind, with every axis's reason
+    raise type(last)(" | ".join(why for _, why in errors))
+
+
+def approach_tilts(scene: Scene, cfg: PlannerConfig) -> tuple[float, ...]:
+    """The tilts (rad) of the approach axes the planner tries for ``scene``, in order: ``cfg.approach_tilts``,
+    or the layout's own (:data:`fm2gym.layouts.APPROACH_TILTS`) where that is None."""
+    return cfg.approach_tilts if cfg.approach_tilts is not None else APPROACH_TILTS.get(scene.layout, (0.0,))
+
+
+def approach_axes(scene: Scene, tilts: tuple[float, ...]) -> list[np.ndarray]:
+    """The approach axes (unit vectors, world) for ``tilts`` (rad): the scene's approach tilted by each toward
+    the palm start's side, along the object's horizontal axis (x or y, either way) nearest the bearing from the
+    object's centre to the palm's start, so that the palm's other axis, along which the fingers close, can lie
+    across the object's faces (:func:`fm2gym.planning.grasp_choice.choose_palm_rotation`)."""
+    a = np.asarray(scene.approach, dtype=float)
+    a = a / np.linalg.norm(a)
+    to_start = np.asarray(scene.palm_start, dtype=float) - np.asarray(scene.object.position, dtype=float)
+    sides = [s - (s @ a) * a for s in (scene.object.rotation[:, 0], scene.object.rotation[:, 1])]
+    sides = [s / np.linalg.norm(s) for s in sides if np.linalg.norm(s) > 1e-9]
+    if not sides:
+        return [a.copy() for _ in tilts]
+    side = max(sides, key=lambda s: abs(s @ to_start))
+    side = side if side @ to_start >= 0 else -side
+    return [np.cos(t) * a - np.sin(t) * side for t in tilts]
+
+
+def _along_axis(scene: Scene, cfg: PlannerConfig, approach: np.ndarray | None) -> Pregrasp:
+    """:func:`plan_pregrasp` along one approach axis (the scene's where None)."""
     spec = scene.hand
     timings: dict[str, float] = {}
-    rot, contacts, tip_targets, standoff = choose_palm_rotation(scene, spec, cfg, timings)
+    rot, contacts, tip_targets, standoff = choose_palm_rotation(scene, spec, cfg, timings, approach)
     axis = rot[:, 2]
     centre = np.asarray(scene.object.position)
     pregrasp = centre - standoff * axis
     route = palm_route(scene, spec, rot, pregrasp, cfg, timings)
     t0 = time.perf_counter()
-    approach = approach_laws(scene, spec, rot, route.grid, route.path, pregrasp, cfg)
+    approach_rows = approach_laws(scene, spec, rot, route.grid, route.path, pregrasp, cfg)
     timings["approach_laws"] = time.perf_counter() - t0
     return Pregrasp(
         scene=scene,
@@ -50,13 +90,13 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
         tip_targets=tip_targets,
         standoff=float(standoff),
         pregrasp=pregrasp,
-        preshape=approach.angles[-1].copy(),
+        preshape=approach_rows.angles[-1].copy(),
         grid=route.grid,
         distance=route.distance,
         cspace=route.cspace,
         pre_approach=route.pre_approach,
         waves=route.waves,
-        approach=approach,
+        approach=approach_rows,
         timings=timings,
         sleeve=route.sleeve,
     )

@@ -21,6 +21,7 @@ from fm2gym.scene import Scene
 
 __all__ = [
     "LAWS_WALLS",
+    "MAX_APPROACH_TILTS",
     "PAPER_ROUTE_TURN",
     "PATH_METHODS",
     "PHASES",
@@ -46,6 +47,9 @@ LAWS_WALLS = ("box", "scene")
 #: The bound on the turns of :meth:`PlannerConfig.paper_route` (rad, 25 deg between 4 mm pieces): it keeps the
 #: palm's rows within 45 deg (BENCHMARKS.md, "The route's turns").
 PAPER_ROUTE_TURN = float(np.radians(25))
+#: The most approach axes :class:`PlannerConfig` (``approach_tilts``) may have the planner try: each costs a
+#: first stage's planning where the ones before it fail.
+MAX_APPROACH_TILTS = 8
 
 
 class GraspPlanningError(ValueError):
@@ -101,6 +105,12 @@ class PlannerConfig:
     default) also the floor and sides of the approach grid's box, which the palm's start bounds
     (:func:`fm2gym.formation.laws_map`; docs/planner-notes.md, "The laws' map and its walls"); ``"scene"`` the
     scene's own solids alone (the table, the layout's walls, the clutter and the object).
+    ``approach_tilts`` (rad, each in [0, pi/2), at most :data:`MAX_APPROACH_TILTS`) are the approach axes the
+    planner tries in order, the first whose grasp, route and laws are all feasible taken: the scene's approach
+    (vertical) tilted by each toward the palm start's side
+    (:func:`fm2gym.planning.pipeline.approach_axes`); None (the default) takes the layout's own,
+    :data:`fm2gym.layouts.APPROACH_TILTS` (the vertical approach alone, the paper's, on every layout but the
+    shelf).
     """
 
     approach_spacing: float = 0.015
@@ -125,6 +135,7 @@ class PlannerConfig:
     route_max_turn: float | None = None
     stop: str = "pregrasp"
     laws_walls: str = "box"
+    approach_tilts: tuple[float, ...] | None = None
 
     @classmethod
     def paper_route(cls, **settings) -> PlannerConfig:
@@ -168,6 +179,19 @@ class PlannerConfig:
             raise ValueError(f"PlannerConfig.laws_walls must be one of {LAWS_WALLS}, got {self.laws_walls!r}")
         if not (isinstance(self.stop, str) and self.stop in STOPS):
             raise ValueError(f"PlannerConfig.stop must be one of {STOPS}, got {self.stop!r}")
+        tilts = self.approach_tilts
+        if tilts is not None:
+            if isinstance(tilts, list):
+                object.__setattr__(self, "approach_tilts", tilts := tuple(tilts))  # hashable, as every setting
+            if not (
+                isinstance(tilts, tuple)
+                and 1 <= len(tilts) <= MAX_APPROACH_TILTS
+                and all(_real(t) and 0 <= t < np.pi / 2 for t in tilts)
+            ):
+                raise ValueError(
+                    f"PlannerConfig.approach_tilts must be None (the layout's own) or 1 to {MAX_APPROACH_TILTS} "
+                    f"angles in [0, pi/2) rad, got {tilts!r}"
+                )
         if not (isinstance(self.path_method, str) and self.path_method in PATH_METHODS):
             raise ValueError(f"PlannerConfig.path_method must be one of {PATH_METHODS}, got {self.path_method!r}")
 
