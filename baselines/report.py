@@ -5,7 +5,9 @@
 
 Reads every trial's ``results.json`` (held-out success) and ``evaluations.npz`` (the learning curve) under
 the sweep's folder (or several sweeps' folders, pooled) and groups the trials into configurations (algo, env,
-features, reward_type, object, the sweep's named ``setting`` if any, and ``actions``: the held-out evaluation
+features, reward_type, object, ``task``, the env options of :data:`TASK_KWARGS` the trials ran with (a
+layout: the FM2 expert and the floors are read for the same), the sweep's named ``setting`` if any, and
+``actions``: the held-out evaluation
 by the policy's mean action, and, where the trials have it, by sampled actions), one score per training seed.
 Writes
 into the folder (``--out`` for pooled sweeps):
@@ -52,7 +54,10 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "setting", "actions")
+CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "task", "setting", "actions")
+#: The env options that change the task an agent is scored on, not how it learns (a trial's ``env_kwargs``):
+#: the FM2 expert and the floors are evaluated with them, and each row is compared with theirs.
+TASK_KWARGS = ("layout", "clutter", "planner", "max_episode_steps")
 #: The floors each agent row is compared with (fm2gym.baselines.floors), by their ``algo`` in the rows.
 FLOORS = ("zero", "random", "constant")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
@@ -138,10 +143,23 @@ def _under(out: str | Path, path: str | Path) -> Path:
     return Path(path)
 
 
+def task_kwargs(env_kwargs: dict | None) -> dict:
+    """The options of ``env_kwargs`` that change the task (:data:`TASK_KWARGS`)."""
+    return {k: (env_kwargs or {})[k] for k in TASK_KWARGS if k in (env_kwargs or {})}
+
+
+def task_tag(env_kwargs: dict | None) -> str:
+    """A short name of the task options of ``env_kwargs`` ("" for none: the id's own task), e.g.
+    ``"layout-shelf_max_episode_steps-240"``: the expert's and the floors' files and rows carry it."""
+    kw = task_kwargs(env_kwargs)
+    return "_".join(f"{k}-{kw[k]}" for k in sorted(kw))
+
+
 def _label(cfg: dict) -> str:
     return (
         f"{cfg['algo']} {cfg['env'].split('/')[-1]} features={cfg['features']} reward={cfg['reward_type']}"
         + (f" object={cfg['object']}" if cfg["object"] != "random" else "")
+        + (f" task={cfg['task']}" if cfg.get("task") else "")
         + (f" setting={cfg['setting']}" if cfg.get("setting") else "")
         + (" actions=sampled" if cfg.get("actions") == "sampled" else "")
     )
@@ -166,6 +184,8 @@ def load_trials(sweep_dir: Path, failed: list[dict] | None = None) -> list[dict]
             failed.append({"trial": path.parent.name, "path": str(file), "error": str(err)})
             continue
         r["actions"] = "mean"
+        hp = r.get("hyperparams")
+        r["task"] = task_tag(hp.get("env_kwargs") if isinstance(hp, dict) else None)
         if "successes_sampled" in r:
             out.append(
                 {
@@ -269,7 +289,7 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             scores=scores,
             wall_s=float(np.mean([t["train_wall_s"] + t["eval_wall_s"] for t in ts])),
             eval_episodes=len(ts[0]["successes"]),
-            expert=(experts or {}).get((row["env"], row["object"])),
+            expert=(experts or {}).get((row["env"], row["object"], row.get("task") or "")),
             steps_per_s=(
                 float(np.mean([t["n_timesteps"] / t["train_wall_s"] for t in ts]))
                 if all(t["n_timesteps"] for t in ts)
@@ -420,20 +440,20 @@ def _check_poolable(trials: list[dict]) -> None:
             )
 
 
-def _experts(dirs: list[Path]) -> dict[tuple[str, str], float]:
-    """The FM2 expert's held-out success by (env, object), from the sweeps' ``expert_*.json``."""
+def _experts(dirs: list[Path]) -> dict[tuple[str, str, str], float]:
+    """The FM2 expert's held-out success by (env, object, task tag), from the sweeps' ``expert_*.json``."""
     experts = {}
     for path in (p for d in dirs for p in d.glob("expert_*.json")):
         try:
             e = json.loads(path.read_text())
-            experts[(e["env"], e["object"])] = e["success"]
+            experts[(e["env"], e["object"], e.get("task", ""))] = e["success"]
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
             print(f"report: skipped {path}: not the expert's results ({type(err).__name__}: {err})", file=sys.stderr)
     return experts
 
 
-def _floors(dirs: list[Path]) -> dict[tuple[str, str], dict]:
-    """The floors' held-out success by (env, object), from the sweeps' ``floors_*.json`` (zero, random,
+def _floors(dirs: list[Path]) -> dict[tuple[str, str, str], dict]:
+    """The floors' held-out success by (env, object, task tag), from the sweeps' ``floors_*.json`` (zero, random,
     constant and the constant's choice); an unreadable file is skipped, named on stderr."""
     found = {}
     for path in (p for d in dirs for p in d.glob("floors_*.json")):
@@ -442,7 +462,7 @@ def _floors(dirs: list[Path]) -> dict[tuple[str, str], dict]:
             entry = {k: f[k] for k in (*FLOORS, "constant_choice", "eval_seeds")}
             if not all(isinstance(f[k], (int, float)) and 0 <= f[k] <= 1 for k in FLOORS):
                 raise ValueError(f"success rates must lie in [0, 1], got {[f[k] for k in FLOORS]}")
-            found[(f["env"], f["object"])] = entry
+            found[(f["env"], f["object"], f.get("task", ""))] = entry
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
             print(f"report: skipped {path}: not the floors' results ({type(err).__name__}: {err})", file=sys.stderr)
     return found
@@ -462,14 +482,14 @@ def add_floors(
             )
             del floors[key]
     for row in agg["rows"]:
-        f = floors.get((row["env"], row["object"]))
+        f = floors.get((row["env"], row["object"], row.get("task") or ""))
         row["best_floor"] = None if f is None else max(f[k] for k in FLOORS)
         if f is not None:
             p, lo, hi = improvement(row["scores"], [row["best_floor"]] * len(row["scores"]), reps=reps)
             row["p_over_floor"], row["p_over_floor_ci"] = p, [lo, hi]
-    for (env, obj), f in sorted(floors.items()):
+    for (env, obj, task), f in sorted(floors.items()):
         for name in FLOORS:
-            row = dict.fromkeys(CONFIG_KEYS) | {"algo": name, "env": env, "object": obj, "floor": True}
+            row = dict.fromkeys(CONFIG_KEYS) | {"algo": name, "env": env, "object": obj, "task": task, "floor": True}
             row |= {"iqm": f[name], "eval_seeds": f["eval_seeds"]}
             if name == "constant":
                 row["action"] = f["constant_choice"]["action"]
@@ -485,7 +505,8 @@ def _floors_table(rows: list[dict]) -> list[str]:
     lines += ["", "| floor | env | object | success | action |", "|---|---|---|---:|---|"]
     for r in floors:
         action = ", ".join(f"{v:g}" for v in r["action"]) if "action" in r else "-"
-        lines.append(f"| {r['algo']} | {r['env']} | {r['object']} | {r['iqm']:.2f} | {action} |")
+        where = r["object"] + (f" ({r['task']})" if r.get("task") else "")
+        lines.append(f"| {r['algo']} | {r['env']} | {where} | {r['iqm']:.2f} | {action} |")
     return lines
 
 
@@ -494,13 +515,16 @@ def _rows_table(rows: list[dict]) -> list[str]:
     only where a row has them."""
     named = any(r["setting"] for r in rows)  # a column for named settings, where a sweep has them
     acted = any(r["actions"] == "sampled" for r in rows)  # and for the evaluation's actions
+    tasked = any(r.get("task") for r in rows)  # and for task options (a layout)
     lines = [
         "| algo | env | features | reward | object | "
+        + ("task | " if tasked else "")
         + ("setting | " if named else "")
         + ("actions | " if acted else "")
         + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | steps / s | "
         + f"min to IQM {TARGET:.1f} | expert (same seeds) | best floor | P(> best floor) |",
         "|---|---|---|---|---|"
+        + ("---|" if tasked else "")
         + ("---|" if named else "")
         + ("---|" if acted else "")
         + "---:|---:|---:|---|---:|---:|---:|---:|---:|---|",
@@ -511,7 +535,8 @@ def _rows_table(rows: list[dict]) -> list[str]:
         no_curve = r["actions"] == "sampled" or r["algo"] == "bc"  # no learning curve of its own
         to_target = "n/a" if no_curve else to_target
         rate = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f}"
-        setting = (f"{r['setting'] or '-'} | " if named else "") + (f"{r['actions'] or 'mean'} | " if acted else "")
+        setting = (f"{r.get('task') or '-'} | " if tasked else "") + (f"{r['setting'] or '-'} | " if named else "")
+        setting += f"{r['actions'] or 'mean'} | " if acted else ""
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
             f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "

@@ -314,19 +314,35 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
     return True
 
 
-def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
-    """The FM2 expert's success on the held-out seeds of ``env_id`` with ``obj``, computed once."""
-    path = report._under(out, out / f"expert_{env_id.split('/')[-1]}_{obj}.json")
+def _task_file(kind: str, env_id: str, obj: str, task: dict) -> str:
+    """The name of the expert's or the floors' (``kind``) results for ``env_id``, ``obj`` and the task options
+    ``task`` (:func:`fm2gym.baselines.report.task_kwargs`; none: the names they always had)."""
+    tag = report.task_tag(task)
+    return f"{kind}_{env_id.split('/')[-1]}_{obj}" + (f"_{tag}" if tag else "") + ".json"
+
+
+def _trial_task(t: dict) -> dict:
+    """A trial's task options: those of its hyperparameters' ``env_kwargs`` that change the task."""
+    hp = t.get("hyperparams") or {}
+    return report.task_kwargs(hp.get("env_kwargs"))
+
+
+def expert_results(env_id: str, obj: str, episodes: int, out: Path, task: dict | None = None) -> dict:
+    """The FM2 expert's success on the held-out seeds of ``env_id`` with ``obj`` and the task options ``task``
+    (the trials' :func:`fm2gym.baselines.report.task_kwargs`), computed once."""
+    task = report.task_kwargs(task)
+    path = report._under(out, out / _task_file("expert", env_id, obj, task))
     if path.is_file():
         data = json.loads(path.read_text())
         if data["episodes"] >= episodes:
             return data
     from fm2gym.baselines import evaluate
 
-    rows = evaluate.run_agent(env_id, "expert", episodes, HELD_OUT_SEED, {"object": obj})
+    rows = evaluate.run_agent(env_id, "expert", episodes, HELD_OUT_SEED, {"object": obj, **task})
     data = {
         "env": env_id,
         "object": obj,
+        **({"task": report.task_tag(task), "task_kwargs": task} if task else {}),
         "episodes": episodes,
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + episodes - 1],
     }
@@ -335,11 +351,13 @@ def expert_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
     return data
 
 
-def floor_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
+def floor_results(env_id: str, obj: str, episodes: int, out: Path, task: dict | None = None) -> dict:
     """The floors' success (zero, random, the best constant: :mod:`fm2gym.baselines.floors`) on the held-out
     seeds of ``env_id`` with ``obj``, computed once; the constant is chosen on the floors' tuning seeds (as
-    many as the held-out episodes, at most ``floors.TUNING_EPISODES``)."""
-    path = report._under(out, out / f"floors_{env_id.split('/')[-1]}_{obj}.json")
+    many as the held-out episodes, at most ``floors.TUNING_EPISODES``), with the task options ``task`` as
+    :func:`expert_results`."""
+    task = report.task_kwargs(task)
+    path = report._under(out, out / _task_file("floors", env_id, obj, task))
     if path.is_file():
         try:
             data = json.loads(path.read_text())
@@ -349,12 +367,14 @@ def floor_results(env_id: str, obj: str, episodes: int, out: Path) -> dict:
             pass  # unreadable (a sweep killed while writing it): made again
     from fm2gym.baselines import evaluate, floors
 
-    choice = floors.choose_constant(env_id, min(floors.TUNING_EPISODES, episodes), {"object": obj})
+    choice = floors.choose_constant(env_id, min(floors.TUNING_EPISODES, episodes), {"object": obj, **task})
     constant = "constant:" + ",".join(repr(v) for v in choice["action"])
     data = {"env": env_id, "object": obj, "episodes": episodes}
+    if task:
+        data |= {"task": report.task_tag(task), "task_kwargs": task}
     data["eval_seeds"] = [HELD_OUT_SEED, HELD_OUT_SEED + episodes - 1]
     for name, agent in (("zero", "zero"), ("random", "random"), ("constant", constant)):
-        rows = evaluate.run_agent(env_id, agent, episodes, HELD_OUT_SEED, {"object": obj})
+        rows = evaluate.run_agent(env_id, agent, episodes, HELD_OUT_SEED, {"object": obj, **task})
         data[name] = evaluate.summarize(rows)["success_rate"]
     data["constant_choice"] = {k: v for k, v in choice.items() if k != "grid"}
     from fm2gym.baselines import train
@@ -437,9 +457,10 @@ def run_sweep(
     if added:
         print(f"sweep {spec['name']}: {added} finished trials evaluated with sampled actions")
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
-    for env_id, obj in sorted({(t["env"], t["object"]) for t in grid}):
-        expert_results(env_id, obj, spec["eval_episodes"], sweep_dir)
-        floor_results(env_id, obj, spec["eval_episodes"], sweep_dir)
+    tasks = {(t["env"], t["object"], json.dumps(_trial_task(t), sort_keys=True)) for t in grid}
+    for env_id, obj, task in sorted(tasks):
+        expert_results(env_id, obj, spec["eval_episodes"], sweep_dir, json.loads(task))
+        floor_results(env_id, obj, spec["eval_episodes"], sweep_dir, json.loads(task))
     failures = _tune(todo, sweep_dir, max_concurrent or os.cpu_count() or 1, address) if todo else []
     for f in failures:  # beside the trial's other files, where the report finds it
         folder = report._under(sweep_dir, sweep_dir / f["trial"])

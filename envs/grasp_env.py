@@ -10,6 +10,7 @@ ids. See the class docstring for spaces, rewards, success and versions.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -28,6 +29,7 @@ from gymnasium.utils import EzPickle
 from fm2gym import fm2
 from fm2gym.fields import episode_fields
 from fm2gym.hand import HANDS, HandSpec
+from fm2gym.layouts import opening_bearing
 from fm2gym.planner import GraspPlanningError, Plan, PlannerConfig, Pregrasp, plan_grasp, plan_pregrasp
 from fm2gym.scene import sample_scene
 from fm2gym.workspace import check_hand
@@ -47,6 +49,9 @@ __all__ = [
 REWARD_TYPES = tuple(REWARDS)
 #: How many sampled scenes in a row may have no feasible grasp plan before a reset gives up.
 SCENE_TRIES = 20
+#: The camera's default yaw (deg); in a shelf (``fm2gym.layouts.opening_bearing``) it looks straight into the
+#: opening, and other yaws turn from there.
+CAMERA_YAW = 45.0
 
 
 class FM2GraspEnv(gym.Env, EzPickle):
@@ -144,7 +149,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
         clutter).
         ``layout`` (:data:`fm2gym.layouts.LAYOUTS`) sets the solids around the object: ``"table"`` (the
         default) none but ``clutter``'s, kept 14 cm away; ``"clutter_near"`` three boxes 3-8 cm from it, one
-        on the palm start's side; ``"bin"`` four walls around it, open above (``fm2gym/layouts.py``).
+        on the palm start's side; ``"bin"`` four walls around it, open above; ``"shelf"`` a compartment with
+        a top, open toward the palm's start in front of it, where the planner tilts the approach toward the
+        opening if the vertical one has no room (``fm2gym/layouts.py``). The shelf's episodes run longer than
+        the ids' step limits allow: pass ``max_episode_steps`` 1.6x the id's
+        (:data:`fm2gym.layouts.EPISODE_SCALE`). Rendered, the camera's yaw turns with the shelf's opening.
 
     The planner (``planner``)
         None (the default): ``PlannerConfig()``, the planner every version's results were made with.
@@ -202,7 +211,7 @@ class FM2GraspEnv(gym.Env, EzPickle):
         render_width: int = 480,
         render_height: int = 360,
         camera_distance: float = 0.45,
-        camera_yaw: float = 45.0,
+        camera_yaw: float = CAMERA_YAW,
         camera_pitch: float = -30.0,
         camera_target: Sequence[float] | None = None,
         version: int = 1,
@@ -471,7 +480,11 @@ class FM2GraspEnv(gym.Env, EzPickle):
         c = self.camera
         # By default the camera looks at a point 5 cm above where the object started: the lift stays in view.
         target = c["target"] if c["target"] is not None else self.object_start + np.array([0.0, 0.0, 0.05])
-        return self.world.render(c["width"], c["height"], target, c["distance"], c["yaw"], c["pitch"])
+        yaw = c["yaw"]
+        opening = opening_bearing(self.scene)
+        if opening is not None:  # a shelf: the camera turns with its opening, the default yaw looking straight in
+            yaw += math.degrees(opening) + 90.0 - CAMERA_YAW
+        return self.world.render(c["width"], c["height"], target, c["distance"], yaw, c["pitch"])
 
     @property
     def palm_target(self) -> np.ndarray:

@@ -43,6 +43,7 @@ __all__ = [
     "bin_walls",
     "bounding_radius",
     "near_obstacles",
+    "opening_bearing",
     "shelf_walls",
 ]
 
@@ -157,3 +158,11 @@ def shelf_walls(rng: np.random.Generator, obj, base: float, front_bearing: float
         box(mid, -side - t, height, (depth, t, height)),
         box(mid, 0.0, top + t, (depth, side + 2 * t, t)),
     ]
+
+
+def opening_bearing(scene) -> float | None:
+    """The bearing (rad, world) toward which ``scene``'s layout opens sideways (the shelf's front, toward the
+    palm's start), or None where it is open above (every other layout)."""
+    if scene is None or scene.layout != "shelf":
+        return None
+    return math.atan2(scene.palm_start[1] - scene.object.position[1], scene.palm_start[0] - scene.object.position[0])

@@ -11,7 +11,8 @@ from the palm's centre along the route (the approach's rows, the final straight 
 nearest obstacle (the layout's solids and the clutter, not the object or the table), its minimum and mean
 over the route; and the same minimum over the planned path alone (FM2's or FM's, from the start to the goal
 above the pre-grasp pose: the final straight stretch, the same for both, left out). The medians are over
-the scenes both methods plan.
+the scenes both methods plan. Beside them: the approach axes FM2's plans took (the vertical, or tilted toward
+the palm's start: the shelf's).
 """
 
 from __future__ import annotations
@@ -52,8 +53,9 @@ def route(scene, method: str) -> tuple[tuple[float, ...], Pregrasp] | None:
     """The palm route's min clearance, mean clearance, length, max turn, min clearance of the planned path
     alone, the turns' relaxation's time, the turn where the path meets the final straight stretch and the
     stop's distance from the pre-grasp pose and the range of the laws' grey level at the leader while the hand
-    opens, planned by ``method`` (a key of :data:`CONFIGS`; m, m, m, deg, m, s, deg, m, 1), with the first
-    stage itself, or None where the planner cannot plan the scene."""
+    opens and the approach axis's tilt from the vertical, planned by ``method`` (a key of :data:`CONFIGS`; m,
+    m, m, deg, m, s, deg, m, 1, deg), with the first stage itself, or None where the planner cannot plan the
+    scene."""
     try:
         pre = plan_pregrasp(scene, CONFIGS[method])
     except (fm2.NoPathError, GraspPlanningError):
@@ -68,12 +70,13 @@ def route(scene, method: str) -> tuple[tuple[float, ...], Pregrasp] | None:
     out = (float(clearance.min()), float(clearance.mean()), m["length"], turn, float(on_path.min()), relax)
     app = pre.approach
     w_open = app.leader_grey[app.phase == "open"]
-    return (*out, junction, abs(app.stop_error), float(np.ptp(w_open)) if len(w_open) else 0.0), pre
+    tilt = float(np.degrees(np.arccos(np.clip(-pre.palm_rotation[2, 2], -1.0, 1.0))))
+    return (*out, junction, abs(app.stop_error), float(np.ptp(w_open)) if len(w_open) else 0.0, tilt), pre
 
 
 def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[str, np.ndarray]]:
     """The table row of one layout and object, and per planner of :data:`CONFIGS` the route measures of
-    :func:`route` (K, 9), one row per scene it plans."""
+    :func:`route` (K, 10), one row per scene it plans."""
     rows = {m: [] for m in CONFIGS}
     failed = dict.fromkeys(METHODS, 0)
     same_switch = [0, 0]  # the paper route's scenes planned with the box's walls too; the same switch and pre-shape
@@ -96,7 +99,7 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[
                 rows[m].append(out[m])
         if out["bounded"] is not None:
             rows["bounded"].append(out["bounded"])
-    per = {m: np.reshape(v, (-1, 9)) for m, v in rows.items()}
+    per = {m: np.reshape(v, (-1, 10)) for m, v in rows.items()}
     per["same_switch"] = np.array([same_switch])
     a, b = per["fm2"], per["fm"]
     if not len(a):
@@ -119,6 +122,13 @@ def turn_row(layout: str, measures: np.ndarray) -> str:
         f"| {layout} | {len(t)} | {np.median(t):.0f} | {np.percentile(t, 95):.0f} | {t.max():.0f} | "
         f"{100 * np.mean(t <= 45):.0f}% |"
     )
+
+
+def tilt_row(layout: str, measures: np.ndarray) -> str:
+    """An approach axes table's row: how many of a layout's plans took each tilt (:func:`route`'s last column)."""
+    t = np.round(measures[:, 9], 3)
+    counts = [int((t == a).sum()) for a in (0, 15, 30)]
+    return f"| {layout} | {len(t)} | " + " | ".join(map(str, counts)) + f" | {len(t) - sum(counts)} |"
 
 
 def main():
@@ -162,6 +172,14 @@ def main():
         "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg |",
         "|---|---:|---:|---:|---:|---:|",
         *(turn_row(layout, r["fm2"]) for layout, r in routes.items() if len(r["fm2"])),
+        "",
+        "The approach axes FM2's plans took (`PlannerConfig.approach_tilts`, by default the layout's own, "
+        "`fm2gym.layouts.APPROACH_TILTS`: the vertical approach, then tilts toward the palm start's side), per "
+        "layout over its objects' planned scenes:",
+        "",
+        "| layout | plans | vertical | tilted 15 deg | tilted 30 deg | other |",
+        "|---|---:|---:|---:|---:|---:|",
+        *(tilt_row(layout, r["fm2"]) for layout, r in routes.items() if len(r["fm2"])),
         "",
         "### The route's turns",
         "",

@@ -355,3 +355,27 @@ def test_a_bad_behaviour_cloning_setting_is_named_before_any_trial(hyperparams, 
     spec = {"name": "bc", "algo": "bc", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
     with pytest.raises(ValueError, match=message):
         sweep.check_trials(sweep.trials({**spec, "hyperparams": hyperparams}))
+
+
+def test_trials_in_another_layout_meet_the_expert_and_floors_of_their_own_task(tmp_path):
+    folder = tmp_path / "s"
+    shelf = {"layout": "shelf", "max_episode_steps": 240}
+    for seed, v in enumerate([1.0, 0.5, 1.0]):
+        path = _fake_trial(folder, "dense", seed, v) / "results.json"
+        r = json.loads(path.read_text())
+        r["hyperparams"] = {"env_kwargs": {**shelf, "scene_pool": 10}}  # the pool is how it learns: not the task
+        path.write_text(json.dumps(r))
+    tag = report.task_tag(shelf)
+    assert tag == "layout-shelf_max_episode_steps-240" and report.task_tag({"scene_pool": 10}) == ""
+    assert (
+        sweep._task_file("expert", "fm2gym/GraspDense-v1", "random", shelf) == f"expert_GraspDense-v1_random_{tag}.json"
+    )
+    assert sweep._task_file("floors", "fm2gym/GraspDense-v1", "random", {}) == "floors_GraspDense-v1_random.json"
+    for task, success in (("", 1.0), (tag, 0.75)):  # the table's expert, and the shelf's
+        (folder / f"expert_{task or 'table'}.json").write_text(
+            json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "task": task, "success": success})
+        )
+    agg = json.loads((report.write_report(folder, reps=500).parent / "aggregate.json").read_text())
+    (row,) = agg["rows"]
+    assert row["task"] == tag and row["expert"] == 0.75
+    assert f"| {tag} |" in (folder / "report.md").read_text()  # its own column

@@ -29,6 +29,10 @@ __all__ = ["RANKED_CLEARANCE", "SPREAD_CLEARANCE", "choose_grasp", "choose_palm_
 #: passed over for a later one while it is closer (the clearest is taken if none is clear by this much).
 RANKED_CLEARANCE = 0.001
 SPREAD_CLEARANCE = 0.002
+#: The closed hand's least clearance (m) from everything but the contacts below which it counts as touching, and
+#: the same on an approach tilted from the scene's (:func:`fm2gym.planning.pipeline.approach_axes`).
+TOUCHING = 0.0002
+TILTED_CLEARANCE = 0.002
 #: The palm's second orientation: the first turned a quarter about the approach axis.
 QUARTER_TURN = ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
@@ -36,13 +40,13 @@ QUARTER_TURN = ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 def choose_palm_rotation(scene: Scene, spec: HandSpec, cfg: PlannerConfig, timings: dict, approach=None):
     """The palm faces the approach (``approach``, the scene's where None) with its x axis along the object's,
     or turned a quarter, whichever grasps (:func:`choose_grasp`, the first orientation first; on a given
-    ``approach``, the one whose fingers close more nearly level first, across the faces of an upright
-    object). Returns (rotation, contacts, tip targets, stand-off); raises :class:`GraspPlanningError` with
-    both orientations' reasons when neither grasps."""
+    ``approach``, the one whose x axis is the more nearly level first, so that the two fingers opposite the
+    thumb close square onto an upright object's sides). Returns (rotation, contacts, tip targets, stand-off);
+    raises :class:`GraspPlanningError` with both orientations' reasons when neither grasps."""
     base = scene.palm_rotation if approach is None else palm_rotation_for(scene.object, approach)
     rotations = [base, base @ np.array(QUARTER_TURN)]
-    if approach is not None:  # the fingers close along the palm's y axis: level first
-        rotations.sort(key=lambda rot: abs(float(rot[2, 1])))
+    if approach is not None:  # the palm's x axis level first
+        rotations.sort(key=lambda rot: abs(float(rot[2, 0])))
     errors = []
     for rot in rotations:
         try:
@@ -122,7 +126,11 @@ def _best_standoff(scene, spec, rot, targets_axes, rng_h, extent, wanted):
     reach = np.all([ok for ok, _ in ik], axis=0) if len(heights) else np.zeros(0, bool)
     palms = centre - heights[reach, None] * approach  # the stand-offs every contact is reachable from
     closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
-    clear, touching, crossing = _closed_hand_clear(scene, spec, rot, heights[reach], palms, closed)
+    # A palm tilted from the scene's approach closes its fingers across the object's sides at a slant, and its
+    # phalanges come nearer them than planned (docs/planner-notes.md, "The shelf"): it keeps more room.
+    tilted = not np.allclose(approach, np.asarray(scene.approach) / np.linalg.norm(scene.approach), atol=1e-9)
+    least = TILTED_CLEARANCE if tilted else TOUCHING
+    clear, touching, crossing = _closed_hand_clear(scene, spec, rot, heights[reach], palms, closed, least)
     best, open_touching = _open_hand_best(scene, spec, rot, clear, wanted, targets_world)
     if best is not None:
         return best, None
@@ -137,7 +145,7 @@ def _best_standoff(scene, spec, rot, targets_axes, rng_h, extent, wanted):
     return None, why
 
 
-def _closed_hand_clear(scene, spec, rot, heights, palms, closed):
+def _closed_hand_clear(scene, spec, rot, heights, palms, closed, least=None):
     """The stand-offs ``heights`` (palms (H, 3), closed angles (H, F, 3)) at which the hand closed on the
     contacts touches nothing else: [(height, palm, angles, clearance)], and how many were passed over for
     touching the scene and for two fingers touching each other."""
@@ -151,7 +159,7 @@ def _closed_hand_clear(scene, spec, rot, heights, palms, closed):
         if gap < 0.0002:
             crossing += 1
             continue
-        if clearance < 0.0002:
+        if clearance < (TOUCHING if least is None else least):
             touching += 1
             continue
         clear.append((h, palm, angles, float(clearance)))
