@@ -162,6 +162,17 @@ def draw_box(ax: Axes3D, box: Box, **kw) -> None:
     ax.add_collection3d(Poly3DCollection([corners[f] for f in faces], **kw))
 
 
+def draw_solid(ax: Axes3D, solid, **kw) -> None:
+    """A box, or a cylinder or ball drawn as its bounding box (m), on 3-D axes (``kw``: the faces' style)."""
+    from fm2gym.grid import Box
+
+    if not isinstance(solid, Box):
+        r = solid.radius
+        half = (r, r, getattr(solid, "half_height", r))
+        solid = Box(solid.centre, half, rotation=getattr(solid, "_rot", None))
+    draw_box(ax, solid, **kw)
+
+
 def draw_sphere(ax: Axes3D, sphere: Sphere, **kw) -> None:
     """``sphere`` (m) as a surface on 3-D axes; ``kw`` to ``plot_surface``."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 30), np.linspace(0, np.pi, 15))
@@ -322,13 +333,13 @@ def hand_workspaces(out_dir: str | Path, spec: HandSpec | None = None, spacing: 
 
 # --- the layouts -------------------------------------------------------------------------------------------
 #: The scene drawn per layout by :func:`layout_routes`: (seed, object, clutter boxes); seed 40015's routes turn
-#: sharply at the approach sleeve's mouth by default (docs/planner-notes.md); in the shelf, seed 40010's approach
-#: is tilted 30 deg toward its opening.
+#: sharply at the approach sleeve's mouth by default (docs/planner-notes.md); in the shelf, seed 40008's cylinder
+#: is approached on an axis tilted 30 deg toward the opening.
 LAYOUT_SCENES = {
     "table": (40015, "box", 3),
     "clutter_near": (40015, "box", 0),
     "bin": (40015, "box", 0),
-    "shelf": (40010, "box", 0),
+    "shelf": (40008, "cylinder", 0),
 }
 
 
@@ -361,7 +372,7 @@ def layout_routes(out_dir: str | Path) -> Path:
         side = float(np.degrees(np.arctan2(to_start[1], to_start[0]))) - 90.0
         for row, view in enumerate(((22, -60), (0, side) if layout == "shelf" else (90, -90))):
             ax = fig.add_subplot(2, len(LAYOUTS), row * len(LAYOUTS) + i + 1, projection="3d")
-            draw_box(ax, scene.object.primitive(), color="0.35", alpha=0.6, edgecolor="0.2", linewidth=0.3)
+            draw_solid(ax, scene.object.primitive(), color="0.35", alpha=0.6, edgecolor="0.2", linewidth=0.3)
             for solid in scene.obstacles:
                 draw_box(ax, solid, color="0.7", alpha=0.25, edgecolor="0.4", linewidth=0.3)
             for name, rows in routes.items():
