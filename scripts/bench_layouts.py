@@ -25,7 +25,7 @@ import numpy as np
 
 from fm2gym import fm2
 from fm2gym.layouts import LAYOUTS
-from fm2gym.metrics import path_metrics
+from fm2gym.metrics import arc_lengths, path_metrics
 from fm2gym.planner import GraspPlanningError, PlannerConfig, plan_pregrasp
 from fm2gym.planning.plan_metrics import junction_turn
 from fm2gym.planning.types import PAPER_ROUTE_TURN, Pregrasp
@@ -47,15 +47,18 @@ CONFIGS = {
     "bounded_box_walls": PlannerConfig.paper_route(laws_walls="box"),
 }
 CLUTTER = {"table": 3}
+#: How far (m, along the planned path) before its goal, which FM2 and FM share, the clearance "away from the goal"
+#: is read.
+AWAY = 0.05
 
 
 def route(scene, method: str) -> tuple[tuple[float, ...], Pregrasp] | None:
     """The palm route's min clearance, mean clearance, length, max turn, min clearance of the planned path
     alone, the turns' relaxation's time, the turn where the path meets the final straight stretch and the
     stop's distance from the pre-grasp pose and the range of the laws' grey level at the leader while the hand
-    opens and the approach axis's tilt from the vertical, planned by ``method`` (a key of :data:`CONFIGS`; m,
-    m, m, deg, m, s, deg, m, 1, deg), with the first stage itself, or None where the planner cannot plan the
-    scene."""
+    opens, the approach axis's tilt from the vertical and the planned path's min clearance more than
+    :data:`AWAY` (along it) before its goal, planned by ``method`` (a key of :data:`CONFIGS`; m, m, m, deg, m, s,
+    deg, m, 1, deg, m), with the first stage itself, or None where the planner cannot plan the scene."""
     try:
         pre = plan_pregrasp(scene, CONFIGS[method])
     except (fm2.NoPathError, GraspPlanningError):
@@ -71,12 +74,15 @@ def route(scene, method: str) -> tuple[tuple[float, ...], Pregrasp] | None:
     app = pre.approach
     w_open = app.leader_grey[app.phase == "open"]
     tilt = float(np.degrees(np.arccos(np.clip(-pre.palm_rotation[2, 2], -1.0, 1.0))))
-    return (*out, junction, abs(app.stop_error), float(np.ptp(w_open)) if len(w_open) else 0.0, tilt), pre
+    arc = arc_lengths(planned)
+    away = on_path[arc[-1] - arc > AWAY]
+    away = float(away.min()) if len(away) else float("nan")
+    return (*out, junction, abs(app.stop_error), float(np.ptp(w_open)) if len(w_open) else 0.0, tilt, away), pre
 
 
 def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[str, np.ndarray]]:
     """The table row of one layout and object, and per planner of :data:`CONFIGS` the route measures of
-    :func:`route` (K, 10), one row per scene it plans."""
+    :func:`route` (K, 11), one row per scene it plans."""
     rows = {m: [] for m in CONFIGS}
     failed = dict.fromkeys(METHODS, 0)
     same_switch = [0, 0]  # the paper route's scenes planned with the box's walls too; the same switch and pre-shape
@@ -99,7 +105,7 @@ def measure(layout: str, kind: str, scenes: int, first: int) -> tuple[str, dict[
                 rows[m].append(out[m])
         if out["bounded"] is not None:
             rows["bounded"].append(out["bounded"])
-    per = {m: np.reshape(v, (-1, 10)) for m, v in rows.items()}
+    per = {m: np.reshape(v, (-1, 11)) for m, v in rows.items()}
     per["same_switch"] = np.array([same_switch])
     a, b = per["fm2"], per["fm"]
     if not len(a):
@@ -122,6 +128,22 @@ def turn_row(layout: str, measures: np.ndarray) -> str:
         f"| {layout} | {len(t)} | {np.median(t):.0f} | {np.percentile(t, 95):.0f} | {t.max():.0f} | "
         f"{100 * np.mean(t <= 45):.0f}% |"
     )
+
+
+def away_rows(routes_by_kind: dict) -> list[str]:
+    """The rows of the clearance away from the goal (:func:`route`'s last column), per layout and object."""
+    out = []
+    for (layout, kind), (a, b) in routes_by_kind.items():
+        keep = ~(np.isnan(a[:, 10]) | np.isnan(b[:, 10])) if len(a) else np.zeros(0, bool)
+        x, y = a[keep, 10], b[keep, 10]
+        if not len(x):
+            out.append(f"| {layout} | {kind} | 0 | - | - | - |")
+            continue
+        out.append(
+            f"| {layout} | {kind} | {len(x)} | {np.median(x) * 1000:.0f} / {np.median(y) * 1000:.0f} | "
+            f"{np.median(x - y) * 1000:+.1f} | {int((x > y + 1e-9).sum())}/{len(x)} |"
+        )
+    return out
 
 
 def tilt_row(layout: str, measures: np.ndarray) -> str:
@@ -155,12 +177,14 @@ def main():
         "|---|---|---:|---|---:|---|---|---|---:|---|---:|---|",
     ]
     routes = {}  # per layout and planner, its routes' measures over the layout's objects
+    routes_by_kind = {}  # per (layout, object), FM2's and FM's measures on the scenes both plan
     for layout in LAYOUTS:
         per_kind = []
         for kind in OBJECTS:
             row, per = measure(layout, kind, args.scenes, args.first_seed)
             lines.append(row)
             per_kind.append(per)
+            routes_by_kind[(layout, kind)] = (per["fm2"], per["fm"])
             print(lines[-1], flush=True)
         routes[layout] = {m: np.concatenate([p[m] for p in per_kind]) for m in (*CONFIGS, "same_switch")}
     lines += [
@@ -172,6 +196,16 @@ def main():
         "| layout | plans | median (deg) | 95th percentile (deg) | largest (deg) | at most 45 deg |",
         "|---|---:|---:|---:|---:|---:|",
         *(turn_row(layout, r["fm2"]) for layout, r in routes.items() if len(r["fm2"])),
+        "",
+        "Where the least clearance lies: the planned paths' minimum clearance more than "
+        f"{AWAY * 100:.0f} cm (along the path) before their goal above the pre-grasp pose, which both methods share "
+        "(the least clearance above is read at that goal or on the final straight stretch), per layout and object "
+        "over the scenes both plan (medians; scenes whose whole path lies that near the goal left out):",
+        "",
+        "| layout | object | scenes | min clearance away from the goal (mm), FM2 / FM | median of FM2 - FM (mm) "
+        "| FM2's larger |",
+        "|---|---|---:|---|---:|---:|",
+        *away_rows(routes_by_kind),
         "",
         "The approach axes FM2's plans took (`PlannerConfig.approach_tilts`, by default the layout's own, "
         "`fm2gym.layouts.APPROACH_TILTS`: the vertical approach, then tilts toward the palm start's side), per "
