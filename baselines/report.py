@@ -41,6 +41,7 @@ writes must resolve inside its folder (a symlink out of it is refused).
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import sys
@@ -56,8 +57,23 @@ if TYPE_CHECKING:
 
 CONFIG_KEYS = ("algo", "env", "features", "reward_type", "object", "task", "setting", "actions")
 #: The env options that change the task an agent is scored on, not how it learns (a trial's ``env_kwargs``):
-#: the FM2 expert and the floors are evaluated with them, and each row is compared with theirs.
-TASK_KWARGS = ("layout", "clutter", "planner", "max_episode_steps")
+#: the FM2 expert and the floors are evaluated with them, and each row is compared with theirs. Options at the
+#: env's defaults are left out (a trial that names ``layout: table`` is the table's).
+TASK_KWARGS = (
+    "layout",
+    "clutter",
+    "planner",
+    "max_episode_steps",
+    "hand",
+    "version",
+    "distance_threshold",
+    "palm_tolerance",
+    "contact_tolerance",
+    "palm_speed",
+    "joint_step",
+)
+#: The longest task tag; a longer one, or one with characters a file name should not hold, is a hash.
+MAX_TAG = 100
 #: The floors each agent row is compared with (fm2gym.baselines.floors), by their ``algo`` in the rows.
 FLOORS = ("zero", "random", "constant")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
@@ -144,15 +160,37 @@ def _under(out: str | Path, path: str | Path) -> Path:
 
 
 def task_kwargs(env_kwargs: dict | None) -> dict:
-    """The options of ``env_kwargs`` that change the task (:data:`TASK_KWARGS`)."""
-    return {k: (env_kwargs or {})[k] for k in TASK_KWARGS if k in (env_kwargs or {})}
+    """The options of ``env_kwargs`` that change the task (:data:`TASK_KWARGS`), those at the env's defaults
+    (:class:`fm2gym.envs.options.EnvOptions`) left out."""
+    import dataclasses
+
+    from fm2gym.envs.options import EnvOptions
+
+    defaults = {f.name: f.default for f in dataclasses.fields(EnvOptions)}
+    kw = env_kwargs or {}
+    return {
+        k: kw[k]
+        for k in TASK_KWARGS
+        if k in kw and kw[k] is not None and not (k != "version" and k in defaults and kw[k] == defaults[k])
+    }
 
 
 def task_tag(env_kwargs: dict | None) -> str:
-    """A short name of the task options of ``env_kwargs`` ("" for none: the id's own task), e.g.
-    ``"layout-shelf_max_episode_steps-240"``: the expert's and the floors' files and rows carry it."""
+    """A short, canonical name of the task options of ``env_kwargs`` ("" for none: the id's own task), e.g.
+    ``"layout-shelf_max_episode_steps-240"``, a dict's (a ``planner``'s settings) flattened in sorted order
+    (``"planner.stop-grey_level"``): the expert's and the floors' files and the rows carry it. One longer than
+    :data:`MAX_TAG` or with other characters than letters, digits, ``._-`` is ``"task-"`` and a hash."""
     kw = task_kwargs(env_kwargs)
-    return "_".join(f"{k}-{kw[k]}" for k in sorted(kw))
+    pairs = []
+    for k in sorted(kw):
+        v = kw[k]
+        items = sorted(v.items()) if isinstance(v, dict) else [(None, v)]
+        pairs += [(k if sub is None else f"{k}.{sub}", x) for sub, x in items]
+    tag = "_".join(f"{k}-{v}" for k, v in pairs)
+    if len(tag) > MAX_TAG or not all(c.isalnum() or c in "._-" for c in tag):
+        digest = hashlib.sha1(json.dumps(kw, sort_keys=True, default=str).encode()).hexdigest()[:12]
+        tag = f"task-{digest}"
+    return tag
 
 
 def _label(cfg: dict) -> str:
@@ -469,7 +507,7 @@ def _floors(dirs: list[Path]) -> dict[tuple[str, str, str], dict]:
 
 
 def add_floors(
-    agg: dict, floors: dict[tuple[str, str], dict], reps: int = BAND_REPS, eval_seeds: list | None = None
+    agg: dict, floors: dict[tuple[str, str, str], dict], reps: int = BAND_REPS, eval_seeds: list | None = None
 ) -> None:
     """Floor rows (``"algo"``: zero, random, constant) in ``agg["rows"]`` for each env and object with floors,
     and on each agent row the best floor (``best_floor``) and ``p_over_floor``: rliable's probability that the

@@ -20,7 +20,8 @@ seeded by the scene's generator and documents its ranges:
   above the table, under the top: it comes in from the front, and it cannot come down from above. The start
   lies beyond the laws' saturation (15 cm) from the shelf, where the grey level at the leader is 1, so that
   the laws open the hand before the shelf closes it (from 18-26 cm, 2 and 7 of 30 cylinder and ball scenes
-  had a pre-shape curled past a contact, and no grasp; docs/planner-notes.md, "The shelf").
+  had a pre-shape curled past a contact, and no grasp; docs/planner-notes.md, "The shelf, and approach axes
+  other than vertical").
 
 The palm's start comes first for ``clutter_near``, whose first box stands between it and the object, and
 for ``shelf``, which opens toward it; the ``"table"`` layout draws in the order it always has, so its scenes
@@ -59,14 +60,14 @@ BIN_WALL, BIN_RIM = 0.008, (0.03, 0.07)
 #: (horizontally) and height above the table (m).
 SHELF_SIDE, SHELF_BACK, SHELF_FRONT = (0.09, 0.12), (0.08, 0.11), (0.02, 0.05)
 SHELF_TOP, SHELF_START, SHELF_START_HEIGHT = (0.24, 0.30), (0.26, 0.34), (0.16, 0.22)
-#: The approach axes' tilts (rad, from the scene's approach toward the palm start's side) the planner tries on
-#: each layout, in order, where ``PlannerConfig.approach_tilts`` is None: the vertical approach alone (the
-#: paper's) but in the shelf, whose top leaves the vertical approach no room above some objects
-#: (docs/planner-notes.md, "Approach axes").
 #: How much longer than on the table an episode must be allowed to run on each layout (the ids' step limits,
 #: ``gym.make(..., max_episode_steps=...)``): the shelf's approach runs 146 plan steps (median; 98 on the table),
 #: its closing stage starting where the grey level first falls, 15 cm out from the shelf's mouth.
 EPISODE_SCALE = {"table": 1.0, "clutter_near": 1.0, "bin": 1.0, "shelf": 1.6}
+#: The approach axes' tilts (rad, from the scene's approach toward the palm start's side) the planner tries on
+#: each layout, in order, where ``PlannerConfig.approach_tilts`` is None: the vertical approach alone (the
+#: paper's) but in the shelf, whose top leaves the vertical approach no room above some objects
+#: (docs/planner-notes.md, "The shelf, and approach axes other than vertical").
 APPROACH_TILTS = {
     "table": (0.0,),
     "clutter_near": (0.0,),

@@ -19,7 +19,17 @@ if TYPE_CHECKING:
     from fm2gym.grid import Primitive
     from fm2gym.hand import HandSpec
 
-__all__ = ["ObjectKind", "BoxKind", "CylinderKind", "SphereKind", "KINDS", "contact_candidates", "kind", "nearest_axes"]
+__all__ = [
+    "ObjectKind",
+    "BoxKind",
+    "CylinderKind",
+    "SphereKind",
+    "KINDS",
+    "contact_candidates",
+    "kind",
+    "is_square",
+    "nearest_axes",
+]
 
 
 class ObjectKind:
@@ -28,10 +38,11 @@ class ObjectKind:
     ``spread_patterns`` and ``spread_per_pattern`` are the spread search's angle patterns and sets per
     pattern (:func:`fm2gym.contacts.spread_candidates`) for hands of more than three fingers. ``upright``: its
     sides are vertical (a box's, a cylinder's), so that a tilted palm's contacts are slid along them
-    (:meth:`contact_candidates`); not a ball's."""
+    (:meth:`contact_candidates`); False (a ball's, and a new kind's unless it says so): a tilted palm keeps
+    the sets made in its own axes."""
 
     name = "object"
-    upright = True
+    upright = False
     size_names: tuple[str, ...] = ()
     size_ranges: tuple[tuple[float, float], ...] = ()
     spread_patterns: tuple[tuple[float, float, float], ...] = contacts.SPREAD_PATTERNS
@@ -60,13 +71,17 @@ class ObjectKind:
         """Candidate contact sets for ``hand`` in palm axes, best guess first, made as they are asked for;
         ``rotation`` is the object's in palm axes. Three fingers: the kind's own families
         (:meth:`three_finger_candidates`); more: the spread search through the hand's reach
-        (:func:`fm2gym.contacts.spread_candidates`, palm stand-offs of 50-110 mm every millimetre)."""
+        (:func:`fm2gym.contacts.spread_candidates`, palm stand-offs of 50-110 mm every millimetre). A palm
+        tilted from an upright object's axes (:func:`is_square`) gets the three-finger sets of
+        :meth:`_tilted_candidates`, and no spread search (its rays assume sides along the approach): none."""
+        square = is_square(rotation)
         if hand.n_fingers == 3:
-            axes = nearest_axes(rotation)
-            if axes is None or np.abs(rotation - axes).max() <= 1e-9:  # the palm square to the object's axes
+            if square or not self.upright:
                 yield from contacts.centred(self.three_finger_candidates(size, rotation))
                 return
-            yield from self._tilted_candidates(size, rotation, axes)
+            yield from self._tilted_candidates(size, rotation, nearest_axes(rotation))
+            return
+        if not square and self.upright:
             return
         radii = [f.radius for f in hand.fingers]
         found = contacts.spread_candidates(
@@ -91,14 +106,15 @@ class ObjectKind:
         the approach): the sets made for the palm square to them, turned with the palm so that they lie on
         the object's sides, and each contact slid along the object's vertical (up to :data:`EDGE_MARGIN`
         from its top and bottom) so that all lie equally deep along the approach, as the fingers' workspaces
-        reach them; their barycentre stays at the centre. A kind whose surface the tilt does not change (a
-        ball) keeps the palm's own sets."""
-        if not self.upright:
-            yield from contacts.centred(self.three_finger_candidates(size, rotation))
+        reach them; their barycentre stays at the centre. None where ``axes`` is None or the object's
+        vertical leans more than 60 deg from the approach (the sides too near square to it to slide along)."""
+        if axes is None:
             return
         tilt = rotation @ axes.T
         up = axes[:, 2]  # the object's vertical, in the squared palm's axes
         lean = float((tilt @ up)[2])
+        if abs(lean) < 0.5:
+            return
         half = self.half_height(size) - EDGE_MARGIN
         for c in contacts.centred(self.three_finger_candidates(size, axes)):
             depth = c.points @ tilt[2]  # along the approach, once turned
@@ -132,6 +148,13 @@ class ObjectKind:
 EDGE_MARGIN = 0.002
 
 
+def is_square(rotation: np.ndarray) -> bool:
+    """Whether ``rotation`` (an object's axes in the palm's) is a signed permutation, to within 1e-9: the palm
+    square to the object's axes, as on the vertical approach."""
+    axes = nearest_axes(rotation)
+    return axes is not None and float(np.abs(np.asarray(rotation, dtype=float) - axes).max()) <= 1e-9
+
+
 def nearest_axes(rotation: np.ndarray) -> np.ndarray | None:
     """The signed permutation (3, 3) nearest ``rotation`` (each row's largest entry's sign kept, the others 0):
     the palm's axes squared to the object's, or None where that is not a rotation (a palm turned 45 deg)."""
@@ -149,6 +172,7 @@ class BoxKind(ObjectKind):
     the default leaves few sets clear of the phalanges (measured: docs/notes.md, ``fm2gym/objects.py``)."""
 
     name = "box"
+    upright = True
     size_names = ("hx", "hy", "hz")
     size_ranges = ((0.012, 0.0175), (0.014, 0.02), (0.02, 0.035))
     spread_patterns = contacts.WIDE_SPREAD_PATTERNS
@@ -191,6 +215,7 @@ class BoxKind(ObjectKind):
 
 class CylinderKind(ObjectKind):
     name = "cylinder"
+    upright = True
     size_names = ("radius", "half_height")
     size_ranges = ((0.015, 0.022), (0.02, 0.035))
 
@@ -213,7 +238,6 @@ class CylinderKind(ObjectKind):
 
 class SphereKind(ObjectKind):
     name = "sphere"
-    upright = False
     size_names = ("radius",)
     size_ranges = ((0.018, 0.025),)
 

@@ -52,14 +52,18 @@ def test_axes_lean_toward_the_palm_start_along_an_axis_of_the_object(seed):
         assert -lean @ bearing >= math.cos(math.radians(45)) - 1e-12  # ... the one nearest the start's bearing
 
 
-def test_on_a_tilted_axis_the_fingers_close_level_where_they_can():
-    for name, tilt in (("box", math.radians(15)), ("cylinder", math.radians(30))):
-        pre = plan_pregrasp(sample_scene(0, name), PlannerConfig(approach_tilts=(tilt,)))
-        assert abs(pre.palm_rotation[2, 1]) < 1e-9  # the palm's y axis, thumb to fingers, level
+def test_on_a_tilted_axis_the_palms_x_axis_is_level_first():
+    # The two fingers opposite the thumb close square onto the box's sides; the thumb's slants.
+    for seed in (2, 11):
+        pre = plan_pregrasp(sample_scene(seed, "box"), PlannerConfig(approach_tilts=(math.radians(15),)))
+        assert abs(pre.palm_rotation[2, 0]) < 1e-9 and abs(pre.palm_rotation[2, 1]) > 0.2
+    # Where that orientation does not grasp (a cylinder 30 deg tilted, seed 0), the quarter turn: y level.
+    pre = plan_pregrasp(sample_scene(0, "cylinder"), PlannerConfig(approach_tilts=(math.radians(30),)))
+    assert abs(pre.palm_rotation[2, 1]) < 1e-9
 
 
 def test_a_tilted_axis_is_planned_with_the_palm_facing_along_it():
-    scene = sample_scene(4, "box")
+    scene = sample_scene(2, "box")
     pre = plan_pregrasp(scene, PlannerConfig(approach_tilts=(math.radians(15),)))
     axis = approach_axes(scene, (math.radians(15),))[0]
     assert np.allclose(pre.palm_rotation[:, 2], axis)
@@ -69,9 +73,12 @@ def test_a_tilted_axis_is_planned_with_the_palm_facing_along_it():
 
 def test_when_no_axis_plans_each_reason_is_given():
     scene = sample_scene(0, "box", layout="shelf")  # the open hand has no room on any of the shelf's axes
-    with pytest.raises((fm2.NoPathError, GraspPlanningError)) as err:  # the last axis's kind of refusal
+    with pytest.raises(fm2.NoPathError) as err:
         plan_pregrasp(scene)
     assert re.findall(r"tilted (\d+) deg: ", str(err.value)) == ["0", "15", "30"]
+    assert isinstance(err.value, fm2.NoPathError)  # the vertical axis's kind of refusal: it has no FM2 goal
+    assert [type(e) for e in err.value.axis_errors][0] is fm2.NoPathError and len(err.value.axis_errors) == 3
+    assert err.value.__cause__ is err.value.axis_errors[-1]
     with pytest.raises(fm2.NoPathError, match="^goal"):  # a single axis: the planner's own refusal, unchanged
         plan_pregrasp(scene, PlannerConfig(approach_tilts=(0.0,)))
 
@@ -117,3 +124,17 @@ def test_a_square_palms_contacts_are_as_they_always_were():
             a = list(obj.contact_candidates(size, rot, spec))
             b = list(contacts.centred(obj.three_finger_candidates(size, rot)))
             assert len(a) == len(b) and all(np.array_equal(x.points, y.points) for x, y in zip(a, b, strict=True))
+
+
+def test_a_tilted_palm_gets_no_spread_search_nor_sets_off_the_object():
+    five = HandSpec.five_finger()
+    lean = np.array([[math.cos(0.5), 0.0, math.sin(0.5)], [0.0, 1.0, 0.0], [-math.sin(0.5), 0.0, math.cos(0.5)]])
+    for name in ("box", "cylinder"):
+        size = kind(name).sample_size(np.random.default_rng(0))
+        assert list(kind(name).contact_candidates(size, lean, five)) == []  # its rays assume square sides
+        assert list(kind(name).contact_candidates(size, np.eye(3), five))  # a square palm: as always
+    # A palm whose approach is level across the object's sides (90 deg from its vertical): no sets to slide.
+    level = np.array([[0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [-0.8, 0.6, 0.0]])
+    assert list(kind("box").contact_candidates((0.015, 0.017, 0.03), level, HandSpec.three_finger())) == []
+    with pytest.raises(GraspPlanningError, match="no feasible precision grasp"):
+        plan_pregrasp(sample_scene(7, "box", layout="shelf", hand=five), PlannerConfig(approach_tilts=(0.5,)))

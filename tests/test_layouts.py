@@ -96,20 +96,17 @@ def test_the_shelf_opens_toward_the_start_under_its_top(seed):
     assert first_hit(u, 0.05) == math.inf and first_hit(u, start[2] - scene.table_height) == math.inf
     top = first_hit(np.array([0.0, 0.0, 1.0]), 0.0)
     assert SHELF_TOP[0] - 0.002 <= top <= SHELF_TOP[1] + 0.002 and top > start[2] - scene.table_height
-    # The front edge: the sides end 2-5 cm in front of the object's bounding cylinder.
-    side = walls[1]
-    ends = [
-        side.signed_distance((centre + d * u + (r + SHELF_SIDE[0]) * v)[None] * (1, 1, 0) + (0, 0, 0.05))
-        for d in (r + SHELF_FRONT[0] - 0.002, r + SHELF_FRONT[1] + 0.02)
-    ]
-    assert ends[1][0] > 0
+    # The front edge: the sides and the top end 2-5 cm in front of the object's bounding cylinder.
+    for wall in walls[1:]:
+        front = float((np.asarray(wall.centre) - centre) @ u) + wall.half_extents[0]
+        assert SHELF_FRONT[0] - 1e-9 <= front - r <= SHELF_FRONT[1] + 1e-9
 
 
 def test_the_shelf_tilts_the_approach_where_its_top_leaves_no_room_above():
     tilted = planned = 0
-    for seed in range(10):
+    for seed in range(20):
         try:
-            pre = plan_pregrasp(sample_scene(seed, "box", layout="shelf"))
+            pre = plan_pregrasp(sample_scene(seed, "cylinder", layout="shelf"))
         except (fm2.NoPathError, GraspPlanningError) as err:  # no axis plans
             assert str(err).count("tilted") == 3
             continue
@@ -121,7 +118,7 @@ def test_the_shelf_tilts_the_approach_where_its_top_leaves_no_room_above():
             tilted += 1  # leaning toward the front, where the palm starts
             start = np.asarray(pre.scene.palm_start) - np.asarray(pre.scene.object.position)
             assert float(axis[:2] @ start[:2]) < 0
-    assert tilted >= 1 and planned >= 8
+    assert tilted >= 3 and planned >= 15
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

@@ -371,11 +371,24 @@ def test_trials_in_another_layout_meet_the_expert_and_floors_of_their_own_task(t
         sweep._task_file("expert", "fm2gym/GraspDense-v1", "random", shelf) == f"expert_GraspDense-v1_random_{tag}.json"
     )
     assert sweep._task_file("floors", "fm2gym/GraspDense-v1", "random", {}) == "floors_GraspDense-v1_random.json"
-    for task, success in (("", 1.0), (tag, 0.75)):  # the table's expert, and the shelf's
-        (folder / f"expert_{task or 'table'}.json").write_text(
-            json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "task": task, "success": success})
-        )
+    (folder / "expert_table.json").write_text(  # the table's expert, written before tasks had tags
+        json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "success": 1.0})
+    )
+    (folder / "expert_shelf.json").write_text(
+        json.dumps({"env": "fm2gym/GraspDense-v1", "object": "random", "task": tag, "success": 0.75})
+    )
     agg = json.loads((report.write_report(folder, reps=500).parent / "aggregate.json").read_text())
     (row,) = agg["rows"]
     assert row["task"] == tag and row["expert"] == 0.75
     assert f"| {tag} |" in (folder / "report.md").read_text()  # its own column
+
+
+def test_a_task_tag_is_canonical_short_and_safe_as_a_file_name():
+    a = {"planner": {"route_max_turn": 0.4, "laws_walls": "scene"}}
+    b = {"planner": {"laws_walls": "scene", "route_max_turn": 0.4}}
+    assert report.task_tag(a) == report.task_tag(b) == "planner.laws_walls-scene_planner.route_max_turn-0.4"
+    assert report.task_tag({"layout": "table", "clutter": 0, "palm_speed": 0.2}) == ""  # the env's defaults
+    assert report.task_tag({"hand": "five_finger", "version": 1}) == "hand-five_finger_version-1"
+    odd = report.task_tag({"layout": "a/b c"})
+    assert odd.startswith("task-") and len(odd) == 17 and odd == report.task_tag({"layout": "a/b c"})
+    assert len(report.task_tag({"planner": {f"k{i}": i for i in range(40)}})) <= report.MAX_TAG

@@ -16,13 +16,21 @@ import numpy as np
 
 from fm2gym.contacts import Contacts, fingertips_apart, grasp_quality
 from fm2gym.hand import HandSpec
-from fm2gym.objects import kind
+from fm2gym.objects import is_square, kind
 from fm2gym.planning.hand_clearance import closed_hand, final_clearance, finger_gaps, hand_clearance
 from fm2gym.planning.types import GraspPlanningError, PlannerConfig
 from fm2gym.scene import Scene, palm_rotation_for
 from fm2gym.workspace import standoff_range
 
-__all__ = ["RANKED_CLEARANCE", "SPREAD_CLEARANCE", "choose_grasp", "choose_palm_rotation", "half_extents"]
+__all__ = [
+    "RANKED_CLEARANCE",
+    "SPREAD_CLEARANCE",
+    "TILTED_CLEARANCE",
+    "TOUCHING",
+    "choose_grasp",
+    "choose_palm_rotation",
+    "half_extents",
+]
 
 #: The clearance (m) of the closed and the open hand from everything but the contacts that a contact set is
 #: first asked for: a ranked family's set (three fingers), and a spread-search set (five fingers), which is
@@ -30,7 +38,8 @@ __all__ = ["RANKED_CLEARANCE", "SPREAD_CLEARANCE", "choose_grasp", "choose_palm_
 RANKED_CLEARANCE = 0.001
 SPREAD_CLEARANCE = 0.002
 #: The closed hand's least clearance (m) from everything but the contacts below which it counts as touching, and
-#: the same on an approach tilted from the scene's (:func:`fm2gym.planning.pipeline.approach_axes`).
+#: the same for a palm tilted from the object's axes (:func:`fm2gym.objects.is_square`; the shelf's tilted approach
+#: axes, :func:`fm2gym.planning.pipeline.approach_axes`).
 TOUCHING = 0.0002
 TILTED_CLEARANCE = 0.002
 #: The palm's second orientation: the first turned a quarter about the approach axis.
@@ -126,10 +135,9 @@ def _best_standoff(scene, spec, rot, targets_axes, rng_h, extent, wanted):
     reach = np.all([ok for ok, _ in ik], axis=0) if len(heights) else np.zeros(0, bool)
     palms = centre - heights[reach, None] * approach  # the stand-offs every contact is reachable from
     closed = np.stack([a[reach] for _, a in ik], axis=1)  # (H, F, 3)
-    # A palm tilted from the scene's approach closes its fingers across the object's sides at a slant, and its
+    # A palm tilted from the object's axes closes its fingers across the object's sides at a slant, and its
     # phalanges come nearer them than planned (docs/planner-notes.md, "The shelf"): it keeps more room.
-    tilted = not np.allclose(approach, np.asarray(scene.approach) / np.linalg.norm(scene.approach), atol=1e-9)
-    least = TILTED_CLEARANCE if tilted else TOUCHING
+    least = TOUCHING if is_square(rot.T @ scene.object.rotation) else TILTED_CLEARANCE
     clear, touching, crossing = _closed_hand_clear(scene, spec, rot, heights[reach], palms, closed, least)
     best, open_touching = _open_hand_best(scene, spec, rot, clear, wanted, targets_world)
     if best is not None:

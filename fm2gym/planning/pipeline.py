@@ -30,7 +30,9 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
     Raises :class:`fm2gym.fm2.NoPathError` when the palm cannot reach the object (its start inside an
     obstacle, or the object enclosed), :class:`NoSwitchError` when the grey level at the leader never falls
     before the stop, and :class:`GraspPlanningError` when no contact set is feasible or the laws bring the
-    hand into a solid.
+    hand into a solid. With several approach axes (:func:`approach_tilts`: the shelf's), the first that plans
+    is taken; where none does, the first axis's refusal (the vertical's, of its kind) is raised with every
+    axis's reason, ``"tilted N deg: ..."`` joined by ``" || "``, and the refusals in its ``axis_errors``.
     """
     cfg = config or PlannerConfig()
     tilts = approach_tilts(scene, cfg)
@@ -42,8 +44,9 @@ def plan_pregrasp(scene: Scene, config: PlannerConfig | None = None) -> Pregrasp
             if len(tilts) == 1:
                 raise
             errors.append((err, f"tilted {np.degrees(tilt):.0f} deg: {err}"))
-    last = errors[-1][0]  # the last axis's refusal, of its kind, with every axis's reason
-    raise type(last)(" | ".join(why for _, why in errors))
+    refusal = type(errors[0][0])(" || ".join(why for _, why in errors))
+    refusal.axis_errors = [err for err, _ in errors]
+    raise refusal from errors[-1][0]
 
 
 def approach_tilts(scene: Scene, cfg: PlannerConfig) -> tuple[float, ...]:
