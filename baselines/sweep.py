@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import shutil
 import socket
@@ -65,6 +66,18 @@ import yaml
 from fm2gym.baselines import report
 from fm2gym.baselines.sweep_bc import check_bc
 
+#: The episodes' measures a trial's, the expert's and each floor's results hold beside success (``metrics``), as
+#: :func:`fm2gym.baselines.evaluate.summarize` names them: the agents against the planner.
+METRICS = (
+    "length",
+    "palm_length",
+    "palm_turning_per_metre",
+    "palm_min_clearance",
+    "episodes_touching",
+    "contact_error",
+    "epsilon",
+    "wall_time",
+)
 #: The first held-out evaluation seed: episode i of every final evaluation starts from HELD_OUT_SEED + i.
 HELD_OUT_SEED = 200_000
 GRID_KEYS = ("algo", "env", "features", "reward_type", "object", "seed")
@@ -219,6 +232,7 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "success": summary["success_rate"],
         "successes": [bool(r["success"]) for r in rows],
         "success_ci95": summary["success_ci95"],
+        "metrics": episode_metrics(rows),
         "train_wall_s": train_wall,
         "eval_wall_s": time.perf_counter() - start,
         "machine": _machine(),
@@ -285,15 +299,27 @@ def sampled_results(env_id: str, model_dir: Path, env_kwargs: dict, episodes: in
     }
 
 
+def episode_metrics(rows: list[dict]) -> dict:
+    """The episodes' measures beside success (:data:`METRICS` of :func:`fm2gym.baselines.evaluate.summarize`:
+    episode length in steps, palm path length m and turning rad/m, palm min clearance m, contact error m and
+    epsilon over the episodes that touch, wall time s per episode), None where a mean has no episode."""
+    from fm2gym.baselines import evaluate
+
+    summary = evaluate.summarize(rows)
+    return {k: (float(summary[k]) if math.isfinite(summary[k]) else None) for k in METRICS}
+
+
 def add_sampled(folder: Path, verify: bool = True) -> bool:
-    """Give a finished trial that lacks it the sampled-action evaluation (:func:`sampled_results`), on its own
-    held-out seeds, from its model if the model is still there; whether it was added. With ``verify``, the
-    model's mean-action evaluation is run again first and must give the trial's recorded successes (else a
-    ValueError): the model in ``model/`` is the one that made them."""
+    """Give a finished trial that lacks them the sampled-action evaluation (:func:`sampled_results`) and the
+    mean-action episodes' measures (``metrics``, :func:`episode_metrics`), on its own held-out seeds, from its
+    model if the model is still there; whether anything was added. With ``verify``, or where the measures are
+    missing, the model's mean-action evaluation is run again first and must give the trial's recorded
+    successes (else a ValueError): the model in ``model/`` is the one that made them."""
     path = folder / "results.json"
     results = json.loads(path.read_text())
     model_dir = folder / "model"
-    if "successes_sampled" in results or not (model_dir / "model.zip").is_file():
+    done = "successes_sampled" in results and "metrics" in results
+    if done or not (model_dir / "model.zip").is_file():
         return False
     import torch
     from fm2gym.baselines import evaluate, train
@@ -303,11 +329,13 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        if verify:
+        if verify or "metrics" not in results:
             rows = evaluate.run_agent(results["env"], str(model_dir / "model.zip"), episodes, first, env_kwargs)
             if [bool(r["success"]) for r in rows] != results["successes"]:
                 raise ValueError(f"{folder}: the model in model/ does not give the recorded successes")
-        results.update(sampled_results(results["env"], model_dir, env_kwargs, episodes, first))
+            results["metrics"] = episode_metrics(rows)
+        if "successes_sampled" not in results:
+            results.update(sampled_results(results["env"], model_dir, env_kwargs, episodes, first))
     finally:
         torch.set_num_threads(threads)
     train.atomic_write(path, lambda p: p.write_text(json.dumps(results, indent=2)))
@@ -334,7 +362,7 @@ def expert_results(env_id: str, obj: str, episodes: int, out: Path, task: dict |
     path = report._under(out, out / _task_file("expert", env_id, obj, task))
     if path.is_file():
         data = json.loads(path.read_text())
-        if data["episodes"] >= episodes:
+        if data["episodes"] >= episodes and "metrics" in data:  # one without the measures is made again
             return data
     from fm2gym.baselines import evaluate
 
@@ -347,6 +375,7 @@ def expert_results(env_id: str, obj: str, episodes: int, out: Path, task: dict |
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + episodes - 1],
     }
     data["success"] = evaluate.summarize(rows)["success_rate"]
+    data["metrics"] = episode_metrics(rows)
     path.write_text(json.dumps(data, indent=2))
     return data
 
@@ -376,6 +405,7 @@ def floor_results(env_id: str, obj: str, episodes: int, out: Path, task: dict | 
     for name, agent in (("zero", "zero"), ("random", "random"), ("constant", constant)):
         rows = evaluate.run_agent(env_id, agent, episodes, HELD_OUT_SEED, {"object": obj, **task})
         data[name] = evaluate.summarize(rows)["success_rate"]
+        data.setdefault("metrics", {})[name] = episode_metrics(rows)
     data["constant_choice"] = {k: v for k, v in choice.items() if k != "grid"}
     from fm2gym.baselines import train
 

@@ -101,6 +101,12 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
         assert len(r["successes"]) == 2 and r["success"] == np.mean(r["successes"])
         assert len(r["successes_sampled"]) == 2 and r["success_sampled"] == np.mean(r["successes_sampled"])
         assert (p.parent / "evaluations.npz").is_file() and (p.parent / "run.json").is_file()
+        # The agents against the planner: the episodes' measures beside success, the expert's and floors' too.
+        assert set(r["metrics"]) == set(sweep.METRICS) and r["metrics"]["length"] >= 1
+    expert = json.loads(next(folder.glob("expert_*.json")).read_text())
+    floors = json.loads(next(folder.glob("floors_*.json")).read_text())
+    assert set(expert["metrics"]) == set(sweep.METRICS) and expert["metrics"]["palm_min_clearance"] > 0
+    assert sorted(floors["metrics"]) == ["constant", "random", "zero"]
     agg = json.loads((folder / "aggregate.json").read_text())
     # Two trainings, each evaluated by its mean action and by sampled actions: four rows.
     assert sorted((r["features"], r["actions"]) for r in agg["rows"] if not r.get("floor")) == [
@@ -132,10 +138,15 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     # A trial finished before the sampled evaluation existed gets it on a rerun, from its model; the same
     # sampling seeds give the same episodes.
     old = json.loads(done[0].read_text())
-    done[0].write_text(json.dumps({k: v for k, v in old.items() if "sampled" not in k}))
+    done[0].write_text(json.dumps({k: v for k, v in old.items() if "sampled" not in k and k != "metrics"}))
     assert main(["sweep", str(f), "--out", str(tmp_path / "out"), *fast]) == 0
     assert "1 finished trials evaluated with sampled actions" in capsys.readouterr().out
-    assert json.loads(done[0].read_text())["successes_sampled"] == old["successes_sampled"]
+    again = json.loads(done[0].read_text())
+    assert again["successes_sampled"] == old["successes_sampled"]
+    timed = ("wall_time",)  # the clock's, not the episodes'
+    assert {k: v for k, v in again["metrics"].items() if k not in timed} == {
+        k: v for k, v in old["metrics"].items() if k not in timed
+    }
     assert done[1].stat().st_mtime_ns == stamps[1]
 
 
