@@ -21,6 +21,7 @@ from fm2gym.layouts import (
     SHELF_START_HEIGHT,
     SHELF_TOP,
     bounding_radius,
+    opening_bearing,
 )
 from fm2gym.planner import GraspPlanningError, plan_grasp
 from fm2gym.planning.pipeline import plan_pregrasp
@@ -142,4 +143,16 @@ def test_the_env_builds_the_layouts_solids():
     env.reset(seed=3)
     u = env.unwrapped
     assert u.scene.layout == "bin" and len(u.world.obstacles) == 4
+    env.close()
+
+
+def test_the_camera_looks_into_the_shelf():
+    env = gym.make("fm2gym/Approach-v2", layout="shelf", render_mode="rgb_array", render_width=64, render_height=48)
+    env.reset(seed=1)
+    u = env.unwrapped
+    opening = math.degrees(opening_bearing(u.scene))
+    target = u.object_start + np.array([0.0, 0.0, 0.05])
+    straight_in = u.world.render(64, 48, target, 0.45, opening + 90.0, -30.0)
+    assert np.array_equal(env.render(), straight_in)  # the default yaw looks straight into the opening
+    assert opening_bearing(sample_scene(1, layout="bin")) is None  # open above: the yaw is the world's
     env.close()
