@@ -485,7 +485,7 @@ def run_sweep(
         except (ValueError, KeyError, OSError) as err:  # one trial's folder does not stop the sweep
             print(f"{t['trial']}: no sampled-action evaluation ({err})")
     if added:
-        print(f"sweep {spec['name']}: {added} finished trials evaluated with sampled actions")
+        print(f"sweep {spec['name']}: {added} finished trials given sampled actions or the episodes' measures")
     # The expert first (a minute at most): a sweep stopped part way still reports it beside its trials.
     tasks = {(t["env"], t["object"], json.dumps(_trial_task(t), sort_keys=True)) for t in grid}
     for env_id, obj, task in sorted(tasks):

@@ -140,7 +140,7 @@ def test_a_two_trial_sweep_runs_on_ray_tune_and_a_rerun_skips_it(tmp_path, capsy
     old = json.loads(done[0].read_text())
     done[0].write_text(json.dumps({k: v for k, v in old.items() if "sampled" not in k and k != "metrics"}))
     assert main(["sweep", str(f), "--out", str(tmp_path / "out"), *fast]) == 0
-    assert "1 finished trials evaluated with sampled actions" in capsys.readouterr().out
+    assert "1 finished trials given sampled actions or the episodes' measures" in capsys.readouterr().out
     again = json.loads(done[0].read_text())
     assert again["successes_sampled"] == old["successes_sampled"]
     timed = ("wall_time",)  # the clock's, not the episodes'
