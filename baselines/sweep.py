@@ -257,6 +257,7 @@ def _bc_results(t: dict, folder: Path) -> dict:
         "success": out["summary"]["success_rate"],
         "successes": [bool(r["success"]) for r in out["rows"]],
         "success_ci95": out["summary"]["success_ci95"],
+        "metrics": episode_metrics(out["rows"]),
         "train_wall_s": out["train_wall_s"],
         "eval_wall_s": out["eval_wall_s"],
         "machine": _machine(),

@@ -345,6 +345,7 @@ def test_a_behaviour_cloning_trial_collects_its_own_demos_and_reports_without_a_
         assert r["algo"] == "bc" and r["n_timesteps"] == 0 and r["demo_episodes"] == 2 and r["demo_steps"] > 0
         first = sweep_bc.DEMO_SEED + t["seed"] * sweep_bc.DEMO_SEED_STRIDE
         assert r["demo_seeds"] == [first, first + 1] and len(r["successes"]) == 2
+        assert set(r["metrics"]) == set(sweep.METRICS)
         assert (out / t["trial"] / "model" / "model.pt").is_file() and "successes_sampled" not in r
     report.write_report(out, reps=500)
     text = (out / "report.md").read_text()
