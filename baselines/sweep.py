@@ -319,23 +319,26 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
     path = folder / "results.json"
     results = json.loads(path.read_text())
     model_dir = folder / "model"
-    done = "successes_sampled" in results and "metrics" in results
-    if done or not (model_dir / "model.zip").is_file():
+    bc = results.get("algo") == BC  # a cloned policy: no sampled actions, its own file and options
+    model = model_dir / ("model.pt" if bc else "model.zip")
+    done = "metrics" in results and (bc or "successes_sampled" in results)
+    if done or not model.is_file():
         return False
     import torch
     from fm2gym.baselines import evaluate, train
+    from fm2gym.baselines.sweep_bc import bc_env_kwargs
 
-    env_kwargs = json.loads((model_dir / "run.json").read_text())["env_kwargs"]
+    env_kwargs = bc_env_kwargs(results) if bc else json.loads((model_dir / "run.json").read_text())["env_kwargs"]
     first, episodes = results["eval_seeds"][0], len(results["successes"])
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         if verify or "metrics" not in results:
-            rows = evaluate.run_agent(results["env"], str(model_dir / "model.zip"), episodes, first, env_kwargs)
+            rows = evaluate.run_agent(results["env"], str(model), episodes, first, env_kwargs)
             if [bool(r["success"]) for r in rows] != results["successes"]:
                 raise ValueError(f"{folder}: the model in model/ does not give the recorded successes")
             results["metrics"] = episode_metrics(rows)
-        if "successes_sampled" not in results:
+        if not bc and "successes_sampled" not in results:
             results.update(sampled_results(results["env"], model_dir, env_kwargs, episodes, first))
     finally:
         torch.set_num_threads(threads)

@@ -48,6 +48,14 @@ def check_bc(t: dict, where: str) -> None:
         raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
 
 
+def bc_env_kwargs(t: dict) -> dict:
+    """The env options a BC trial (``t``, or its ``results.json``) collects and is evaluated with."""
+    env_kwargs = {"object": t["object"], "features": t["features"]}
+    if t.get("reward_type"):
+        env_kwargs["reward_type"] = t["reward_type"]
+    return env_kwargs
+
+
 def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     """Collect, fit and evaluate one BC trial into ``folder``; returns its results (not yet written)."""
     from fm2gym.baselines import bc, evaluate
@@ -58,9 +66,7 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     model_dir = folder / "model"
     shutil.rmtree(model_dir, ignore_errors=True)  # an interrupted earlier try's
     model_dir.mkdir(parents=True)
-    env_kwargs = {"object": t["object"], "features": t["features"]}
-    if t["reward_type"]:
-        env_kwargs["reward_type"] = t["reward_type"]
+    env_kwargs = bc_env_kwargs(t)
     dataset_id = "fm2gym/sweep/expert-v0"
     start = time.perf_counter()
     first = DEMO_SEED + t["seed"] * DEMO_SEED_STRIDE

@@ -347,6 +347,13 @@ def test_a_behaviour_cloning_trial_collects_its_own_demos_and_reports_without_a_
         assert r["demo_seeds"] == [first, first + 1] and len(r["successes"]) == 2
         assert set(r["metrics"]) == set(sweep.METRICS)
         assert (out / t["trial"] / "model" / "model.pt").is_file() and "successes_sampled" not in r
+    # A trial written before the measures existed gets them from its model (no sampled actions for a clone).
+    path = out / grid[0]["trial"] / "results.json"
+    old = json.loads(path.read_text())
+    path.write_text(json.dumps({k: v for k, v in old.items() if k != "metrics"}))
+    assert sweep.add_sampled(path.parent) is True and sweep.add_sampled(path.parent) is False
+    again = json.loads(path.read_text())
+    assert "successes_sampled" not in again and again["metrics"]["length"] == old["metrics"]["length"]
     report.write_report(out, reps=500)
     text = (out / "report.md").read_text()
     row = next(line for line in text.splitlines() if line.startswith("| bc |"))
