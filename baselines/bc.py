@@ -32,7 +32,16 @@ if TYPE_CHECKING:
     import gymnasium as gym
     from minari import MinariDataset
 
-__all__ = ["OBS_KEYS", "BCPolicy", "dataset_arrays", "flatten_observation", "load_dataset", "main", "train_bc"]
+__all__ = [
+    "OBS_KEYS",
+    "BCPolicy",
+    "dataset_arrays",
+    "fit_bc",
+    "flatten_observation",
+    "load_dataset",
+    "main",
+    "train_bc",
+]
 
 OBS_KEYS = ("observation", "desired_goal")  # the order in which the Dict observation is concatenated
 _FORMAT = "fm2gym-bc-v1"  # written into every saved policy, checked on load
@@ -240,19 +249,44 @@ def train_bc(
     seed: int = 0,
     log: Callable[[int, float], None] | None = None,
 ) -> tuple[BCPolicy, list[float]]:
-    """Behaviour cloning on a Minari ``dataset``: ``epochs`` passes of Adam (learning rate ``lr``) over shuffled
-    mini-batches of ``batch_size`` steps, minimising the mean squared error to the recorded actions, on the CPU.
+    """Behaviour cloning on a Minari ``dataset``: :func:`fit_bc` on its steps (:func:`dataset_arrays`), for the
+    environment it was collected on. Returns the policy and the mean loss of each epoch."""
+    _check_fit(epochs, batch_size, lr)
+    inputs, actions = dataset_arrays(dataset)
+    env_id, env_kwargs = _env_of(dataset)
+    return fit_bc(inputs, actions, epochs, batch_size, lr, seed, log, env_id=env_id, env_kwargs=env_kwargs)
 
-    The same ``seed`` gives the same weights (initialisation and shuffling; torch's global RNG is left as it was).
-    Returns the policy and the mean loss of each epoch; ``log(epoch, loss)`` is called after each epoch.
-    """
+
+def _check_fit(epochs, batch_size, lr) -> None:
     for name, value in (("epochs", epochs), ("batch_size", batch_size)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be a positive whole number, got {value!r}")
     if not (isinstance(lr, numbers.Real) and math.isfinite(lr) and lr > 0):
         raise ValueError(f"lr must be a positive, finite learning rate, got {lr!r}")
-    inputs, actions = dataset_arrays(dataset)
-    env_id, env_kwargs = _env_of(dataset)
+
+
+def fit_bc(
+    inputs: np.ndarray,
+    actions: np.ndarray,
+    epochs: int,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    seed: int = 0,
+    log: Callable[[int, float], None] | None = None,
+    env_id: str | None = None,
+    env_kwargs: dict | None = None,
+) -> tuple[BCPolicy, list[float]]:
+    """Regress a new :class:`BCPolicy` on ``actions`` (rows in [-1, 1]) from ``inputs`` (the flattened
+    observations they were taken from): ``epochs`` passes of Adam (learning rate ``lr``) over shuffled
+    mini-batches of ``batch_size`` rows, minimising the mean squared error, on the CPU; the policy records
+    ``env_id`` and ``env_kwargs`` as its environment.
+
+    The same ``seed`` gives the same weights (initialisation and shuffling; torch's global RNG is left as it was).
+    Returns the policy and the mean loss of each epoch; ``log(epoch, loss)`` is called after each epoch.
+    """
+    _check_fit(epochs, batch_size, lr)
+    if len(inputs) == 0 or len(inputs) != len(actions):
+        raise ValueError(f"expected as many inputs as actions, at least one, got {len(inputs)} and {len(actions)}")
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         policy = BCPolicy(inputs.shape[1], actions.shape[1], env_id=env_id, env_kwargs=env_kwargs)

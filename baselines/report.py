@@ -276,7 +276,7 @@ def _read_results(path: Path) -> dict:
         "success": _number(r["success"], 0, 1),
         "successes": _flags(r["successes"]),
         "seed": isinstance(r["seed"], int) and not isinstance(r["seed"], bool),
-        "n_timesteps": _number(r["n_timesteps"], 0 if r.get("algo") == "bc" else 1),  # bc: no environment step
+        "n_timesteps": _number(r["n_timesteps"], 0 if r.get("algo") in ("bc", "dagger") else 1),  # bc: none
         "eval_seeds": isinstance(r["eval_seeds"], list) and len(r["eval_seeds"]) == 2,
         "train_wall_s": _number(r.get("train_wall_s"), 1e-9, math.inf),
         "eval_wall_s": _number(r.get("eval_wall_s"), 0),
@@ -570,7 +570,7 @@ def _rows_table(rows: list[dict]) -> list[str]:
     for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
-        no_curve = r["actions"] == "sampled" or r["algo"] == "bc"  # no learning curve of its own
+        no_curve = r["actions"] == "sampled" or r["algo"] in ("bc", "dagger")  # no learning curve of its own
         to_target = "n/a" if no_curve else to_target
         rate = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f}"
         setting = (f"{r.get('task') or '-'} | " if tasked else "") + (f"{r['setting'] or '-'} | " if named else "")

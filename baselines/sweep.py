@@ -22,7 +22,9 @@ combination of the lists::
       batch512: {batch_size: 512}
 
 ``algo: bc`` trials clone the FM2 expert instead (:mod:`fm2gym.baselines.sweep_bc`: each collects its own
-demonstrations, ``hyperparams`` ``demos``, ``epochs``, ``batch_size`` and ``lr``, and has no learning curve).
+demonstrations, ``hyperparams`` ``demos``, ``epochs``, ``batch_size`` and ``lr``, and has no learning curve);
+``algo: dagger`` trials go on from there with DAgger's rounds (``rounds``, ``episodes``, ``beta``:
+:mod:`fm2gym.baselines.dagger`).
 Each other trial trains with ``train.py`` (its seed; its curve evaluated on seeds from ``seed + 10000``) and then
 evaluates the final agent on the held-out seeds ``HELD_OUT_SEED + i`` (``i < eval_episodes``), which no
 training or tuning sees. It writes ``DIR/<name>/<trial>/``: ``run.json`` and ``evaluations.npz`` (from
@@ -64,7 +66,7 @@ from pathlib import Path
 
 import yaml
 from fm2gym.baselines import report
-from fm2gym.baselines.sweep_bc import check_bc
+from fm2gym.baselines.sweep_bc import IMITATION, check_bc
 
 #: The episodes' measures a trial's, the expert's and each floor's results hold beside success (``metrics``), as
 #: :func:`fm2gym.baselines.evaluate.summarize` names them: the agents against the planner.
@@ -85,7 +87,7 @@ REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
 #: Named sets of hyperparameter overrides: a grid key whose trials' folders end in ``_<setting>``.
 SETTINGS = "settings"
-#: The behaviour-cloning algorithm of a sweep (:mod:`fm2gym.baselines.sweep_bc`), besides SB3's.
+#: The behaviour-cloning algorithm of a sweep (:mod:`fm2gym.baselines.sweep_bc`), besides SB3's and DAgger.
 BC = "bc"
 #: Seconds a ``--address`` cluster has to take a connection.
 CONNECT_TIMEOUT_S = 5.0
@@ -118,7 +120,7 @@ def read_sweep(path: str | Path) -> dict:
         expected = sorted((*GRID_KEYS, *SCALARS, SETTINGS))
         raise ValueError(f"{str(path)!r}: unknown keys {sorted(unknown)}; expected {expected}")
     algos = spec.get("algo") if isinstance(spec.get("algo"), list) else [spec.get("algo")]
-    only_bc = bool(algos) and all(a == BC for a in algos)  # n_timesteps is the RL trials' budget
+    only_bc = bool(algos) and all(a in IMITATION for a in algos)  # n_timesteps is the RL trials' budget
     missing = [k for k in REQUIRED if k not in spec and not (k == "n_timesteps" and only_bc)]
     if missing:
         raise ValueError(f"{str(path)!r}: missing keys {missing}")
@@ -195,7 +197,7 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
 
     torch.set_num_threads(1)
     folder = report._under(sweep_dir, Path(sweep_dir) / t["trial"])
-    if t["algo"] == BC:
+    if t["algo"] in IMITATION:
         return _finish(t, folder, _bc_results(t, folder))
     model_dir = folder / "model"
     argv = ["--algo", t["algo"], "--env", t["env"], "--features", t["features"], "--object", t["object"]]
@@ -251,8 +253,8 @@ def _bc_results(t: dict, folder: Path) -> dict:
         "hyperparams": t.get("hyperparams") or {},
         "bc_settings": out["settings"],
         "reward_type": out["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
-        "n_timesteps": 0,
-        **{k: out[k] for k in ("demo_episodes", "demo_steps", "demo_seeds", "final_loss")},
+        "n_timesteps": out["n_timesteps"],
+        **{k: out[k] for k in ("demo_episodes", "demo_steps", "demo_seeds", "final_loss", "rounds") if k in out},
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
         "success": out["summary"]["success_rate"],
         "successes": [bool(r["success"]) for r in out["rows"]],
@@ -319,7 +321,7 @@ def add_sampled(folder: Path, verify: bool = True) -> bool:
     path = folder / "results.json"
     results = json.loads(path.read_text())
     model_dir = folder / "model"
-    bc = results.get("algo") == BC  # a cloned policy: no sampled actions, its own file and options
+    bc = results.get("algo") in IMITATION  # a cloned policy: no sampled actions, its own file and options
     model = model_dir / ("model.pt" if bc else "model.zip")
     done = "metrics" in results and (bc or "successes_sampled" in results)
     if done or not model.is_file():
@@ -438,7 +440,7 @@ def check_trials(grid: list[dict]) -> None:
     from fm2gym.envs.rewards import REWARDS
 
     for t in grid:
-        if t["algo"] != BC:
+        if t["algo"] not in IMITATION:
             config.algorithm(t["algo"])
         config.check_env_id(t["env"])
         if t["features"] not in ("fm2", "none"):
@@ -447,7 +449,7 @@ def check_trials(grid: list[dict]) -> None:
             raise ValueError(f"reward_type must be one of {sorted(REWARDS)}, got {t['reward_type']!r}")
         where = f"setting {t['setting']!r}" if t.get("setting") else "hyperparams"
         where = f"{where} of trial {t['trial']}"
-        if t["algo"] == BC:
+        if t["algo"] in IMITATION:
             check_bc(t, where)
             continue
         try:

@@ -1,6 +1,7 @@
-"""Behaviour cloning as a sweep's algorithm (``algo: bc``): each trial collects its own FM2-expert
-demonstrations, fits a BC policy on them (:mod:`fm2gym.baselines.bc`) and is evaluated on the sweep's
-held-out seeds like any other trial.
+"""Behaviour cloning and DAgger as a sweep's algorithms (``algo: bc``, ``algo: dagger``): each trial collects its
+own FM2-expert demonstrations, fits a BC policy on them (:mod:`fm2gym.baselines.bc`), a DAgger trial then runs
+its rounds from there (:mod:`fm2gym.baselines.dagger`), and the policy is evaluated on the sweep's held-out seeds
+like any other trial.
 
 A trial's settings (the sweep file's ``hyperparams`` or a named ``settings`` entry), with their defaults in
 :data:`BC_DEFAULTS`: ``demos`` (expert episodes, at most :data:`MAX_DEMOS`), ``epochs``, ``batch_size`` and
@@ -10,7 +11,10 @@ so each training seed has its demonstrations of its own (the same seed's trials 
 episodes has the first 25 of one of 100), and seeds the fit. The dataset stays in the trial's
 ``model/`` folder (not for git) with the policy (``model.pt``); ``results.json`` records ``n_timesteps`` 0
 (no environment step of learning), ``demo_episodes``, ``demo_steps``, ``demo_seeds``, the settings used
-(``bc_settings``), and ``train_wall_s`` the collection and the fit together.
+(``bc_settings``), and ``train_wall_s`` the collection and the fit together. A DAgger trial's settings add
+:data:`fm2gym.baselines.dagger.DAGGER_DEFAULTS` (``rounds``, ``episodes``, ``beta``); its round ``i`` runs from
+the seeds ``DAGGER_SEED + s * DEMO_SEED_STRIDE + (i - 1) * episodes`` on, its ``n_timesteps`` are the rounds'
+environment steps (the demonstrations' not counted), and its results keep each round's record (``rounds``).
 """
 
 from __future__ import annotations
@@ -21,23 +25,33 @@ import shutil
 import time
 from pathlib import Path
 
-__all__ = ["BC_DEFAULTS", "DEMO_SEED", "DEMO_SEED_STRIDE", "MAX_DEMOS", "check_bc", "run_bc_trial"]
+__all__ = ["BC_DEFAULTS", "DEMO_SEED", "DEMO_SEED_STRIDE", "IMITATION", "MAX_DEMOS", "check_bc", "run_bc_trial"]
 
 BC_DEFAULTS = {"demos": 100, "epochs": 50, "batch_size": 256, "lr": 1e-3}
 #: The first demonstration seed, and the seeds between two training seeds' demonstrations.
 DEMO_SEED, DEMO_SEED_STRIDE = 400_000, 10_000
 MAX_DEMOS = DEMO_SEED_STRIDE
+#: The sweep's algorithms that learn from the expert's labels alone, without SB3.
+IMITATION = ("bc", "dagger")
+
+
+def _defaults(t: dict) -> dict:
+    from fm2gym.baselines.dagger import DAGGER_DEFAULTS
+
+    return {**BC_DEFAULTS, **(DAGGER_DEFAULTS if t["algo"] == "dagger" else {})}
 
 
 def _settings(t: dict) -> dict:
-    return {**BC_DEFAULTS, **(t.get("hyperparams") or {})}
+    return {**_defaults(t), **(t.get("hyperparams") or {})}
 
 
 def check_bc(t: dict, where: str) -> None:
     """A ValueError (prefixed by ``where``) for a BC trial's setting that is unknown or out of its range."""
-    unknown = sorted(set(t.get("hyperparams") or {}) - set(BC_DEFAULTS))
+    unknown = sorted(set(t.get("hyperparams") or {}) - set(_defaults(t)))
     if unknown:
-        raise ValueError(f"{where}: {unknown[0]!r} is not a bc setting; the settings are {sorted(BC_DEFAULTS)}")
+        raise ValueError(
+            f"{where}: {unknown[0]!r} is not a {t['algo']} setting; the settings are {sorted(_defaults(t))}"
+        )
     s = _settings(t)
     for name, most in (("demos", MAX_DEMOS), ("epochs", 10_000), ("batch_size", 1 << 20)):
         v = s[name]
@@ -46,6 +60,14 @@ def check_bc(t: dict, where: str) -> None:
     lr = s["lr"]
     if not (isinstance(lr, numbers.Real) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
         raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
+    if t["algo"] == "dagger":
+        from fm2gym.baselines.dagger import check_dagger
+
+        check_dagger(s, where)
+        if s["rounds"] * s["episodes"] > DEMO_SEED_STRIDE:  # a seed's episodes stay apart from the next seed's
+            raise ValueError(
+                f"{where}: rounds * episodes must be at most {DEMO_SEED_STRIDE}, got {s['rounds']} * {s['episodes']}"
+            )
 
 
 def bc_env_kwargs(t: dict) -> dict:
@@ -57,7 +79,8 @@ def bc_env_kwargs(t: dict) -> dict:
 
 
 def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
-    """Collect, fit and evaluate one BC trial into ``folder``; returns its results (not yet written)."""
+    """Collect, fit (and for DAgger run its rounds) and evaluate one trial into ``folder``; returns its results
+    (not yet written)."""
     from fm2gym.baselines import bc, evaluate
 
     from fm2gym.demos import collect
@@ -73,6 +96,27 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     collect(t["env"], s["demos"], model_dir / "datasets", dataset_id, seed=first, env_kwargs=env_kwargs, progress=False)
     dataset = bc.load_dataset(dataset_id, model_dir / "datasets")
     policy, losses = bc.train_bc(dataset, s["epochs"], batch_size=s["batch_size"], lr=s["lr"], seed=t["seed"])
+    rounds = []
+    if t["algo"] == "dagger":
+        from fm2gym.baselines import dagger
+
+        inputs, actions = bc.dataset_arrays(dataset)
+        fit = dagger.bc_fit(s["epochs"], s["batch_size"], s["lr"], t["seed"], t["env"], env_kwargs)
+        first_round = dagger.DAGGER_SEED + t["seed"] * DEMO_SEED_STRIDE
+        policy, rounds = dagger.dagger(
+            t["env"],
+            env_kwargs,
+            inputs,
+            actions,
+            fit,
+            policy,
+            s["rounds"],
+            s["episodes"],
+            s["beta"],
+            first_round,
+            t["seed"],
+        )
+        losses = [rounds[-1]["final_loss"]]
     policy.save(model_dir / "model.pt")
     train_wall = time.perf_counter() - start
     start = time.perf_counter()
@@ -81,11 +125,12 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     return {
         "settings": s,
         "env_kwargs": env_kwargs,
-        "n_timesteps": 0,
+        "n_timesteps": sum(r["steps"] for r in rounds),
         "demo_episodes": s["demos"],
         "demo_steps": int(dataset.total_steps),
         "demo_seeds": [first, first + s["demos"] - 1],
         "final_loss": float(losses[-1]),
+        **({"rounds": rounds} if t["algo"] == "dagger" else {}),
         "rows": rows,
         "summary": summary,
         "train_wall_s": train_wall,

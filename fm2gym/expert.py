@@ -17,6 +17,11 @@ a step, closed-loop: each time the object falls ``slip`` metres further behind t
 (``env.plan`` is None and ``env.plan_error`` says why: rare, a fingertip path walled off by clutter), the expert
 holds the hand still for the episode and warns once.
 
+By default the expert keeps its own record of the targets it has commanded. With ``follow_targets=True`` it
+reads the environment's targets at every step instead, so that it can be asked for an action from states
+another policy led to (DAgger's labels, :mod:`fm2gym.baselines.dagger`): its action is then always the step
+from the targets the environment holds toward the plan's.
+
 What it reads of the environment is one public view, ``env.expert_view()`` (one call a step, also to a
 VecEnv's worker), and the plan when a new episode starts; it reaches the plan's targets by inverting the
 env's own :class:`~fm2gym.actions.ActionModel`, and replans with the plan's (the env's) planner settings.
@@ -100,12 +105,14 @@ class FM2Expert:
         lift_step: float = 0.0005,
         settle: int = 15,
         touch_steps: int = 2,
+        follow_targets: bool = False,
     ):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
         self.max_squeeze, self.squeeze_step, self.slip = float(max_squeeze), float(squeeze_step), float(slip)
         self.grasp_squeeze = float(grasp_squeeze)
         self.lift_step, self.settle, self.touch_steps = float(lift_step), int(settle), int(touch_steps)
+        self.follow_targets = bool(follow_targets)
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
 
@@ -169,6 +176,8 @@ class FM2Expert:
     def _act(self, i: int, obs: np.ndarray) -> np.ndarray:
         view = self._view(i)
         tr = self._track(i, view)
+        if self.follow_targets:  # another policy may have moved them since this one's last action
+            tr.palm_target, tr.joint_targets = view["palm_target"], view["joint_targets"]
         part = tr.part
         if tr.plan is None:  # nothing to follow: the targets stay where they are
             return np.zeros(tr.actions.size)

@@ -124,7 +124,7 @@ def _shipped():
         spec = yaml.safe_load(path.read_text())
         for label, overrides in {"hyperparams": spec.get("hyperparams") or {}, **(spec.get("settings") or {})}.items():
             for algo in spec["algo"] if isinstance(spec["algo"], list) else [spec["algo"]]:
-                if algo == "bc":  # behaviour cloning: no SB3 hyperparameters (baselines/sweep_bc.py)
+                if algo in ("bc", "dagger"):  # imitation: no SB3 hyperparameters (baselines/sweep_bc.py)
                     continue
                 for env_id in spec["env"] if isinstance(spec["env"], list) else [spec["env"]]:
                     params = config.with_overrides(algo, config.read_hyperparams(algo, env_id), overrides)
