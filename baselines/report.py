@@ -27,7 +27,10 @@ into the folder (``--out`` for pooled sweeps):
   no environment step, have neither curve, and ``steps_per_s`` null), and in the rows ``steps_per_s`` and
   ``minutes_to_target``, the minutes until the periodic evaluations' IQM first reaches :data:`TARGET`: success
   per hour of this machine, by which the shipped hyperparameters are chosen;
-- ``report.md``: the tables and the figures.
+- ``report.md``: the tables and the figures, and "against the planner": per task, each configuration's episodes'
+  measures (``metrics`` in its rows: episode length, the palm's path, turning and minimum clearance, contact
+  error, epsilon, wall time, each the mean over seeds) beside the FM2 expert's and the floors' on the same
+  seeds, and each as a ratio of the expert's, marked better or worse.
 
 A trial that did not finish is listed, not silently left out: one whose ``error.json`` (written by the sweep
 when the trial failed) stands in place of a ``results.json``, and one whose ``results.json`` or
@@ -79,6 +82,19 @@ FLOORS = ("zero", "random", "constant")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
+#: The episodes' measures the "against the planner" tables show (a trial's, the expert's and the floors'
+#: ``metrics``, as fm2gym.baselines.sweep.METRICS writes them), and which way each is better.
+BETTER = {
+    "length": "lower",
+    "palm_length": "lower",
+    "palm_turning_per_metre": "lower",
+    "palm_min_clearance": "higher",
+    "episodes_touching": "higher",
+    "contact_error": "lower",
+    "epsilon": "higher",
+    "wall_time": "lower",
+}
+MEASURES = tuple(BETTER)
 REPS = 50_000  # bootstrap resamples of the rows' intervals, as rliable's default
 #: Resamples of the improvement pairs' intervals and of the figures' bands (at most ``reps``). A band's
 #: resample costs a row interval's one times the row's periodic evaluations (timings: ``docs/baselines-notes.md``).
@@ -335,6 +351,7 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             ),
         )
         row["minutes_to_target"] = _minutes_to_target(ts)
+        row["metrics"] = seed_mean_metrics(ts)
         rows.append(row)
     pairs = []
     for i, a in enumerate(rows):
@@ -424,6 +441,7 @@ def write_report(sweep_dir: str | Path | Sequence[str | Path], reps: int = REPS,
         *(_rows_table([r for r in agg["rows"] if not r.get("floor")]) if trials else []),
         *_floors_table(agg["rows"]),
         *_improvement_table(agg["improvement"]),
+        *_planner_table(agg["rows"], _reference_metrics(dirs)),
         *_failed_table(failed),
         "",
         *(f"![{f.stem}]({f.name})" for f in figures),
@@ -490,6 +508,26 @@ def _experts(dirs: list[Path]) -> dict[tuple[str, str, str], float]:
     return experts
 
 
+def _reference_metrics(dirs: list[Path]) -> dict[tuple[str, str, str], dict[str, dict]]:
+    """The measures of the FM2 expert's and each floor's episodes on the held-out seeds by (env, object, task
+    tag), ``{"expert": {...}, "zero": {...}, ...}``, from the sweeps' ``expert_*.json`` and ``floors_*.json``
+    where they hold them (files made before the measures were kept have none)."""
+    found: dict[tuple[str, str, str], dict[str, dict]] = {}
+    for path in sorted(p for d in dirs for p in (*d.glob("expert_*.json"), *d.glob("floors_*.json"))):
+        try:
+            data = json.loads(path.read_text())
+            key, measures = (data["env"], data["object"], data.get("task", "")), data.get("metrics")
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+            continue  # named on stderr by _experts or _floors
+        if not isinstance(measures, dict):
+            continue
+        named = {"expert": measures} if path.name.startswith("expert_") else measures
+        for name, m in named.items():
+            if isinstance(m, dict) and all(k in m for k in MEASURES):
+                found.setdefault(key, {})[name] = m
+    return found
+
+
 def _floors(dirs: list[Path]) -> dict[tuple[str, str, str], dict]:
     """The floors' held-out success by (env, object, task tag), from the sweeps' ``floors_*.json`` (zero, random,
     constant and the constant's choice); an unreadable file is skipped, named on stderr."""
@@ -532,6 +570,118 @@ def add_floors(
             if name == "constant":
                 row["action"] = f["constant_choice"]["action"]
             agg["rows"].append(row)
+
+
+def seed_mean_metrics(ts: list[dict]) -> dict | None:
+    """A configuration's episodes' measures (:data:`MEASURES`): each the mean over its seeds of the trial's
+    figure (a mean over its held-out episodes; the palm's minimum clearance the trial's worst episode), None
+    where a seed has none (a mean over no episode) or a trial holds no measures (one made before they were
+    kept, or a sampled-action row, whose measures are not kept)."""
+    if any(t.get("actions", "mean") != "mean" or not isinstance(t.get("metrics"), dict) for t in ts):
+        return None
+    out = {}
+    for k in MEASURES:
+        values = [t["metrics"].get(k) for t in ts]
+        out[k] = float(np.mean(values)) if all(_number(v) for v in values) else None
+    return out
+
+
+def _planner_table(rows: list[dict], references: dict[tuple[str, str, str], dict[str, dict]]) -> list[str]:
+    """The report's "against the planner" tables: per task, each agent's episodes' measures beside the FM2
+    expert's and the floors' on the same held-out seeds, then each agent's measures as a ratio of the
+    expert's, marked better or worse (none where no row has measures)."""
+    agents = [r for r in rows if not r.get("floor") and r.get("metrics")]
+    tasks = sorted({(r["env"], r["object"], r.get("task") or "") for r in agents})
+    if not tasks:
+        return []
+    lines = [
+        "",
+        "## Against the planner",
+        "",
+        "The episodes of the held-out evaluation (mean actions), measured as the FM2 expert's and the floors' on "
+        "the same seeds: episode length (steps), the palm's path length (m) and turning (rad/m, where it moves "
+        "1 cm or more), its minimum clearance from the scene's solids (mm, the worst episode), the episodes that "
+        "end with every fingertip on the object, and over those the contact error (mm, fingertips from their "
+        "planned contacts) and the grasp's epsilon (Ferrari-Canny), and the wall time (s) per episode. An agent's "
+        "figure is the mean over its training seeds of each seed's.",
+    ]
+    for key in tasks:
+        env, obj, task = key
+        refs = references.get(key, {})
+        lines += ["", f"{env}, object {obj}" + (f", {task}" if task else "") + ":", ""]
+        lines += [
+            "| agent | success | length | palm path (m) | turning (rad/m) | palm min clearance (mm) "
+            "| ending in contact | contact error (mm) | epsilon | s / episode |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        mine = [r for r in agents if (r["env"], r["object"], r.get("task") or "") == key]
+        floor_success = {r["algo"]: r["iqm"] for r in rows if r.get("floor") and _task_key(r) == key}
+        expert = next((r["expert"] for r in mine if r.get("expert") is not None), None)
+        for r in mine:
+            cell = f"{r['iqm']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
+            lines.append(_measures_line(_agent_name(r), cell, r["metrics"], r["eval_episodes"]))
+        for name in ("expert", *FLOORS):
+            if name in refs:
+                success = expert if name == "expert" else floor_success.get(name)
+                cell = "-" if success is None else f"{success:.2f}"
+                lines.append(
+                    _measures_line(
+                        "FM2 expert" if name == "expert" else f"floor: {name}",
+                        cell,
+                        refs[name],
+                        mine[0]["eval_episodes"],
+                    )
+                )
+        if "expert" in refs:
+            lines += _against_expert(mine, refs["expert"])
+    return lines
+
+
+def _task_key(row: dict) -> tuple[str, str, str]:
+    return row["env"], row["object"], row.get("task") or ""
+
+
+def _agent_name(row: dict) -> str:
+    return f"{row['algo']} features={row['features']}" + (f" {row['setting']}" if row.get("setting") else "")
+
+
+def _measures_line(name: str, success: str, m: dict, episodes: int) -> str:
+    def cell(key: str, scale: float = 1.0, fmt: str = ".3f") -> str:
+        v = m.get(key)
+        return "-" if v is None else f"{scale * v:{fmt}}"
+
+    touching = "-" if m.get("episodes_touching") is None else f"{m['episodes_touching']:.1f} of {episodes}"
+    return (
+        f"| {name} | {success} | {cell('length', fmt='.0f')} | {cell('palm_length')} | "
+        f"{cell('palm_turning_per_metre', fmt='.1f')} | {cell('palm_min_clearance', 1000, '.1f')} | {touching} | "
+        f"{cell('contact_error', 1000, '.1f')} | {cell('epsilon')} | {cell('wall_time', fmt='.2f')} |"
+    )
+
+
+def _against_expert(agents: list[dict], expert: dict) -> list[str]:
+    """Each agent's measures as a ratio of the expert's, each marked better or worse by :data:`BETTER`."""
+    names = {
+        "length": "length",
+        "palm_length": "palm path",
+        "palm_turning_per_metre": "turning",
+        "palm_min_clearance": "min clearance",
+        "contact_error": "contact error",
+        "epsilon": "epsilon",
+        "wall_time": "s / episode",
+    }
+    lines = ["", "Each agent's measure over the expert's (x), better or worse than the expert's:", ""]
+    lines += ["| agent | " + " | ".join(names.values()) + " |", "|---|" + "---:|" * len(names)]
+    for r in agents:
+        cells = []
+        for k in names:
+            a, e = r["metrics"].get(k), expert.get(k)
+            if a is None or e is None or e == 0:
+                cells.append("-")
+                continue
+            better = (a > e) if BETTER[k] == "higher" else (a < e)
+            cells.append(f"{a / e:.2f}x {'better' if better else 'worse' if a != e else 'same'}")
+        lines.append(f"| {_agent_name(r)} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _floors_table(rows: list[dict]) -> list[str]:

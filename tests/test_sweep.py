@@ -411,3 +411,37 @@ def test_a_task_tag_is_canonical_short_and_safe_as_a_file_name():
     odd = report.task_tag({"layout": "a/b c"})
     assert odd.startswith("task-") and len(odd) == 17 and odd == report.task_tag({"layout": "a/b c"})
     assert len(report.task_tag({"planner": {f"k{i}": i for i in range(40)}})) <= report.MAX_TAG
+
+
+def test_the_report_sets_each_agents_episodes_beside_the_expert_and_floors(tmp_path):
+    folder = tmp_path / "s"
+    measures = dict.fromkeys(report.MEASURES, 1.0)
+    for seed, length in enumerate([80.0, 100.0, 120.0]):  # the agent: 100 steps a seed on average
+        path = _fake_trial(folder, "dense", seed, 1.0) / "results.json"
+        r = json.loads(path.read_text())
+        r["metrics"] = {**measures, "length": length, "epsilon": 0.2, "contact_error": None if seed else 0.004}
+        path.write_text(json.dumps(r))
+    expert = {"env": "fm2gym/GraspDense-v1", "object": "random", "success": 1.0, "eval_seeds": [200000, 200001]}
+    expert["metrics"] = {**measures, "length": 125.0, "epsilon": 0.1, "contact_error": 0.002}
+    (folder / "expert_GraspDense-v1_random.json").write_text(json.dumps(expert))
+    floors = {k: expert[k] for k in ("env", "object", "eval_seeds")} | {"zero": 0.0, "random": 0.0, "constant": 0.5}
+    floors |= {"constant_choice": {"action": [0.0]}, "metrics": {"zero": {**measures, "length": 200.0}}}
+    (folder / "floors_GraspDense-v1_random.json").write_text(json.dumps(floors))
+    agg = json.loads((report.write_report(folder, reps=500).parent / "aggregate.json").read_text())
+    (row,) = [r for r in agg["rows"] if not r.get("floor")]
+    assert row["metrics"]["length"] == 100.0 and row["metrics"]["contact_error"] is None  # a seed had none
+    text = (folder / "report.md").read_text().split("## Against the planner")[1]
+    table, ratios = text.split("over the expert's")
+    agent, expert_line, zero = (line for line in table.splitlines() if line.startswith(("| ppo", "| FM2", "| floor")))
+    assert (
+        agent.split(" | ")[2] == "100"
+        and expert_line.split(" | ")[2] == "125"
+        and zero.split(" | ")[:3]
+        == [
+            "| floor: zero",
+            "0.00",
+            "200",
+        ]
+    )
+    assert "| 0.80x better |" in ratios and "| 2.00x better |" in ratios  # shorter, and a larger epsilon
+    assert "contact error" in ratios and "| - |" in ratios  # no ratio where a seed has no figure
