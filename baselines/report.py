@@ -18,9 +18,10 @@ into the folder (``--out`` for pooled sweeps):
   ``n_timesteps`` (per trial), ``iqm`` of the final held-out success over seeds (in [0, 1]) with its 95%
   stratified-bootstrap interval ``ci_low``, ``ci_high``, the mean wall time per trial and the FM2 expert's
   success on the same held-out seeds; a pair per two configurations that differ in one key (features,
-  reward_type, setting or actions), ``probability`` that a seed of ``a`` beats one of ``b``, with its interval
-  (rliable's, which takes the two as independent sets of seeds: for ``actions``, the same trainings evaluated
-  two ways, the pair is made only where both rows have the same seeds);
+  reward_type, setting or actions), or in the method (``algo``) and at most its own :data:`METHOD_OWN` (the
+  demonstrations of BC, the reward of PPO) by the mean action: ``probability`` that a seed of ``a`` beats one
+  of ``b``, with its interval (rliable's, which takes the two as independent sets of seeds: for ``actions``,
+  the same trainings evaluated two ways, the pair is made only where both rows have the same seeds);
 - ``performance_profile.png``: the fraction of runs above each success level, with bands;
 - ``sample_efficiency.png``: IQM success against training steps (the periodic evaluations), with bands;
 - ``wall_clock.png``: the same against training wall-clock minutes (behaviour-cloning rows, which learn from
@@ -82,6 +83,10 @@ FLOORS = ("zero", "random", "constant")
 #: The success that "minutes to target" waits for: issue 15's bar for an agent that learns the grasp.
 TARGET = 0.8
 COMPARED = ("features", "reward_type", "setting", "actions")
+#: Two methods (``algo``) are compared on the same task where they differ in nothing else but these, as each
+#: method's own: behaviour cloning's number of demonstrations (its ``setting``) or PPO's reward (DAgger and
+#: BC learn from the expert's actions, not from a reward).
+METHOD_OWN = ("setting", "reward_type")
 #: The episodes' measures the "against the planner" tables show (a trial's, the expert's and the floors'
 #: ``metrics``, as fm2gym.baselines.sweep.METRICS writes them), and which way each is better.
 BETTER = {
@@ -359,10 +364,13 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
             differ = [k for k in CONFIG_KEYS if a[k] != b[k]]
             # The two evaluations of the same trainings are compared only where both have the same seeds.
             same = differ != ["actions"] or a["seeds"] == b["seeds"]
-            if len(differ) == 1 and differ[0] in COMPARED and same:
+            one = len(differ) == 1 and differ[0] in COMPARED and same
+            methods = "algo" in differ and set(differ) <= {"algo", *METHOD_OWN} and a["actions"] == "mean"
+            if one or methods:
                 p, lo, hi = improvement(a["scores"], b["scores"], reps=min(reps, BAND_REPS))
+                key = ", ".join(differ)
                 pairs.append(
-                    {"a": _label(a), "b": _label(b), "key": differ[0], "probability": p, "ci_low": lo, "ci_high": hi}
+                    {"a": _label(a), "b": _label(b), "key": key, "probability": p, "ci_low": lo, "ci_high": hi}
                 )
     return {"rows": rows, "improvement": pairs}
 

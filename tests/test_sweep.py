@@ -445,3 +445,24 @@ def test_the_report_sets_each_agents_episodes_beside_the_expert_and_floors(tmp_p
     )
     assert "| 0.80x better |" in ratios and "| 2.00x better |" in ratios  # shorter, and a larger epsilon
     assert "contact error" in ratios and "| - |" in ratios  # no ratio where a seed has no figure
+
+
+def test_two_methods_are_compared_across_their_own_settings_and_rewards_only(tmp_path):
+    folder = tmp_path / "s"
+    for seed in range(3):
+        _fake_trial(folder, "dense", seed, 0.5)  # ppo on the dense reward
+        for features in ("fm2", "none"):
+            trial = folder / f"dagger_GraspDense-v1_{features}_id_random_s{seed}_demos25"
+            trial.mkdir(parents=True)
+            r = json.loads((folder / f"ppo_GraspDense-v1_fm2_dense_random_s{seed}" / "results.json").read_text())
+            r |= {"algo": "dagger", "reward_type": "sparse", "features": features, "setting": "demos25", "success": 1.0}
+            (trial / "results.json").write_text(json.dumps(r))
+    pairs = json.loads((report.write_report(folder, reps=500).parent / "aggregate.json").read_text())["improvement"]
+    keys = {(p["a"], p["b"]): p["key"] for p in pairs}
+    dagger, ppo = (
+        "dagger GraspDense-v1 features=fm2 reward=sparse setting=demos25",
+        "ppo GraspDense-v1 features=fm2 reward=dense",
+    )
+    assert keys[(dagger, ppo)] == "algo, reward_type, setting"
+    assert keys[(dagger, dagger.replace("fm2", "none"))] == "features"
+    assert len(pairs) == 2  # no pair of methods that also differ in the features
