@@ -30,12 +30,12 @@ import numpy as np
 from fm2gym.baselines.bc import BCPolicy, fit_bc, flatten_observation
 
 import fm2gym  # noqa: F401 - registers the ids
-from fm2gym.expert import PROGRESS, FM2Expert
+from fm2gym.expert import FM2Expert
 
 __all__ = ["DAGGER_DEFAULTS", "DAGGER_SEED", "bc_fit", "check_dagger", "dagger", "total_steps"]
 
 #: A DAgger trial's settings beyond behaviour cloning's, with their defaults.
-DAGGER_DEFAULTS = {"rounds": 8, "episodes": 20, "beta": 0.5, "progress": "time"}
+DAGGER_DEFAULTS = {"rounds": 8, "episodes": 20, "beta": 0.5}
 #: The first seed of the rounds' episodes; training seed s uses DAGGER_SEED + s * DEMO_SEED_STRIDE onward, apart
 #: from the held-out (200000..), the floors' (300000..) and the demonstrations' (400000..) seeds.
 DAGGER_SEED = 500_000
@@ -48,10 +48,6 @@ def check_dagger(settings: dict, where: str) -> None:
         v = settings[name]
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= most:
             raise ValueError(f"{where}: {name} must be a whole number in [1, {most}], got {v!r}")
-    if settings.get("progress", "time") not in PROGRESS:
-        raise ValueError(
-            f"{where}: progress must be one of {PROGRESS} (the expert's plan step), got {settings['progress']!r}"
-        )
     beta = settings["beta"]
     if not (isinstance(beta, numbers.Real) and not isinstance(beta, bool) and 0 <= beta <= 1):
         raise ValueError(f"{where}: beta must be a number in [0, 1] (the expert's share, decaying), got {beta!r}")
@@ -69,19 +65,15 @@ def dagger(
     beta: float,
     first_seed: int,
     rng_seed: int = 0,
-    progress: str = "time",
 ) -> tuple[BCPolicy, list[dict]]:
     """DAgger from the expert's rows (``inputs``, ``actions``) and ``policy``, round 0's, fitted on them;
     ``fit(inputs, actions)`` makes a policy and its epochs' losses. Round ``i``'s episode ``j`` starts from seed
     ``first_seed + (i - 1) * episodes + j``; the mixture draws from a generator seeded with ``rng_seed``.
     Returns the last policy and, per round, its episodes' steps, the share of steps the expert took, the
-    episodes' success under the mixture, the aggregate's rows, the fit's last loss and the wall time (s).
-    ``progress`` is the expert's (:class:`~fm2gym.expert.FM2Expert`): ``"state"`` labels a state with the step
-    from where its targets are toward the plan's next row, ``"time"`` toward the row the episode's clock has
-    reached."""
+    episodes' success under the mixture, the aggregate's rows, the fit's last loss and the wall time (s)."""
     rng = np.random.default_rng(rng_seed)
     env = gym.make(env_id, **env_kwargs)
-    expert = FM2Expert(env, follow_targets=True, progress=progress)
+    expert = FM2Expert(env, follow_targets=True)
     log = []
     try:
         for i in range(1, rounds + 1):

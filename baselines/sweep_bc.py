@@ -12,10 +12,9 @@ episodes has the first 25 of one of 100), and seeds the fit. The dataset stays i
 ``model/`` folder (not for git) with the policy (``model.pt``); ``results.json`` records ``n_timesteps`` 0
 (no environment step of learning), ``demo_episodes``, ``demo_steps``, ``demo_seeds``, the settings used
 (``bc_settings``), and ``train_wall_s`` the collection and the fit together. A DAgger trial's settings add
-:data:`fm2gym.baselines.dagger.DAGGER_DEFAULTS` (``rounds``, ``episodes``, ``beta``, the expert's
-``progress``); its round ``i`` runs from the seeds ``DAGGER_SEED + s * DEMO_SEED_STRIDE + (i - 1) * episodes``
-on, its ``n_timesteps`` are the rounds' environment steps (the demonstrations' not counted), and its results
-keep each round's record (``rounds``).
+:data:`fm2gym.baselines.dagger.DAGGER_DEFAULTS` (``rounds``, ``episodes``, ``beta``); its round ``i`` runs from
+the seeds ``DAGGER_SEED + s * DEMO_SEED_STRIDE + (i - 1) * episodes`` on, its ``n_timesteps`` are the rounds'
+environment steps (the demonstrations' not counted), and its results keep each round's record (``rounds``).
 """
 
 from __future__ import annotations
@@ -116,7 +115,6 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
             s["beta"],
             first_round,
             t["seed"],
-            s["progress"],
         )
         losses = [rounds[-1]["final_loss"]]
     policy.save(model_dir / "model.pt")

@@ -22,15 +22,6 @@ reads the environment's targets at every step instead, so that it can be asked f
 another policy led to (DAgger's labels, :mod:`fm2gym.baselines.dagger`): its action is then always the step
 from the targets the environment holds toward the plan's.
 
-By default the plan's step is the episode's step (``progress="time"``): the expert tracks the plan in time, as
-it replays its own plan. With ``progress="state"`` the plan's step is read from the state instead: the row of
-the plan nearest the commanded targets (palm position in metres plus :data:`JOINT_WEIGHT` metres per radian of
-the joint angles; the hand itself lags its targets, so that a row found from it would hold it back), searched
-forward only, at most :data:`PROGRESS_WINDOW` rows ahead of the last; and the wait before the
-lift counts the steps since the plan's end was reached. A policy that lags the plan, or runs ahead of it, is
-then led from where it is to the plan's next row, rather than toward the row the clock has reached: the label
-is a function of the state, which DAgger's learner can fit.
-
 What it reads of the environment is one public view, ``env.expert_view()`` (one call a step, also to a
 VecEnv's worker), and the plan when a new episode starts; it reaches the plan's targets by inverting the
 env's own :class:`~fm2gym.actions.ActionModel`, and replans with the plan's (the env's) planner settings.
@@ -96,16 +87,6 @@ class _Track:
     lag: float = 0.0  # how far (m) the object had fallen behind the palm when the grip last tightened
     touched: int = 0  # consecutive steps with every fingertip on the object, since the plan's end
     reach: np.ndarray | None = None  # (F,) how much further (m) each fingertip presses, having not touched
-    row: int | None = None  # progress="state": the plan's row last found nearest the hand
-    ended: int = 0  # progress="state": the steps since the plan's end was reached
-
-
-#: The metres one radian of joint angle weighs in the distance that finds the plan's row nearest the hand
-#: (``progress="state"``): 1 cm per radian, so the palm decides while it moves and the fingers once it stops.
-JOINT_WEIGHT = 0.01
-#: How many rows ahead of the last one the nearest row is searched (``progress="state"``).
-PROGRESS_WINDOW = 20
-PROGRESS = ("time", "state")
 
 
 class FM2Expert:
@@ -125,7 +106,6 @@ class FM2Expert:
         settle: int = 15,
         touch_steps: int = 2,
         follow_targets: bool = False,
-        progress: str = "time",
     ):
         self.env = env
         self.replan_distance, self.squeeze, self.lift = float(replan_distance), float(squeeze), float(lift)
@@ -133,9 +113,6 @@ class FM2Expert:
         self.grasp_squeeze = float(grasp_squeeze)
         self.lift_step, self.settle, self.touch_steps = float(lift_step), int(settle), int(touch_steps)
         self.follow_targets = bool(follow_targets)
-        if progress not in PROGRESS:
-            raise ValueError(f"progress must be one of {PROGRESS}, got {progress!r}")
-        self.progress = progress
         self._tracks: dict[int, _Track] = {}
         self.replans = 0
 
@@ -205,20 +182,17 @@ class FM2Expert:
         if tr.plan is None:  # nothing to follow: the targets stay where they are
             return np.zeros(tr.actions.size)
         step_count = view["step_count"]
+        k = step_count + tr.offset
         plan = tr.plan
         layout = tr.layout
         palm_now = obs[layout["palm_position"]].astype(float)
         spec = plan.scene.hand
         n = spec.n_fingers
         q_now = obs[layout["joint_angles"]].reshape(n, 3).astype(float)
-        k = self._nearest_row(tr, obs) if self.progress == "state" else step_count + tr.offset
         if part != "grasp" and k < plan.n_steps and plan.phase[min(k, plan.n_steps - 1)] != "grasp":
             if np.linalg.norm(palm_now - plan.palm_positions[k]) > self.replan_distance:
                 tr = self._replan(tr, palm_now, q_now, step_count)
-                plan, k = (
-                    tr.plan,
-                    (self._nearest_row(tr, obs) if self.progress == "state" else step_count + tr.offset),
-                )
+                plan, k = tr.plan, step_count + tr.offset
         # The approach task ends at the pre-grasp pose: its plan stops where the grasp phase would start.
         end = int(np.nonzero(plan.phase != "grasp")[0][-1]) + 1 if part == "approach" else plan.n_steps
         if k + 1 < end:
@@ -226,11 +200,7 @@ class FM2Expert:
         elif part == "approach":
             palm_goal, q_goal = plan.pregrasp, plan.angles[end - 1]
         else:
-            if self.progress == "state":
-                tr.ended += 1
-                after = tr.ended
-            else:
-                after = k + 1 - plan.n_steps
+            after = k + 1 - plan.n_steps
             object_now = obs[layout["object_position"]].astype(float)
             if tr.object_start is None:
                 tr.object_start = object_now  # where the object is when the squeeze begins: the lift's reference
@@ -257,26 +227,6 @@ class FM2Expert:
             tr.palm_target, tr.joint_targets, palm_goal, q_goal
         )
         return action
-
-    @staticmethod
-    def _nearest_row(tr: _Track, obs: np.ndarray) -> int:
-        """``progress="state"``: the plan's row nearest the commanded targets (the palm's and the joints', which
-        the actions move exactly, where the hand lags them), from the last one found (or the track's first row)
-        up to :data:`PROGRESS_WINDOW` rows on; the plan's last row once every fingertip touches the object in its
-        grasp phase (the object stops the fingers short of the plan's last angles); remembered on ``tr``."""
-        plan = tr.plan
-        if tr.row is not None and plan.phase[tr.row] == "grasp" and np.all(obs[tr.layout["tip_contacts"]] > 0.5):
-            tr.row = plan.n_steps - 1
-            return tr.row
-        first = max(tr.offset, 0) if tr.row is None else tr.row  # a replanned track's offset is negative
-        rows = slice(first, min(first + PROGRESS_WINDOW + 1, plan.n_steps))
-        palm = np.linalg.norm(plan.palm_positions[rows] - tr.palm_target, axis=1)
-        joints = np.linalg.norm((plan.angles[rows] - tr.joint_targets).reshape(palm.shape[0], -1), axis=1)
-        distance = palm + JOINT_WEIGHT * joints
-        # The last of the nearest rows: where the plan holds the hand still for some rows (a finger waits for the
-        # others), the first of them would be its next row again and again.
-        tr.row = first + int(np.nonzero(distance <= distance.min() + 1e-9)[0][-1])
-        return tr.row
 
     def _lift(self, tr: _Track, palm_now: np.ndarray, object_now: np.ndarray):
         """One step of the closed-loop lift: raise the palm target ``lift_step`` while the object follows the
@@ -338,5 +288,5 @@ class FM2Expert:
             return tr  # keep following the old plan
         self.replans += 1
         # The new plan's step 0 is now: shift it so the env's step counter indexes it.
-        tr.plan, tr.offset, tr.row = plan, -step_count, None  # the new plan's rows are searched from its first
+        tr.plan, tr.offset = plan, -step_count
         return tr

@@ -99,19 +99,3 @@ def test_expert_reads_one_view_through_wrappers_and_subprocess_workers():
         assert successes == [True, True]
     finally:
         vec.close()
-
-
-def test_the_expert_reads_the_plans_step_from_the_state_where_asked():
-    with pytest.raises(ValueError, match="progress must be one of"):
-        FM2Expert(gym.make("fm2gym/Approach-v2"), progress="clock")
-    env = gym.make("fm2gym/Approach-v2", max_episode_steps=300)  # room for the hand at half speed
-    expert = FM2Expert(env, progress="state", follow_targets=True)
-    obs, _ = env.reset(seed=300002)
-    rows, done = [], False
-    while not done:
-        action, _ = expert.predict(obs)
-        obs, _, terminated, truncated, info = env.step(action * 0.5)  # the hand lags the plan's clock
-        rows.append(expert._tracks[0].row)
-        done = terminated or truncated
-    assert info["is_success"] and rows == sorted(rows)  # it arrives, and its row never goes back
-    assert rows[20] <= 11 and expert.replans == 0  # at half speed it follows the plan at the hand's pace
