@@ -11,6 +11,7 @@ every step (``FM2Expert(follow_targets=True)``, as DAgger asks it) and other act
 - ``noise s``: every action the expert's plus Gaussian noise of standard deviation s, clipped to [-1, 1];
 - ``mix p``: each step, with probability p, a random action in place of the expert's (DAgger's roll-in with a
   learner that is no better than chance);
+- ``slow s``: every action the expert's times s (the hand lags the plan's clock, as a slow learner's would);
 - ``none``: the expert alone, to compare with its own record of the targets (``follow_targets=False``).
 
 The seeds are the floors' tuning seeds (300000..), none of the sweeps' held-out ones; the perturbations draw from
@@ -43,6 +44,7 @@ PERTURBATIONS = (
     ("noise 0.3", "noise", 0.3),
     ("mix 0.1", "mix", 0.1),
     ("mix 0.3", "mix", 0.3),
+    ("slow 0.5", "slow", 0.5),
 )
 
 
@@ -58,6 +60,8 @@ def episode(env: gym.Env, expert: FM2Expert, seed: int, kind: str, amount: float
             action = rng.uniform(space.low, space.high).astype(np.float32)
         elif kind == "noise":
             action = np.clip(action + rng.normal(0.0, amount, action.shape), -1, 1).astype(np.float32)
+        elif kind == "slow":
+            action = (action * amount).astype(np.float32)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         done = terminated or truncated
