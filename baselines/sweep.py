@@ -82,6 +82,8 @@ METRICS = (
 )
 #: The first held-out evaluation seed: episode i of every final evaluation starts from HELD_OUT_SEED + i.
 HELD_OUT_SEED = 200_000
+#: What a trial's results record of the expert's demonstrations it learned from (BC, DAgger, DAPG).
+DEMO_KEYS = ("demo_episodes", "demo_steps", "demo_seeds", "demo_success")
 GRID_KEYS = ("algo", "env", "features", "reward_type", "object", "seed")
 REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
@@ -229,7 +231,7 @@ def run_trial(t: dict, sweep_dir: str) -> dict:
         "reward_type": run["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
         "n_timesteps": int(run.get("num_timesteps", t["n_timesteps"])),
         # A run that learned from the expert's demonstrations too (dapg) names them: steps not counted above.
-        **{k: run[k] for k in ("demo_episodes", "demo_steps", "demo_seeds") if k in run},
+        **{k: run[k] for k in DEMO_KEYS if k in run},
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
         "success": summary["success_rate"],
         "successes": [bool(r["success"]) for r in rows],
@@ -254,7 +256,7 @@ def _bc_results(t: dict, folder: Path) -> dict:
         "bc_settings": out["settings"],
         "reward_type": out["env_kwargs"].get("reward_type") or _id_reward(t["env"]),
         "n_timesteps": out["n_timesteps"],
-        **{k: out[k] for k in ("demo_episodes", "demo_steps", "demo_seeds", "final_loss", "rounds") if k in out},
+        **{k: out[k] for k in (*DEMO_KEYS, "final_loss", "rounds") if k in out},
         "eval_seeds": [HELD_OUT_SEED, HELD_OUT_SEED + t["eval_episodes"] - 1],
         "success": out["summary"]["success_rate"],
         "successes": [bool(r["success"]) for r in out["rows"]],

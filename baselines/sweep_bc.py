@@ -5,12 +5,17 @@ like any other trial.
 
 A trial's settings (the sweep file's ``hyperparams`` or a named ``settings`` entry), with their defaults in
 :data:`BC_DEFAULTS`: ``demos`` (expert episodes, at most :data:`MAX_DEMOS`), ``epochs``, ``batch_size`` and
-``lr``. Trial ``seed`` s collects from the seeds ``DEMO_SEED + s * DEMO_SEED_STRIDE + i`` (``i < demos``;
-disjoint from the held-out seeds 200000.., the floors' tuning seeds 300000.. and every other training seed's),
-so each training seed has its demonstrations of its own (the same seed's trials share theirs: a setting of 25
-episodes has the first 25 of one of 100), and seeds the fit. The dataset stays in the trial's
+``lr``, and two of the demonstrations: ``noise``, DART's (:mod:`fm2gym.baselines.dart`: the expert's actions
+taken with Gaussian noise of this standard deviation, its own actions kept as the labels; 0, the default, for
+the expert's own episodes as ``fm2gym collect`` writes them), and ``settle``, the expert's wait between its grasp
+and its lift in steps (None, the default, for the expert's own, 15: a wait the observation does not show,
+which a clone cannot time). Trial ``seed`` s collects from the seeds ``DEMO_SEED + s * DEMO_SEED_STRIDE + i``
+(``i < demos``; disjoint from the held-out seeds 200000.., the floors' tuning seeds 300000.. and every other
+training seed's), so each training seed has its demonstrations of its own (the same seed's trials share theirs:
+a setting of 25 episodes has the first 25 of one of 100), and seeds the fit. The dataset stays in the trial's
 ``model/`` folder (not for git) with the policy (``model.pt``); ``results.json`` records ``n_timesteps`` 0
-(no environment step of learning), ``demo_episodes``, ``demo_steps``, ``demo_seeds``, the settings used
+(no environment step of learning), ``demo_episodes``, ``demo_steps``, ``demo_seeds`` (DART's and a ``settle``
+trial's also ``demo_success``, the share of its demonstrations that succeeded), the settings used
 (``bc_settings``), and ``train_wall_s`` the collection and the fit together. A DAgger trial's settings add
 :data:`fm2gym.baselines.dagger.DAGGER_DEFAULTS` (``rounds``, ``episodes``, ``beta``); its round ``i`` runs from
 the seeds ``DAGGER_SEED + s * DEMO_SEED_STRIDE + (i - 1) * episodes`` on, its ``n_timesteps`` are the rounds'
@@ -27,7 +32,11 @@ from pathlib import Path
 
 __all__ = ["BC_DEFAULTS", "DEMO_SEED", "DEMO_SEED_STRIDE", "IMITATION", "MAX_DEMOS", "check_bc", "run_bc_trial"]
 
-BC_DEFAULTS = {"demos": 100, "epochs": 50, "batch_size": 256, "lr": 1e-3}
+BC_DEFAULTS = {"demos": 100, "epochs": 50, "batch_size": 256, "lr": 1e-3, "noise": 0.0, "settle": None}
+#: The largest DART noise (action units: the actions lie in [-1, 1]).
+MAX_NOISE = 1.0
+#: The most steps the expert may wait between its grasp and its lift (``settle``).
+MAX_SETTLE = 1000
 #: The first demonstration seed, and the seeds between two training seeds' demonstrations.
 DEMO_SEED, DEMO_SEED_STRIDE = 400_000, 10_000
 MAX_DEMOS = DEMO_SEED_STRIDE
@@ -60,6 +69,20 @@ def check_bc(t: dict, where: str) -> None:
     lr = s["lr"]
     if not (isinstance(lr, numbers.Real) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
         raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
+    noise = s["noise"]
+    if not (isinstance(noise, numbers.Real) and not isinstance(noise, bool) and 0 <= noise <= MAX_NOISE):
+        raise ValueError(
+            f"{where}: noise must be a number in [0, {MAX_NOISE}] (DART's, in action units), got {noise!r}"
+        )
+    settle = s["settle"]
+    if settle is not None and (
+        isinstance(settle, bool) or not isinstance(settle, int) or not 0 <= settle <= MAX_SETTLE
+    ):
+        raise ValueError(
+            f"{where}: settle must be None or a whole number of steps in [0, {MAX_SETTLE}], got {settle!r}"
+        )
+    if t["algo"] == "dagger" and (noise or settle is not None):
+        raise ValueError(f"{where}: noise and settle are behaviour cloning's (algo: bc), not DAgger's")
     if t["algo"] == "dagger":
         from fm2gym.baselines.dagger import check_dagger
 
@@ -93,9 +116,22 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     dataset_id = "fm2gym/sweep/expert-v0"
     start = time.perf_counter()
     first = DEMO_SEED + t["seed"] * DEMO_SEED_STRIDE
-    collect(t["env"], s["demos"], model_dir / "datasets", dataset_id, seed=first, env_kwargs=env_kwargs, progress=False)
-    dataset = bc.load_dataset(dataset_id, model_dir / "datasets")
-    policy, losses = bc.train_bc(dataset, s["epochs"], batch_size=s["batch_size"], lr=s["lr"], seed=t["seed"])
+    if s["noise"] or s["settle"] is not None:  # DART's demonstrations, or the expert's with its own wait
+        from fm2gym.baselines.dart import noisy_demonstrations
+
+        expert_kwargs = {} if s["settle"] is None else {"settle": s["settle"]}
+        inputs, labels, wins = noisy_demonstrations(t["env"], env_kwargs, s["demos"], first, s["noise"], expert_kwargs)
+        demo_steps, demo_success = len(inputs), wins / s["demos"]
+        policy, losses = bc.fit_bc(
+            inputs, labels, s["epochs"], s["batch_size"], s["lr"], t["seed"], env_id=t["env"], env_kwargs=env_kwargs
+        )
+    else:
+        collect(
+            t["env"], s["demos"], model_dir / "datasets", dataset_id, seed=first, env_kwargs=env_kwargs, progress=False
+        )
+        dataset = bc.load_dataset(dataset_id, model_dir / "datasets")
+        policy, losses = bc.train_bc(dataset, s["epochs"], batch_size=s["batch_size"], lr=s["lr"], seed=t["seed"])
+        demo_steps, demo_success = int(dataset.total_steps), None
     rounds = []
     if t["algo"] == "dagger":
         from fm2gym.baselines import dagger
@@ -127,7 +163,8 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
         "env_kwargs": env_kwargs,
         "n_timesteps": sum(r["steps"] for r in rounds),
         "demo_episodes": s["demos"],
-        "demo_steps": int(dataset.total_steps),
+        "demo_steps": demo_steps,
+        **({"demo_success": demo_success} if demo_success is not None else {}),
         "demo_seeds": [first, first + s["demos"] - 1],
         "final_loss": float(losses[-1]),
         **({"rounds": rounds} if t["algo"] == "dagger" else {}),

@@ -368,12 +368,33 @@ def test_a_behaviour_cloning_trial_collects_its_own_demos_and_reports_without_a_
         ({"epochs": 2.5}, "epochs must be a whole number in"),
         ({"lr": -1.0}, "lr must be a positive, finite learning rate"),
         ({"lr": float("nan")}, "lr must be a positive, finite learning rate"),
+        ({"noise": -0.1}, r"noise must be a number in \[0, 1.0\]"),
+        ({"noise": "0.1"}, r"noise must be a number in \[0, 1.0\]"),
+        ({"settle": 2.5}, "settle must be None or a whole number of steps"),
+        ({"settle": -1}, "settle must be None or a whole number of steps"),
     ],
 )
 def test_a_bad_behaviour_cloning_setting_is_named_before_any_trial(hyperparams, message):
     spec = {"name": "bc", "algo": "bc", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
     with pytest.raises(ValueError, match=message):
         sweep.check_trials(sweep.trials({**spec, "hyperparams": hyperparams}))
+
+
+def test_dagger_takes_no_dart_noise():
+    spec = {"name": "d", "algo": "dagger", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
+    with pytest.raises(ValueError, match="noise and settle are behaviour cloning's"):
+        sweep.check_trials(sweep.trials({**spec, "hyperparams": {"noise": 0.1}}))
+
+
+def test_a_dart_trial_learns_from_the_experts_labels_of_noisy_episodes(tmp_path):
+    spec = {"name": "dart", "algo": "bc", "env": "fm2gym/Grasp-v2", "features": "none", "seed": 0}
+    spec |= {"eval_episodes": 2, "hyperparams": {"demos": 2, "epochs": 2, "batch_size": 64, "noise": 0.1, "settle": 0}}
+    (t,) = sweep.trials(spec)
+    sweep.check_trials([t])
+    r = sweep.run_trial(t, str(tmp_path))
+    assert r["bc_settings"]["noise"] == 0.1 and r["bc_settings"]["settle"] == 0 and r["demo_steps"] > 0
+    assert 0 <= r["demo_success"] <= 1 and r["demo_episodes"] == 2 and len(r["successes"]) == 2
+    assert not (tmp_path / "dart" / t["trial"] / "model" / "datasets").exists()  # arrays, not a Minari dataset
 
 
 def test_trials_in_another_layout_meet_the_expert_and_floors_of_their_own_task(tmp_path):

@@ -1,0 +1,53 @@
+"""The FM2 expert's demonstrations with noise injected into the actions it takes: DART (Laskey, Lee, Fox, Dragan and
+Goldberg, 2017: "disturbances for augmenting robot trajectories"), for behaviour cloning.
+
+Behaviour cloning from the expert's own episodes never sees a state the expert would not reach, so a cloned
+policy's small errors carry it where it has no example of how to come back. DART perturbs the expert while it
+demonstrates: each step the action taken is the expert's plus Gaussian noise of standard deviation ``noise``
+(clipped to [-1, 1]), while the label kept is the expert's own action, so the demonstrations show how the
+expert recovers from the small errors a clone makes. The expert reads the environment's targets at every step
+(``FM2Expert(follow_targets=True)``), which the noise moves, so each label is the step from where the hand's
+targets are toward the plan (``scripts/bench_expert_recovery.py``: 24 of 30 episodes still succeed at noise 0.1).
+
+The labels kept are not the actions taken, so the episodes are arrays for fitting, not a Minari dataset of the
+environment's transitions (``fm2gym collect`` writes those).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from fm2gym.baselines.bc import flatten_observation
+
+import fm2gym  # noqa: F401 - registers the ids
+from fm2gym.expert import FM2Expert
+
+__all__ = ["noisy_demonstrations"]
+
+
+def noisy_demonstrations(
+    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, expert_kwargs: dict | None = None
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """``episodes`` episodes of the FM2 expert (with ``expert_kwargs``) from the seeds ``first_seed`` on, each
+    action taken perturbed by Gaussian noise of standard deviation ``noise`` (in action units; the noise of an
+    episode drawn from a generator seeded with its seed); returns the flattened observations, the expert's own
+    actions at them (float32 rows) and the episodes that succeeded."""
+    env = gym.make(env_id, **env_kwargs)
+    expert = FM2Expert(env, follow_targets=True, **(expert_kwargs or {}))
+    inputs, labels, wins = [], [], 0
+    try:
+        for seed in range(first_seed, first_seed + episodes):
+            rng = np.random.default_rng(seed)
+            obs, info = env.reset(seed=seed)
+            done = False
+            while not done:
+                label, _ = expert.predict(obs)
+                inputs.append(flatten_observation(obs))
+                labels.append(label)
+                taken = np.clip(label + noise * rng.standard_normal(label.shape), -1.0, 1.0).astype(np.float32)
+                obs, _, terminated, truncated, info = env.step(taken if noise > 0 else label)
+                done = terminated or truncated
+            wins += bool(info["is_success"])
+    finally:
+        env.close()
+    return np.asarray(inputs, dtype=np.float32), np.asarray(labels, dtype=np.float32), wins
