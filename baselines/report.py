@@ -357,6 +357,9 @@ def aggregate(trials: list[dict], experts: dict | None = None, reps: int = REPS)
         )
         row["minutes_to_target"] = _minutes_to_target(ts)
         row["metrics"] = seed_mean_metrics(ts)
+        # The expert's steps it learned from (BC, DAgger, DAPG), apart from its own environment steps.
+        demos = [t.get("demo_steps") for t in ts]
+        row["demo_steps"] = float(np.mean(demos)) if all(_number(d, 0) for d in demos) else None
         rows.append(row)
     pairs = []
     for i, a in enumerate(rows):
@@ -712,18 +715,23 @@ def _rows_table(rows: list[dict]) -> list[str]:
     named = any(r["setting"] for r in rows)  # a column for named settings, where a sweep has them
     acted = any(r["actions"] == "sampled" for r in rows)  # and for the evaluation's actions
     tasked = any(r.get("task") for r in rows)  # and for task options (a layout)
+    demos = any(r.get("demo_steps") is not None for r in rows)  # and for the demonstrations' steps
     lines = [
         "| algo | env | features | reward | object | "
         + ("task | " if tasked else "")
         + ("setting | " if named else "")
         + ("actions | " if acted else "")
-        + "seeds | steps per run | IQM success | 95% CI | wall / run (min) | steps / s | "
+        + "seeds | steps per run | "
+        + ("demo steps per run | " if demos else "")
+        + "IQM success | 95% CI | wall / run (min) | steps / s | "
         + f"min to IQM {TARGET:.1f} | expert (same seeds) | best floor | P(> best floor) |",
         "|---|---|---|---|---|"
         + ("---|" if tasked else "")
         + ("---|" if named else "")
         + ("---|" if acted else "")
-        + "---:|---:|---:|---|---:|---:|---:|---:|---:|---|",
+        + "---:|---:|"
+        + ("---:|" if demos else "")
+        + "---:|---|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
@@ -735,7 +743,9 @@ def _rows_table(rows: list[dict]) -> list[str]:
         setting += f"{r['actions'] or 'mean'} | " if acted else ""
         lines.append(
             f"| {r['algo']} | {r['env']} | {r['features']} | {r['reward_type']} | {r['object']} | {setting}"
-            f"{r['n_seeds']} | {r['n_timesteps']} | {r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
+            f"{r['n_seeds']} | {r['n_timesteps']} | "
+            + (("-" if r.get("demo_steps") is None else f"{r['demo_steps']:.0f}") + " | " if demos else "")
+            + f"{r['iqm']:.2f} | [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
             f"{r['wall_s'] / 60:.1f} | {rate} | {to_target} | {expert} | {_floor_cells(r)} |"
         )
     return lines
