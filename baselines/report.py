@@ -53,6 +53,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from fm2gym.baselines.sweep_bc import IMITATION
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -297,7 +298,7 @@ def _read_results(path: Path) -> dict:
         "success": _number(r["success"], 0, 1),
         "successes": _flags(r["successes"]),
         "seed": isinstance(r["seed"], int) and not isinstance(r["seed"], bool),
-        "n_timesteps": _number(r["n_timesteps"], 0 if r.get("algo") in ("bc", "dagger") else 1),  # bc: none
+        "n_timesteps": _number(r["n_timesteps"], 0 if r.get("algo") in IMITATION else 1),  # bc: none
         "eval_seeds": isinstance(r["eval_seeds"], list) and len(r["eval_seeds"]) == 2,
         "train_wall_s": _number(r.get("train_wall_s"), 1e-9, math.inf),
         "eval_wall_s": _number(r.get("eval_wall_s"), 0),
@@ -602,7 +603,7 @@ def _planner_table(rows: list[dict], references: dict[tuple[str, str, str], dict
     expert's and the floors' on the same held-out seeds, then each agent's measures as a ratio of the
     expert's, marked better or worse (none where no row has measures)."""
     agents = [r for r in rows if not r.get("floor") and r.get("metrics")]
-    tasks = sorted({(r["env"], r["object"], r.get("task") or "") for r in agents})
+    tasks = sorted({_task_key(r) for r in agents})
     if not tasks:
         return []
     lines = [
@@ -625,7 +626,7 @@ def _planner_table(rows: list[dict], references: dict[tuple[str, str, str], dict
             "| ending in contact | contact error (mm) | epsilon | s / episode |",
             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
-        mine = [r for r in agents if (r["env"], r["object"], r.get("task") or "") == key]
+        mine = [r for r in agents if _task_key(r) == key]
         floor_success = {r["algo"]: r["iqm"] for r in rows if r.get("floor") and _task_key(r) == key}
         expert = next((r["expert"] for r in mine if r.get("expert") is not None), None)
         for r in mine:
@@ -736,7 +737,7 @@ def _rows_table(rows: list[dict]) -> list[str]:
     for r in rows:
         expert = f"{r['expert']:.2f}" if r["expert"] is not None else "-"
         to_target = f"{r['minutes_to_target']:.0f}" if r["minutes_to_target"] is not None else "-"
-        no_curve = r["actions"] == "sampled" or r["algo"] in ("bc", "dagger")  # no learning curve of its own
+        no_curve = r["actions"] == "sampled" or r["algo"] in IMITATION  # no learning curve of its own
         to_target = "n/a" if no_curve else to_target
         rate = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f}"
         setting = (f"{r.get('task') or '-'} | " if tasked else "") + (f"{r['setting'] or '-'} | " if named else "")

@@ -89,8 +89,6 @@ REQUIRED = ("name", "algo", "env", "seed", "n_timesteps", "eval_episodes")
 SCALARS = ("n_timesteps", "eval_episodes", "eval_freq", "curve_episodes", "hyperparams")
 #: Named sets of hyperparameter overrides: a grid key whose trials' folders end in ``_<setting>``.
 SETTINGS = "settings"
-#: The behaviour-cloning algorithm of a sweep (:mod:`fm2gym.baselines.sweep_bc`), besides SB3's and DAgger.
-BC = "bc"
 #: Seconds a ``--address`` cluster has to take a connection.
 CONNECT_TIMEOUT_S = 5.0
 

@@ -91,26 +91,3 @@ def test_a_dagger_trial_counts_its_rounds_steps_and_reports_without_a_curve(tmp_
     report.write_report(out, reps=500)
     agg = json.loads((out / "aggregate.json").read_text())
     assert agg["rows"][0]["algo"] == "dagger" and agg["rows"][0]["n_timesteps"] == r["n_timesteps"]
-
-
-@pytest.mark.parametrize(
-    "hyperparams, message",
-    [
-        ({"round": 5}, "'round' is not a dagger setting"),
-        ({"rounds": 0}, "rounds must be a whole number in"),
-        ({"episodes": 2.0}, "episodes must be a whole number in"),
-        ({"beta": 1.5}, r"beta must be a number in \[0, 1\]"),
-        ({"beta": True}, r"beta must be a number in \[0, 1\]"),
-        ({"rounds": 100, "episodes": 101}, "rounds \\* episodes must be at most 10000"),
-    ],
-)
-def test_a_bad_dagger_setting_is_named_before_any_trial(hyperparams, message):
-    spec = {"name": "d", "algo": "dagger", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
-    with pytest.raises(ValueError, match=message):
-        sweep.check_trials(sweep.trials({**spec, "hyperparams": hyperparams}))
-
-
-def test_a_bc_trial_refuses_dagger_s_settings():
-    spec = {"name": "b", "algo": "bc", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
-    with pytest.raises(ValueError, match="'rounds' is not a bc setting"):
-        sweep.check_trials(sweep.trials({**spec, "hyperparams": {"rounds": 2}}))

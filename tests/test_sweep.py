@@ -361,29 +361,31 @@ def test_a_behaviour_cloning_trial_collects_its_own_demos_and_reports_without_a_
 
 
 @pytest.mark.parametrize(
-    "hyperparams, message",
+    "algo, hyperparams, message",
     [
-        ({"demo": 5}, "'demo' is not a bc setting"),
-        ({"demos": 0}, "demos must be a whole number in"),
-        ({"epochs": 2.5}, "epochs must be a whole number in"),
-        ({"lr": -1.0}, "lr must be a positive, finite learning rate"),
-        ({"lr": float("nan")}, "lr must be a positive, finite learning rate"),
-        ({"noise": -0.1}, r"noise must be a number in \[0, 1.0\]"),
-        ({"noise": "0.1"}, r"noise must be a number in \[0, 1.0\]"),
-        ({"settle": 2.5}, "settle must be None or a whole number of steps"),
-        ({"settle": -1}, "settle must be None or a whole number of steps"),
+        ("bc", {"demo": 5}, "'demo' is not a bc setting"),
+        ("bc", {"demos": 0}, "demos must be a whole number in"),
+        ("bc", {"epochs": 2.5}, "epochs must be a whole number in"),
+        ("bc", {"lr": -1.0}, "lr must be a positive, finite learning rate"),
+        ("bc", {"lr": float("nan")}, "lr must be a positive, finite learning rate"),
+        ("bc", {"noise": -0.1}, r"noise must be a number in \[0, 1.0\]"),
+        ("bc", {"noise": "0.1"}, r"noise must be a number in \[0, 1.0\]"),
+        ("bc", {"settle": 2.5}, "settle must be None or a whole number of steps"),
+        ("bc", {"settle": -1}, "settle must be None or a whole number of steps"),
+        ("bc", {"rounds": 2}, "'rounds' is not a bc setting"),  # DAgger's, not BC's
+        ("dagger", {"round": 5}, "'round' is not a dagger setting"),
+        ("dagger", {"rounds": 0}, "rounds must be a whole number in"),
+        ("dagger", {"episodes": 2.0}, "episodes must be a whole number in"),
+        ("dagger", {"beta": 1.5}, r"beta must be a number in \[0, 1\]"),
+        ("dagger", {"beta": True}, r"beta must be a number in \[0, 1\]"),
+        ("dagger", {"rounds": 100, "episodes": 101}, "rounds \\* episodes must be at most 10000"),
+        ("dagger", {"noise": 0.1}, "noise and settle are behaviour cloning's"),  # DART's noise is BC's
     ],
 )
-def test_a_bad_behaviour_cloning_setting_is_named_before_any_trial(hyperparams, message):
-    spec = {"name": "bc", "algo": "bc", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
+def test_a_bad_imitation_setting_is_named_before_any_trial(algo, hyperparams, message):
+    spec = {"name": algo, "algo": algo, "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
     with pytest.raises(ValueError, match=message):
         sweep.check_trials(sweep.trials({**spec, "hyperparams": hyperparams}))
-
-
-def test_dagger_takes_no_dart_noise():
-    spec = {"name": "d", "algo": "dagger", "env": "fm2gym/Grasp-v2", "seed": 0, "eval_episodes": 2}
-    with pytest.raises(ValueError, match="noise and settle are behaviour cloning's"):
-        sweep.check_trials(sweep.trials({**spec, "hyperparams": {"noise": 0.1}}))
 
 
 def test_a_dart_trial_learns_from_the_experts_labels_of_noisy_episodes(tmp_path):
