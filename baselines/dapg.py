@@ -17,7 +17,11 @@ A run's ``dapg`` hyperparameter (a sweep setting's ``{dapg: {...}}``, PPO only) 
 defaults of :data:`DAPG_DEFAULTS`: ``demos`` (expert episodes, collected by the run from the seeds
 ``DEMO_SEED + seed * DEMO_SEED_STRIDE``, the BC trials' seeds, so a BC trial and a DAPG trial of one seed learn
 from the same episodes), ``bc_epochs`` (the pre-training's passes), ``bc_lr`` (its Adam learning rate),
-``bc_batch_size``, ``bc_weight``, ``bc_decay`` and ``bc_steps`` (0: pre-training alone). Observations are
+``bc_batch_size``, ``bc_weight``, ``bc_decay`` and ``bc_steps`` (0: pre-training alone), and two of the
+demonstrations as behaviour cloning's sweep settings have them (:mod:`fm2gym.baselines.sweep_bc`): ``noise``,
+DART's (:mod:`fm2gym.baselines.dart`: the expert perturbed while it demonstrates, its own actions the labels; 0,
+the default, for the expert's own episodes) and ``settle``, the expert's grasp-to-lift wait in steps (None, the
+default, for its own). Observations are
 normalised as PPO's are: a run that normalises first updates its normaliser with the demonstrations'
 observations, then normalises them with its statistics of the moment at every use.
 """
@@ -43,6 +47,8 @@ DAPG_DEFAULTS = {
     "bc_weight": 1.0,
     "bc_decay": 0.95,
     "bc_steps": 10,
+    "noise": 0.0,
+    "settle": None,
 }
 #: The fraction of ``bc_weight`` under which the decaying term stops (after ``log(1e-3) / log(bc_decay)``
 #: rollouts: 135 at the default decay).
@@ -75,6 +81,9 @@ def check_dapg(algo: str, value) -> None:
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or not inside:
             what = "a positive, finite number" if name == "bc_lr" else f"a finite number in [{low:g}, {high:g}]"
             raise ValueError(f"dapg: {name} must be {what}, got {v!r}")
+    from fm2gym.baselines.sweep_bc import check_demonstrations
+
+    check_demonstrations(s["noise"], s["settle"], "dapg")
 
 
 def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tuple[dict[str, np.ndarray], np.ndarray]:

@@ -22,19 +22,20 @@ from fm2gym.baselines.bc import flatten_observation
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert
 
-__all__ = ["noisy_demonstrations"]
+__all__ = ["noisy_demonstrations", "noisy_episodes"]
 
 
-def noisy_demonstrations(
+def noisy_episodes(
     env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, expert_kwargs: dict | None = None
-) -> tuple[np.ndarray, np.ndarray, int]:
+) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
     """``episodes`` episodes of the FM2 expert (with ``expert_kwargs``) from the seeds ``first_seed`` on, each
     action taken perturbed by Gaussian noise of standard deviation ``noise`` (in action units; the noise of an
-    episode drawn from a generator seeded with its seed); returns the flattened observations, the expert's own
-    actions at them (float32 rows) and the episodes that succeeded."""
+    episode drawn from a generator seeded with its seed); returns the Dict observations each label was given at
+    (by key, one float32 row per step), the expert's own actions at them (float32 rows) and the episodes that
+    succeeded."""
     env = gym.make(env_id, **env_kwargs)
     expert = FM2Expert(env, follow_targets=True, **(expert_kwargs or {}))
-    inputs, labels, wins = [], [], 0
+    observations, labels, wins = {}, [], 0
     try:
         for seed in range(first_seed, first_seed + episodes):
             rng = np.random.default_rng(seed)
@@ -42,7 +43,8 @@ def noisy_demonstrations(
             done = False
             while not done:
                 label, _ = expert.predict(obs)
-                inputs.append(flatten_observation(obs))
+                for key, value in obs.items():
+                    observations.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
                 labels.append(label)
                 taken = np.clip(label + noise * rng.standard_normal(label.shape), -1.0, 1.0).astype(np.float32)
                 obs, _, terminated, truncated, info = env.step(taken if noise > 0 else label)
@@ -50,4 +52,14 @@ def noisy_demonstrations(
             wins += bool(info["is_success"])
     finally:
         env.close()
-    return np.asarray(inputs, dtype=np.float32), np.asarray(labels, dtype=np.float32), wins
+    stacked = {key: np.asarray(rows, dtype=np.float32) for key, rows in observations.items()}
+    return stacked, np.asarray(labels, dtype=np.float32), wins
+
+
+def noisy_demonstrations(
+    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, expert_kwargs: dict | None = None
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`noisy_episodes` with the observations flattened as the BC policy reads them
+    (:func:`fm2gym.baselines.bc.flatten_observation`): inputs, labels and the episodes that succeeded."""
+    observations, labels, wins = noisy_episodes(env_id, env_kwargs, episodes, first_seed, noise, expert_kwargs)
+    return flatten_observation(observations), labels, wins

@@ -391,18 +391,27 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     s = dapg.dapg_settings(settings.params["dapg"])
     folder = settings.run_dir / "demos"
     first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
-    if args.resume is None or _demo_episodes(folder) != s["demos"]:  # a resumed run keeps its own
-        env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
-        shutil.rmtree(folder, ignore_errors=True)
-        collect(
-            args.env, s["demos"], folder, "fm2gym/dapg/expert-v0", seed=first, env_kwargs=env_kwargs, progress=False
-        )
-    obs, actions = dapg.demo_arrays(folder, model.observation_space, model.action_space)
+    env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
+    record = {}
+    if s["noise"] or s["settle"] is not None:  # DART's arrays, not a dataset: collected again on a resume
+        from fm2gym.baselines.dart import noisy_episodes
+
+        expert_kwargs = {} if s["settle"] is None else {"settle": s["settle"]}
+        obs, actions, wins = noisy_episodes(args.env, env_kwargs, s["demos"], first, s["noise"], expert_kwargs)
+        record["demo_success"] = wins / s["demos"]
+    else:
+        if args.resume is None or _demo_episodes(folder) != s["demos"]:  # a resumed run keeps its own
+            shutil.rmtree(folder, ignore_errors=True)
+            collect(
+                args.env, s["demos"], folder, "fm2gym/dapg/expert-v0", seed=first, env_kwargs=env_kwargs, progress=False
+            )
+        obs, actions = dapg.demo_arrays(folder, model.observation_space, model.action_space)
     record = {
         "dapg": s,
         "demo_episodes": s["demos"],
         "demo_steps": len(actions),
         "demo_seeds": [first, first + s["demos"] - 1],
+        **record,
     }
     if args.resume is None:
         losses = dapg.bc_pretrain(model, obs, actions, s, args.seed)

@@ -17,6 +17,9 @@ from fm2gym.baselines.dapg import DAPG_DEFAULTS, check_dapg
         ({"bc_decay": 1.5}, r"dapg: bc_decay must be a finite number in \[0, 1\], got 1.5"),
         ({"bc_lr": 0}, r"dapg: bc_lr must be a positive, finite number, got 0"),
         ({"bc_weight": float("nan")}, r"dapg: bc_weight must be a finite number in \[0, inf\]"),
+        ({"noise": -0.1}, r"dapg: noise must be a number in \[0, 1.0\] \(DART's, in action units\), got -0.1"),
+        ({"noise": True}, r"dapg: noise must be a number"),
+        ({"settle": 2.5}, r"dapg: settle must be None or a whole number of steps in \[0, 1000\], got 2.5"),
         ([25], r"dapg must be a mapping of its settings"),
     ],
 )
@@ -46,6 +49,18 @@ def test_a_dapg_run_clones_the_expert_then_learns_with_a_decaying_term(tmp_path)
     first, last = run["bc_pretrain_loss"]
     assert last < first  # the policy's mean moved toward the expert's actions
     assert (run_dir / "demos").is_dir() and run["num_timesteps"] == 1024
+
+
+def test_a_dapg_run_learns_from_darts_demonstrations(tmp_path):
+    settings = {"demos": 1, "bc_epochs": 3, "bc_steps": 2, "noise": 0.1, "settle": 0}
+    argv = ["--algo", "ppo", "--env", "fm2gym/ApproachGraspDense-v3", "--seed", "3", "--n-timesteps", "256"]
+    argv += ["--log-dir", str(tmp_path), "--name", "r", "--no-progress-bar", "--eval-freq", "0"]
+    argv += ["--hyperparams", json.dumps({"dapg": settings, "n_steps": 64})]
+    run = json.loads((train.main(argv) / "run.json").read_text())
+    assert run["status"] == "done" and run["dapg"] == {**DAPG_DEFAULTS, **settings}
+    assert run["demo_seeds"] == [430000, 430000] and run["demo_steps"] > 100 and run["demo_success"] in (0.0, 1.0)
+    first, last = run["bc_pretrain_loss"]
+    assert last < first
 
 
 def test_the_demonstrations_line_up_and_the_bc_term_decays_then_stops(tmp_path):
