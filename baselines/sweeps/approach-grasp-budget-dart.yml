@@ -7,10 +7,10 @@
 # rate (3e-5) with its exploration's standard deviation started at e^-2 (0.14 in action units, not 1), chosen on
 # the tuning seeds (300000-300019, training seed 0, one run each: scripts/diagnose_dapg.py --steps N
 # --hyperparams '{"learning_rate": 3e-5, "policy_kwargs": "dict(net_arch=[256, 256], log_std_init=-2)"}').
-# The clone alone succeeded 0.60 there; after 20,480 steps of PPO at ppo.yml's settings 0.10, with the smaller deviation 0.45, with both changes 0.75, with
-# the smaller deviation and an undecaying BC term (bc_decay 1, bc_steps 50) 0.75; after 61,440 steps both
-# changes 0.80, the smaller deviation with the undecaying term 0.45. About 10-15 min a trial on one core here
-# (5-10 of them the demonstrations):
+# The clone alone succeeded 0.60 there; after 20,480 steps of PPO at ppo.yml's settings 0.10, with the smaller
+# deviation 0.45, with both changes 0.75, with the smaller deviation and an undecaying BC term (bc_decay 1,
+# bc_steps 50) 0.75; after 61,440 steps both changes 0.80, the smaller deviation with the undecaying term 0.45.
+# About 10-15 min a trial on one core here (5-10 of them the demonstrations):
 #   fm2gym sweep baselines/sweeps/approach-grasp-budget-dart.yml --out docs/results/sweeps
 name: approach-grasp-budget-dart
 algo: ppo
