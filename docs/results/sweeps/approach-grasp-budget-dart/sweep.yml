@@ -19,3 +19,10 @@ settings:
       demos: 200
       noise: 0.1
       settle: 0
+  dapgdart200gentle:
+    dapg:
+      demos: 200
+      noise: 0.1
+      settle: 0
+    learning_rate: 3.0e-05
+    policy_kwargs: dict(net_arch=[256, 256], log_std_init=-2)
