@@ -781,6 +781,36 @@ def _shown(path: Path) -> str:
         return str(path)
 
 
+#: The figures' plot height (in) and the height each legend entry below it adds.
+_PLOT_HEIGHT, _LEGEND_LINE = 4.0, 0.16
+
+
+def _figsize(entries: int) -> tuple[float, float]:
+    """A figure's size (in) with room for a legend of ``entries`` lines below its plot."""
+    return 7.0, _PLOT_HEIGHT + 0.5 + _LEGEND_LINE * entries
+
+
+def _legend_below(fig, ax, entries: int) -> None:
+    """The legend under the plot, where it hides no line, one entry a row."""
+    height = fig.get_figheight()
+    fig.subplots_adjust(left=0.1, right=0.97, top=1 - 0.35 / height, bottom=(0.55 + _LEGEND_LINE * entries) / height)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.5 / (_PLOT_HEIGHT - 0.35)), frameon=False)
+
+
+def _line_styles(names: list[str]) -> dict[str, dict]:
+    """A colour per configuration (tab20 past ten: no two alike) and its sampled-action row dashed in its colour."""
+    import matplotlib
+
+    own = [n for n in names if not n.endswith(" actions=sampled")]
+    cmap = matplotlib.colormaps["tab10" if len(own) <= 10 else "tab20"]
+    colour = {n: cmap(i % cmap.N) for i, n in enumerate(own)}
+    styles = {}
+    for n in names:
+        base = n.removesuffix(" actions=sampled")
+        styles[n] = {"color": colour.get(base, cmap(len(styles) % cmap.N)), "linestyle": "--" if base != n else "-"}
+    return styles
+
+
 def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = BAND_REPS) -> list[Path]:
     """The performance profile and the sample-efficiency curves, their bands from ``reps`` resamples."""
     import matplotlib
@@ -795,13 +825,13 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
     taus = np.linspace(0.0, 1.0, 51)
     with _seeded(0):
         profiles, cis = rly.create_performance_profile(scores, taus, reps=reps)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    styles = _line_styles(list(profiles))
+    fig, ax = plt.subplots(figsize=_figsize(len(profiles)))
     for name, profile in profiles.items():
-        ax.plot(taus, profile, label=name)
-        ax.fill_between(taus, cis[name][0], cis[name][1], alpha=0.2)
+        ax.plot(taus, profile, label=name, **styles[name])
+        ax.fill_between(taus, cis[name][0], cis[name][1], alpha=0.15, color=styles[name]["color"])
     ax.set(xlabel="held-out success", ylabel="fraction of runs above", title="Performance profile", ylim=(-0.02, 1.02))
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    _legend_below(fig, ax, len(profiles))
     paths = [sweep_dir / "performance_profile.png"]
     fig.savefig(paths[0], dpi=120)
     plt.close(fig)
@@ -813,9 +843,10 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
         return paths
     # Against training steps, and against training wall-clock (each configuration's mean time per step):
     # what a budget in hours buys, the measure the shipped hyperparameters are chosen by.
+    styles = _line_styles(list(curves))
     figs = {
-        "sample_efficiency": plt.subplots(figsize=(7, 4.5)),
-        "wall_clock": plt.subplots(figsize=(7, 4.5)),
+        "sample_efficiency": plt.subplots(figsize=_figsize(len(curves))),
+        "wall_clock": plt.subplots(figsize=_figsize(len(curves))),
     }
     for name, ts in curves.items():
         steps, success = _curves(ts)
@@ -828,8 +859,8 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
         minutes = steps * _seconds_per_step(ts) / 60
         for key, x in (("sample_efficiency", steps), ("wall_clock", minutes)):
             ax = figs[key][1]
-            ax.plot(x, point["x"], label=name)
-            ax.fill_between(x, interval["x"][0], interval["x"][1], alpha=0.2)
+            ax.plot(x, point["x"], label=name, **styles[name])
+            ax.fill_between(x, interval["x"][0], interval["x"][1], alpha=0.15, color=styles[name]["color"])
     for key, (fig, ax) in figs.items():
         if key == "sample_efficiency":
             ax.set(xlabel="training steps", title="Sample efficiency")
@@ -837,8 +868,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
         else:
             ax.set(xlabel="training wall-clock (min, periodic evaluations included)", title="Success per wall-clock")
         ax.set(ylabel="IQM success (periodic evaluations)", ylim=(-0.02, 1.02))
-        ax.legend(fontsize=7)
-        fig.tight_layout()
+        _legend_below(fig, ax, len(curves))
         paths.append(sweep_dir / f"{key}.png")
         fig.savefig(paths[-1], dpi=120)
         plt.close(fig)
