@@ -81,7 +81,7 @@ def check_dapg(algo: str, value) -> None:
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or not inside:
             what = "a positive, finite number" if name == "bc_lr" else f"a finite number in [{low:g}, {high:g}]"
             raise ValueError(f"dapg: {name} must be {what}, got {v!r}")
-    from fm2gym.baselines.sweep_bc import check_demonstrations
+    from fm2gym.baselines.dart import check_demonstrations
 
     check_demonstrations(s["noise"], s["settle"], "dapg")
 

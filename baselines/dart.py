@@ -15,6 +15,8 @@ environment's transitions (``fm2gym collect`` writes those).
 
 from __future__ import annotations
 
+import numbers
+
 import gymnasium as gym
 import numpy as np
 from fm2gym.baselines.bc import flatten_observation
@@ -22,7 +24,26 @@ from fm2gym.baselines.bc import flatten_observation
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert
 
-__all__ = ["noisy_demonstrations", "noisy_episodes"]
+__all__ = ["MAX_NOISE", "MAX_SETTLE", "check_demonstrations", "noisy_demonstrations", "noisy_episodes"]
+
+#: The largest DART noise (action units: the actions lie in [-1, 1]).
+MAX_NOISE = 1.0
+#: The most steps the expert may wait between its grasp and its lift (``settle``).
+MAX_SETTLE = 1000
+
+
+def check_demonstrations(noise, settle, where: str) -> None:
+    """A ValueError (prefixed by ``where``) for a DART ``noise`` or an expert's ``settle`` out of its range."""
+    if isinstance(noise, bool) or not isinstance(noise, numbers.Real) or not 0 <= noise <= MAX_NOISE:
+        raise ValueError(
+            f"{where}: noise must be a number in [0, {MAX_NOISE}] (DART's, in action units), got {noise!r}"
+        )
+    if settle is not None and (
+        isinstance(settle, bool) or not isinstance(settle, int) or not 0 <= settle <= MAX_SETTLE
+    ):
+        raise ValueError(
+            f"{where}: settle must be None or a whole number of steps in [0, {MAX_SETTLE}], got {settle!r}"
+        )
 
 
 def noisy_episodes(

@@ -37,15 +37,10 @@ __all__ = [
     "IMITATION",
     "MAX_DEMOS",
     "check_bc",
-    "check_demonstrations",
     "run_bc_trial",
 ]
 
 BC_DEFAULTS = {"demos": 100, "epochs": 50, "batch_size": 256, "lr": 1e-3, "noise": 0.0, "settle": None}
-#: The largest DART noise (action units: the actions lie in [-1, 1]).
-MAX_NOISE = 1.0
-#: The most steps the expert may wait between its grasp and its lift (``settle``).
-MAX_SETTLE = 1000
 #: The first demonstration seed, and the seeds between two training seeds' demonstrations.
 DEMO_SEED, DEMO_SEED_STRIDE = 400_000, 10_000
 MAX_DEMOS = DEMO_SEED_STRIDE
@@ -78,6 +73,8 @@ def check_bc(t: dict, where: str) -> None:
     lr = s["lr"]
     if not (isinstance(lr, numbers.Real) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
         raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
+    from fm2gym.baselines.dart import check_demonstrations
+
     noise, settle = s["noise"], s["settle"]
     check_demonstrations(noise, settle, where)
     if t["algo"] == "dagger" and (noise or settle is not None):
@@ -90,20 +87,6 @@ def check_bc(t: dict, where: str) -> None:
             raise ValueError(
                 f"{where}: rounds * episodes must be at most {DEMO_SEED_STRIDE}, got {s['rounds']} * {s['episodes']}"
             )
-
-
-def check_demonstrations(noise, settle, where: str) -> None:
-    """A ValueError (prefixed by ``where``) for a DART ``noise`` or an expert's ``settle`` out of its range."""
-    if isinstance(noise, bool) or not isinstance(noise, numbers.Real) or not 0 <= noise <= MAX_NOISE:
-        raise ValueError(
-            f"{where}: noise must be a number in [0, {MAX_NOISE}] (DART's, in action units), got {noise!r}"
-        )
-    if settle is not None and (
-        isinstance(settle, bool) or not isinstance(settle, int) or not 0 <= settle <= MAX_SETTLE
-    ):
-        raise ValueError(
-            f"{where}: settle must be None or a whole number of steps in [0, {MAX_SETTLE}], got {settle!r}"
-        )
 
 
 def bc_env_kwargs(t: dict) -> dict:
