@@ -1,5 +1,5 @@
 """The FM2 expert's demonstrations with noise injected into the actions it takes: DART (Laskey, Lee, Fox, Dragan and
-Goldberg, 2017: "disturbances for augmenting robot trajectories"), for behaviour cloning.
+Goldberg, 2017: "disturbances for augmenting robot trajectories"), for behaviour cloning and DAPG's cloning.
 
 Behaviour cloning from the expert's own episodes never sees a state the expert would not reach, so a cloned
 policy's small errors carry it where it has no example of how to come back. DART perturbs the expert while it

@@ -221,7 +221,7 @@ def _label(cfg: dict) -> str:
         + (f" object={cfg['object']}" if cfg["object"] != "random" else "")
         + (f" task={cfg['task']}" if cfg.get("task") else "")
         + (f" setting={cfg['setting']}" if cfg.get("setting") else "")
-        + (" actions=sampled" if cfg.get("actions") == "sampled" else "")
+        + (SAMPLED if cfg.get("actions") == "sampled" else "")
     )
 
 
@@ -410,6 +410,8 @@ def _minutes_to_target(ts: list[dict]) -> float | None:
 
 
 #: The files a report writes into its folder.
+#: The label's ending of a configuration's row that samples its policy's actions.
+SAMPLED = " actions=sampled"
 OUTPUTS = ("aggregate.json", "report.md", "performance_profile.png", "sample_efficiency.png", "wall_clock.png")
 
 
@@ -798,17 +800,16 @@ def _legend_below(fig, ax, entries: int) -> None:
 
 
 def _line_styles(names: list[str]) -> dict[str, dict]:
-    """A colour per configuration (tab20 past ten: no two alike) and its sampled-action row dashed in its colour."""
+    """A colour per configuration (tab10, tab20 past ten, then around again) and its sampled-action row dashed in
+    its colour: one map for every figure of a report, so a configuration keeps its colour across them."""
     import matplotlib
 
-    own = [n for n in names if not n.endswith(" actions=sampled")]
+    own = list(dict.fromkeys(n.removesuffix(SAMPLED) for n in names))
     cmap = matplotlib.colormaps["tab10" if len(own) <= 10 else "tab20"]
     colour = {n: cmap(i % cmap.N) for i, n in enumerate(own)}
-    styles = {}
-    for n in names:
-        base = n.removesuffix(" actions=sampled")
-        styles[n] = {"color": colour.get(base, cmap(len(styles) % cmap.N)), "linestyle": "--" if base != n else "-"}
-    return styles
+    return {
+        n: {"color": colour[n.removesuffix(SAMPLED)], "linestyle": "--" if n.endswith(SAMPLED) else "-"} for n in names
+    }
 
 
 def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = BAND_REPS) -> list[Path]:
@@ -825,7 +826,7 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
     taus = np.linspace(0.0, 1.0, 51)
     with _seeded(0):
         profiles, cis = rly.create_performance_profile(scores, taus, reps=reps)
-    styles = _line_styles(list(profiles))
+    styles = _line_styles([_label(r) for r in rows])  # every row's label, the curves' among them
     fig, ax = plt.subplots(figsize=_figsize(len(profiles)))
     for name, profile in profiles.items():
         ax.plot(taus, profile, label=name, **styles[name])
@@ -843,7 +844,6 @@ def _figures(sweep_dir: Path, trials: list[dict], rows: list[dict], reps: int = 
         return paths
     # Against training steps, and against training wall-clock (each configuration's mean time per step):
     # what a budget in hours buys, the measure the shipped hyperparameters are chosen by.
-    styles = _line_styles(list(curves))
     figs = {
         "sample_efficiency": plt.subplots(figsize=_figsize(len(curves))),
         "wall_clock": plt.subplots(figsize=_figsize(len(curves))),

@@ -281,8 +281,12 @@ def _check_resume(args: argparse.Namespace, params: dict, env_kwargs: dict) -> N
             config.wrote_vecnormalize(record),
             config.normalize_kwargs(params) is not None,
         )
-        theirs["dapg"] = (record.get("hyperparams") or {}).get("dapg")
-        ours["dapg"] = params.get("dapg")
+        from fm2gym.baselines.dapg import dapg_settings
+
+        theirs["dapg"], ours["dapg"] = (  # with their defaults: {demos: 25} is {demos: 25, noise: 0.0}
+            None if d is None else dapg_settings(d)
+            for d in ((record.get("hyperparams") or {}).get("dapg"), params.get("dapg"))
+        )
     differ = [f"{key} {theirs[key]!r} (this run: {ours[key]!r})" for key in theirs if theirs[key] != ours[key]]
     if differ:
         raise ValueError(
@@ -381,7 +385,8 @@ def make_model(args: argparse.Namespace, settings: Settings, env: VecEnv) -> Bas
 
 def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm) -> tuple[BaseCallback, dict]:
     """PPO with the FM2 expert's demonstrations (``dapg``, :mod:`fm2gym.baselines.dapg`): the episodes collected
-    into the run's ``demos/`` (kept there for a resumed run), the policy's mean fitted to them (a new run only),
+    into the run's ``demos/`` (kept there for a resumed run; DART's, with ``noise`` or ``settle``, are arrays
+    collected anew on a resume, the same by their seeds), the policy's mean fitted to them (a new run only),
     and the decaying behaviour-cloning callback; with what ``run.json`` records of them."""
     from fm2gym.baselines import dapg
     from fm2gym.baselines.sweep_bc import DEMO_SEED, DEMO_SEED_STRIDE

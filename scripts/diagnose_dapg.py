@@ -2,11 +2,12 @@
 ones): the agent's success right after the cloning and again after PPO's steps.
 
 python scripts/diagnose_dapg.py --hyperparams '{"learning_rate": 3e-5}' [--env fm2gym/ApproachGrasp-v3]
-    [--reward-type dense] [--demos 200] [--noise 0.1] [--settle 0] [--seed 0] [--steps 61440] [--episodes 20]
-    [--cache demos.pkl]
+    [--reward-type dense] [--demos 200] [--noise 0.1] [--settle 0 | --settle -1] [--seed 0] [--steps 61440]
+    [--episodes 20] [--cache demos.pkl]
 
 Builds the run as ``fm2gym.baselines.train`` does with the ``dapg`` hyperparameter (the training seed's
-demonstration seeds; DART's where ``--noise`` is above 0) plus ``--hyperparams`` (PPO's own, as a sweep
+demonstration seeds; DART's, with ``--noise`` and ``--settle``: ``--noise 0 --settle -1`` for the expert's own
+episodes) plus ``--hyperparams`` (PPO's own, as a sweep
 setting's), evaluates its policy's mean action on the tuning seeds 300000.. after the cloning and after
 ``--steps`` environment steps of PPO with the decaying BC term, and prints one JSON line of both successes.
 ``--cache`` keeps the demonstrations in a pickle between runs of the same demonstration options (a DART-200
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--hyperparams", default="{}", help="PPO's settings over ppo.yml's, as JSON")
     p.add_argument("--demos", type=int, default=200)
     p.add_argument("--noise", type=float, default=0.1, help="DART's noise (action units); 0 for none")
-    p.add_argument("--settle", type=int, default=0, help="the expert's wait before the lift (steps)")
+    p.add_argument("--settle", type=int, default=0, help="the expert's wait before the lift (steps; -1: its own)")
     p.add_argument("--seed", type=int, default=0, help="the training seed: its demonstrations, the run's seed")
     p.add_argument("--steps", type=int, default=61440, help="PPO's environment steps after the cloning")
     p.add_argument("--episodes", type=int, default=20, help="tuning episodes per evaluation")
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     extra = json.loads(args.hyperparams)
     if not isinstance(extra, dict) or "dapg" in extra:
         p.error(f"--hyperparams must be a JSON mapping of PPO's settings (the dapg ones are options), got {extra!r}")
-    dapg = {"demos": args.demos, "noise": args.noise, "settle": args.settle}
+    dapg = {"demos": args.demos, "noise": args.noise, "settle": None if args.settle == -1 else args.settle}
     key = {"env": args.env, "seed": args.seed, **dapg}
     dart.noisy_episodes = cached(args.cache, key)  # make_dapg reads it from the module
     start = time.perf_counter()
@@ -92,7 +93,10 @@ def main(argv: list[str] | None = None) -> int:
 
         after_bc = success()
         with train.StopSignals() as stop:
-            train.learn(run_args, settings, model, callbacks, run, stop)
+            status = train.learn(run_args, settings, model, callbacks, run, stop)["status"]
+        if status != "done":
+            print(f"PPO's run ended {status!r}: no success after it to report", file=sys.stderr)
+            return 1
         after_rl = success()
         train.close_envs(env, eval_env, force=False)
     out = {

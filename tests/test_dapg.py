@@ -18,7 +18,11 @@ from fm2gym.baselines.dapg import DAPG_DEFAULTS, check_dapg
         ({"bc_lr": 0}, r"dapg: bc_lr must be a positive, finite number, got 0"),
         ({"bc_weight": float("nan")}, r"dapg: bc_weight must be a finite number in \[0, inf\]"),
         ({"noise": -0.1}, r"dapg: noise must be a number in \[0, 1.0\] \(DART's, in action units\), got -0.1"),
-        ({"noise": True}, r"dapg: noise must be a number"),
+        ({"noise": True}, r"dapg: noise must be a number in \[0, 1.0\] \(DART's, in action units\), got True"),
+        ({"noise": float("nan")}, r"dapg: noise must be a number in \[0, 1.0\].*got nan"),
+        ({"noise": 1.5}, r"dapg: noise must be a number in \[0, 1.0\].*got 1.5"),
+        ({"settle": True}, r"dapg: settle must be None or a whole number of steps in \[0, 1000\], got True"),
+        ({"settle": 1001}, r"dapg: settle must be None or a whole number of steps in \[0, 1000\], got 1001"),
         ({"settle": 2.5}, r"dapg: settle must be None or a whole number of steps in \[0, 1000\], got 2.5"),
         ([25], r"dapg must be a mapping of its settings"),
     ],
@@ -59,6 +63,7 @@ def test_a_dapg_run_learns_from_darts_demonstrations(tmp_path):
     run = json.loads((train.main(argv) / "run.json").read_text())
     assert run["status"] == "done" and run["dapg"] == {**DAPG_DEFAULTS, **settings}
     assert run["demo_seeds"] == [430000, 430000] and run["demo_steps"] > 100 and run["demo_success"] in (0.0, 1.0)
+    assert not (tmp_path / "r" / "demos").exists()  # DART's arrays are the run's, not a dataset
     first, last = run["bc_pretrain_loss"]
     assert last < first
 
