@@ -47,15 +47,16 @@ def check_demonstrations(noise, settle, where: str) -> None:
 
 
 def noisy_episodes(
-    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, expert_kwargs: dict | None = None
+    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, settle: int | None = None
 ) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
-    """``episodes`` episodes of the FM2 expert (with ``expert_kwargs``) from the seeds ``first_seed`` on, each
+    """``episodes`` episodes of the FM2 expert (waiting ``settle`` steps between its grasp and its lift; None for
+    its own wait) from the seeds ``first_seed`` on, each
     action taken perturbed by Gaussian noise of standard deviation ``noise`` (in action units; the noise of an
     episode drawn from a generator seeded with its seed); returns the Dict observations each label was given at
     (by key, one float32 row per step), the expert's own actions at them (float32 rows) and the episodes that
     succeeded."""
     env = gym.make(env_id, **env_kwargs)
-    expert = FM2Expert(env, follow_targets=True, **(expert_kwargs or {}))
+    expert = FM2Expert(env, follow_targets=True, **({} if settle is None else {"settle": settle}))
     observations, labels, wins = {}, [], 0
     try:
         for seed in range(first_seed, first_seed + episodes):
@@ -78,9 +79,9 @@ def noisy_episodes(
 
 
 def noisy_demonstrations(
-    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, expert_kwargs: dict | None = None
+    env_id: str, env_kwargs: dict, episodes: int, first_seed: int, noise: float, settle: int | None = None
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """:func:`noisy_episodes` with the observations flattened as the BC policy reads them
     (:func:`fm2gym.baselines.bc.flatten_observation`): inputs, labels and the episodes that succeeded."""
-    observations, labels, wins = noisy_episodes(env_id, env_kwargs, episodes, first_seed, noise, expert_kwargs)
+    observations, labels, wins = noisy_episodes(env_id, env_kwargs, episodes, first_seed, noise, settle)
     return flatten_observation(observations), labels, wins

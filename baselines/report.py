@@ -409,9 +409,9 @@ def _minutes_to_target(ts: list[dict]) -> float | None:
     return float(steps[hit[0]] * _seconds_per_step(ts) / 60)
 
 
-#: The files a report writes into its folder.
 #: The label's ending of a configuration's row that samples its policy's actions.
 SAMPLED = " actions=sampled"
+#: The files a report writes into its folder.
 OUTPUTS = ("aggregate.json", "report.md", "performance_profile.png", "sample_efficiency.png", "wall_clock.png")
 
 

@@ -30,15 +30,7 @@ import shutil
 import time
 from pathlib import Path
 
-__all__ = [
-    "BC_DEFAULTS",
-    "DEMO_SEED",
-    "DEMO_SEED_STRIDE",
-    "IMITATION",
-    "MAX_DEMOS",
-    "check_bc",
-    "run_bc_trial",
-]
+__all__ = ["BC_DEFAULTS", "DEMO_SEED", "DEMO_SEED_STRIDE", "IMITATION", "MAX_DEMOS", "check_bc", "run_bc_trial"]
 
 BC_DEFAULTS = {"demos": 100, "epochs": 50, "batch_size": 256, "lr": 1e-3, "noise": 0.0, "settle": None}
 #: The first demonstration seed, and the seeds between two training seeds' demonstrations.
@@ -115,8 +107,7 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     if s["noise"] or s["settle"] is not None:  # DART's demonstrations, or the expert's with its own wait
         from fm2gym.baselines.dart import noisy_demonstrations
 
-        expert_kwargs = {} if s["settle"] is None else {"settle": s["settle"]}
-        inputs, labels, wins = noisy_demonstrations(t["env"], env_kwargs, s["demos"], first, s["noise"], expert_kwargs)
+        inputs, labels, wins = noisy_demonstrations(t["env"], env_kwargs, s["demos"], first, s["noise"], s["settle"])
         demo_steps, demo_success = len(inputs), wins / s["demos"]
         policy, losses = bc.fit_bc(
             inputs, labels, s["epochs"], s["batch_size"], s["lr"], t["seed"], env_id=t["env"], env_kwargs=env_kwargs

@@ -397,13 +397,12 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     folder = settings.run_dir / "demos"
     first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
     env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
-    record = {}
+    dart = {}  # what DART's demonstrations add to the record
     if s["noise"] or s["settle"] is not None:  # DART's arrays, not a dataset: collected again on a resume
         from fm2gym.baselines.dart import noisy_episodes
 
-        expert_kwargs = {} if s["settle"] is None else {"settle": s["settle"]}
-        obs, actions, wins = noisy_episodes(args.env, env_kwargs, s["demos"], first, s["noise"], expert_kwargs)
-        record["demo_success"] = wins / s["demos"]
+        obs, actions, wins = noisy_episodes(args.env, env_kwargs, s["demos"], first, s["noise"], s["settle"])
+        dart["demo_success"] = wins / s["demos"]
     else:
         if args.resume is None or _demo_episodes(folder) != s["demos"]:  # a resumed run keeps its own
             shutil.rmtree(folder, ignore_errors=True)
@@ -416,7 +415,7 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
         "demo_episodes": s["demos"],
         "demo_steps": len(actions),
         "demo_seeds": [first, first + s["demos"] - 1],
-        **record,
+        **dart,
     }
     if args.resume is None:
         losses = dapg.bc_pretrain(model, obs, actions, s, args.seed)

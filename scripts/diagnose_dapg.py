@@ -7,11 +7,10 @@ python scripts/diagnose_dapg.py --hyperparams '{"learning_rate": 3e-5}' [--env f
 
 Builds the run as ``fm2gym.baselines.train`` does with the ``dapg`` hyperparameter (the training seed's
 demonstration seeds; DART's, with ``--noise`` and ``--settle``: ``--noise 0 --settle -1`` for the expert's own
-episodes) plus ``--hyperparams`` (PPO's own, as a sweep
-setting's), evaluates its policy's mean action on the tuning seeds 300000.. after the cloning and after
-``--steps`` environment steps of PPO with the decaying BC term, and prints one JSON line of both successes.
-``--cache`` keeps the demonstrations in a pickle between runs of the same demonstration options (a DART-200
-collection is 5-10 min here); the run's folder is a temporary one.
+episodes) plus ``--hyperparams`` (PPO's own, as a sweep setting's), evaluates its policy's mean action on the
+tuning seeds 300000.. after the cloning and after ``--steps`` environment steps of PPO with the decaying BC term,
+and prints one JSON line of both successes. ``--cache`` keeps the demonstrations in a pickle between runs of the
+same demonstration options (a DART-200 collection is 5-10 min here); the run's folder is a temporary one.
 """
 
 from __future__ import annotations

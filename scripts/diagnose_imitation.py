@@ -43,9 +43,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     start = time.perf_counter()
     kwargs = {"object": "random", "features": "fm2"}
-    expert = {} if args.settle is None else {"settle": args.settle}
     first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
-    inputs, labels, wins = noisy_demonstrations(args.env, kwargs, args.demos, first, args.noise, expert)
+    inputs, labels, wins = noisy_demonstrations(args.env, kwargs, args.demos, first, args.noise, args.settle)
     policy, losses = fit_bc(inputs, labels, 50, seed=args.seed, env_id=args.env, env_kwargs=kwargs)
     env = gym.make(args.env, **kwargs)
     rises, successes, grasped = [], 0, 0
