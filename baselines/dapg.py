@@ -37,7 +37,16 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-__all__ = ["DAPG_DEFAULTS", "MIN_WEIGHT", "DecayingBC", "bc_pretrain", "check_dapg", "dapg_settings", "demo_arrays"]
+__all__ = [
+    "DAPG_DEFAULTS",
+    "MIN_WEIGHT",
+    "DecayingBC",
+    "bc_pretrain",
+    "check_dapg",
+    "check_keys",
+    "dapg_settings",
+    "demo_arrays",
+]
 
 DAPG_DEFAULTS = {
     "demos": 25,
@@ -109,6 +118,14 @@ def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tup
     if not actions:
         raise ValueError(f"dapg: no demonstration in {str(dataset_dir)!r}")
     return {k: np.concatenate(v) for k, v in obs.items()}, np.concatenate(actions)
+
+
+def check_keys(obs: dict[str, np.ndarray], observation_space) -> None:
+    """A ValueError where demonstrations' observations (by key) do not have the agent's Dict keys and shapes."""
+    want = {k: space.shape for k, space in observation_space.spaces.items()}
+    have = {k: tuple(v.shape[1:]) for k, v in obs.items()}
+    if have != want:
+        raise ValueError(f"dapg: the demonstrations' observations {have} are not the agent's {want}")
 
 
 def _normalised(env, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

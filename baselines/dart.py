@@ -24,7 +24,7 @@ from fm2gym.baselines.bc import flatten_observation
 import fm2gym  # noqa: F401 - registers the ids
 from fm2gym.expert import FM2Expert
 
-__all__ = ["MAX_NOISE", "MAX_SETTLE", "check_demonstrations", "noisy_demonstrations", "noisy_episodes"]
+__all__ = ["MAX_NOISE", "MAX_SETTLE", "check_demonstrations", "is_dart", "noisy_demonstrations", "noisy_episodes"]
 
 #: The largest DART noise (action units: the actions lie in [-1, 1]).
 MAX_NOISE = 1.0
@@ -44,6 +44,12 @@ def check_demonstrations(noise, settle, where: str) -> None:
         raise ValueError(
             f"{where}: settle must be None or a whole number of steps in [0, {MAX_SETTLE}], got {settle!r}"
         )
+
+
+def is_dart(noise: float, settle: int | None) -> bool:
+    """Whether a trial with these settings learns from DART's arrays (:func:`noisy_episodes`: noise, or a wait of
+    its own) rather than from the expert's Minari episodes."""
+    return bool(noise) or settle is not None
 
 
 def noisy_episodes(

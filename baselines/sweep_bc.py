@@ -65,11 +65,10 @@ def check_bc(t: dict, where: str) -> None:
     lr = s["lr"]
     if not (isinstance(lr, numbers.Real) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
         raise ValueError(f"{where}: lr must be a positive, finite learning rate, got {lr!r}")
-    from fm2gym.baselines.dart import check_demonstrations
+    from fm2gym.baselines.dart import check_demonstrations, is_dart
 
-    noise, settle = s["noise"], s["settle"]
-    check_demonstrations(noise, settle, where)
-    if t["algo"] == "dagger" and (noise or settle is not None):
+    check_demonstrations(s["noise"], s["settle"], where)
+    if t["algo"] == "dagger" and is_dart(s["noise"], s["settle"]):
         raise ValueError(f"{where}: noise and settle are behaviour cloning's (algo: bc), not DAgger's")
     if t["algo"] == "dagger":
         from fm2gym.baselines.dagger import check_dagger
@@ -93,6 +92,7 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     """Collect, fit (and for DAgger run its rounds) and evaluate one trial into ``folder``; returns its results
     (not yet written)."""
     from fm2gym.baselines import bc, evaluate
+    from fm2gym.baselines.dart import is_dart, noisy_demonstrations
 
     from fm2gym.demos import collect
 
@@ -104,9 +104,7 @@ def run_bc_trial(t: dict, folder: Path, held_out_seed: int) -> dict:
     dataset_id = "fm2gym/sweep/expert-v0"
     start = time.perf_counter()
     first = DEMO_SEED + t["seed"] * DEMO_SEED_STRIDE
-    if s["noise"] or s["settle"] is not None:  # DART's demonstrations, or the expert's with its own wait
-        from fm2gym.baselines.dart import noisy_demonstrations
-
+    if is_dart(s["noise"], s["settle"]):  # DART's demonstrations, or the expert's with a wait of its own
         inputs, labels, wins = noisy_demonstrations(t["env"], env_kwargs, s["demos"], first, s["noise"], s["settle"])
         demo_steps, demo_success = len(inputs), wins / s["demos"]
         policy, losses = bc.fit_bc(

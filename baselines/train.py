@@ -140,6 +140,10 @@ class Settings:
     run_dir: Path
 
 
+#: ``main``'s hook: called with the model, its training env, the settings and the run record before learning.
+BeforeLearning = Callable[["BaseAlgorithm", "VecEnv", Settings, dict], None]
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt: training stops and is saved."""
 
@@ -171,9 +175,11 @@ class StopSignals:
             raise Terminated(self.received)
 
 
-def main(argv: Sequence[str] | None = None) -> Path:
+def main(argv: Sequence[str] | None = None, before_learning: BeforeLearning | None = None) -> Path:
     """Train one agent as the command line ``argv`` asks (see the module docstring); returns its run folder.
-    Raises :class:`WorkerDied` (after saving the agent) when a SubprocVecEnv worker died."""
+    ``before_learning(model, env, settings, run)``, where given, is called once everything is built (after
+    DAPG's cloning), before the first step: a diagnosis's hook. Raises :class:`WorkerDied` (after saving the
+    agent) when a SubprocVecEnv worker died."""
     args = parse_args(argv)
     settings = resolve_settings(args)  # everything checked: a typo stops the run before an env is built
     open_run_dir(settings.run_dir, args)
@@ -187,6 +193,8 @@ def main(argv: Sequence[str] | None = None) -> Path:
             dapg, demo_record = make_dapg(args, settings, model)
             callbacks.append(dapg)
             run.update(demo_record)
+        if before_learning is not None:
+            before_learning(model, env, settings, run)
         start = time.perf_counter()
         run.update(learn(args, settings, model, callbacks, run, stop))  # a SIGTERM after it lets the save finish
         wall = time.perf_counter() - start
@@ -388,7 +396,7 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     into the run's ``demos/`` (kept there for a resumed run; DART's, with ``noise`` or ``settle``, are arrays
     collected anew on a resume, the same by their seeds), the policy's mean fitted to them (a new run only),
     and the decaying behaviour-cloning callback; with what ``run.json`` records of them."""
-    from fm2gym.baselines import dapg
+    from fm2gym.baselines import dapg, dart
     from fm2gym.baselines.sweep_bc import DEMO_SEED, DEMO_SEED_STRIDE
 
     from fm2gym.demos import collect
@@ -397,12 +405,11 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
     folder = settings.run_dir / "demos"
     first = DEMO_SEED + args.seed * DEMO_SEED_STRIDE
     env_kwargs = {k: v for k, v in settings.env_kwargs.items() if k != "scene_pool"}  # the seeds' own scenes
-    dart = {}  # what DART's demonstrations add to the record
-    if s["noise"] or s["settle"] is not None:  # DART's arrays, not a dataset: collected again on a resume
-        from fm2gym.baselines.dart import noisy_episodes
-
-        obs, actions, wins = noisy_episodes(args.env, env_kwargs, s["demos"], first, s["noise"], s["settle"])
-        dart["demo_success"] = wins / s["demos"]
+    extras = {}  # what DART's demonstrations add to the record
+    if dart.is_dart(s["noise"], s["settle"]):  # DART's arrays, not a dataset: collected again on a resume
+        obs, actions, wins = dart.noisy_episodes(args.env, env_kwargs, s["demos"], first, s["noise"], s["settle"])
+        dapg.check_keys(obs, model.observation_space)
+        extras["demo_success"] = wins / s["demos"]
     else:
         if args.resume is None or _demo_episodes(folder) != s["demos"]:  # a resumed run keeps its own
             shutil.rmtree(folder, ignore_errors=True)
@@ -415,7 +422,7 @@ def make_dapg(args: argparse.Namespace, settings: Settings, model: BaseAlgorithm
         "demo_episodes": s["demos"],
         "demo_steps": len(actions),
         "demo_seeds": [first, first + s["demos"] - 1],
-        **dart,
+        **extras,
     }
     if args.resume is None:
         losses = dapg.bc_pretrain(model, obs, actions, s, args.seed)

@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 from fm2gym.baselines import dart, evaluate, train
 from fm2gym.baselines.floors import TUNING_SEED
 
@@ -69,45 +68,37 @@ def main(argv: list[str] | None = None) -> int:
     key = {"env": args.env, "seed": args.seed, **dapg}
     dart.noisy_episodes = cached(args.cache, key)  # make_dapg reads it from the module
     start = time.perf_counter()
+    measured = {}
+
+    def success(run_dir: Path, env_kwargs: dict) -> float:
+        rows = evaluate.run_agent(args.env, str(run_dir / "model.zip"), args.episodes, TUNING_SEED, env_kwargs)
+        return float(np.mean([r["success"] for r in rows]))
+
+    def after_cloning(model, env, settings: train.Settings, run: dict) -> None:
+        train.save(settings.run_dir, model, env, dict(run, status="done"), 0.0)
+        measured["env_kwargs"] = dict(settings.env_kwargs)
+        measured["after_bc"] = success(settings.run_dir, measured["env_kwargs"])
+
     with tempfile.TemporaryDirectory() as log_dir:
         argv = ["--algo", "ppo", "--env", args.env, "--reward-type", args.reward_type, "--seed", str(args.seed)]
         argv += ["--n-timesteps", str(args.steps), "--log-dir", log_dir, "--name", "run", "--no-progress-bar"]
         argv += ["--eval-freq", "0", "--hyperparams", json.dumps({"dapg": dapg, **extra})]
-        run_args = train.parse_args(argv)
-        settings = train.resolve_settings(run_args)
-        train.open_run_dir(settings.run_dir, run_args)
-        torch.set_num_threads(run_args.torch_threads)
-        env, eval_env = train.make_envs(run_args, settings)
-        model = train.make_model(run_args, settings, env)
-        callbacks = train.make_callbacks(run_args, settings, model, env, eval_env)
-        run = train.run_record(run_args, settings)
-        bc_term, record = train.make_dapg(run_args, settings, model)
-        callbacks.append(bc_term)
-
-        def success() -> float:
-            train.save(settings.run_dir, model, env, dict(run, status="done"), 0.0)
-            path = str(settings.run_dir / "model.zip")
-            rows = evaluate.run_agent(args.env, path, args.episodes, TUNING_SEED, dict(settings.env_kwargs))
-            return float(np.mean([r["success"] for r in rows]))
-
-        after_bc = success()
-        with train.StopSignals() as stop:
-            status = train.learn(run_args, settings, model, callbacks, run, stop)["status"]
-        if status != "done":
-            print(f"PPO's run ended {status!r}: no success after it to report", file=sys.stderr)
+        run_dir = train.main(argv, before_learning=after_cloning)
+        run = json.loads((run_dir / "run.json").read_text())
+        if run["status"] != "done":
+            print(f"PPO's run ended {run['status']!r}: no success after it to report", file=sys.stderr)
             return 1
-        after_rl = success()
-        train.close_envs(env, eval_env, force=False)
+        after_rl = success(run_dir, measured["env_kwargs"])
     out = {
         "env": args.env,
         "hyperparams": extra,
         "dapg": dapg,
         "seed": args.seed,
-        "demo_steps": record["demo_steps"],
-        "demo_success": record.get("demo_success"),
+        "demo_steps": run["demo_steps"],
+        "demo_success": run.get("demo_success"),
         "tuning_seeds": [TUNING_SEED, TUNING_SEED + args.episodes - 1],
-        "success_after_bc": after_bc,
-        "steps": int(model.num_timesteps),
+        "success_after_bc": measured["after_bc"],
+        "steps": int(run["num_timesteps"]),
         "success_after_rl": after_rl,
         "wall_s": round(time.perf_counter() - start),
     }

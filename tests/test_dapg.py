@@ -60,12 +60,41 @@ def test_a_dapg_run_learns_from_darts_demonstrations(tmp_path):
     argv = ["--algo", "ppo", "--env", "fm2gym/ApproachGraspDense-v3", "--seed", "3", "--n-timesteps", "256"]
     argv += ["--log-dir", str(tmp_path), "--name", "r", "--no-progress-bar", "--eval-freq", "0"]
     argv += ["--hyperparams", json.dumps({"dapg": settings, "n_steps": 64})]
-    run = json.loads((train.main(argv) / "run.json").read_text())
+    seen = []  # the hook's view: the steps taken and the record once the demonstrations are in
+
+    def before_learning(model, env, settings, record):
+        seen.append((model.num_timesteps, record.get("demo_steps")))
+
+    run_dir = train.main(argv, before_learning=before_learning)
+    run = json.loads((run_dir / "run.json").read_text())
     assert run["status"] == "done" and run["dapg"] == {**DAPG_DEFAULTS, **settings}
     assert run["demo_seeds"] == [430000, 430000] and run["demo_steps"] > 100 and run["demo_success"] in (0.0, 1.0)
     assert not (tmp_path / "r" / "demos").exists()  # DART's arrays are the run's, not a dataset
     first, last = run["bc_pretrain_loss"]
     assert last < first
+    assert seen == [(0, run["demo_steps"])]
+    # A resume collects the same demonstrations anew (by their seeds) and goes on without cloning again.
+    train.main([*argv, "--resume", str(run_dir / "model.zip")], before_learning=before_learning)
+    resumed = json.loads((run_dir / "run.json").read_text())
+    assert resumed["status"] == "done" and resumed["num_timesteps"] == 512
+    assert (resumed["demo_steps"], resumed["demo_success"]) == (run["demo_steps"], run["demo_success"])
+    assert seen[1] == (256, run["demo_steps"]) and not (run_dir / "demos").exists()
+    with pytest.raises(ValueError, match=r"--resume .* was trained with dapg .*'noise': 0.1"):
+        other = {"dapg": {**settings, "noise": 0.2}, "n_steps": 64}
+        train.main([*argv[:-1], json.dumps(other), "--resume", str(run_dir / "model.zip")])
+
+
+def test_demonstrations_of_other_observations_are_refused():
+    import numpy as np
+    from fm2gym.baselines.dapg import check_keys
+    from gymnasium import spaces
+
+    space = spaces.Dict({"observation": spaces.Box(-1, 1, (3,)), "features": spaces.Box(-1, 1, (2,))})
+    check_keys({"observation": np.zeros((5, 3)), "features": np.zeros((5, 2))}, space)
+    with pytest.raises(ValueError, match=r"dapg: the demonstrations' observations .* are not the agent's"):
+        check_keys({"observation": np.zeros((5, 3))}, space)
+    with pytest.raises(ValueError, match=r"are not the agent's"):
+        check_keys({"observation": np.zeros((5, 4)), "features": np.zeros((5, 2))}, space)
 
 
 def test_the_demonstrations_line_up_and_the_bc_term_decays_then_stops(tmp_path):
