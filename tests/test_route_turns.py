@@ -8,7 +8,7 @@ import pytest
 from fm2gym.grid import VoxelGrid
 from fm2gym.metrics import path_metrics
 from fm2gym.planner import PlannerConfig, plan_pregrasp
-from fm2gym.planning.route_turns import bound_turns, piece_turns
+from fm2gym.planning.route_turns import bound_turns, bound_turns_onto, piece_turns
 from fm2gym.scene import sample_scene
 
 BOUND = math.radians(25)
@@ -83,3 +83,34 @@ def test_the_planner_bounds_a_sharp_route_and_keeps_it_free():
     assert not occupancy[tuple(bounded.grid.nearest_index(path.points).T)].any()
     assert bounded.timings["approach_turns"] > 0 and "approach_turns" not in sharp.timings
     np.testing.assert_array_equal(bounded.pregrasp, sharp.pregrasp)
+
+
+def test_the_corner_onto_the_final_stretch_is_rounded_on_free_cells():
+    grid, blocked = open_grid()
+    # Level to the goal, then straight down through blocked cells onto the pose: the shelf's right angle.
+    goal, end = np.array([0.10, 0.10, 0.12]), np.array([0.10, 0.10, 0.02])
+    blocked[tuple(grid.nearest_index(np.array([[0.10, 0.10, z] for z in np.arange(0.02, 0.09, 0.005)])).T)] = True
+    pts = np.array([[0.02, 0.10, 0.12], [0.06, 0.10, 0.12], goal])
+    out = bound_turns_onto(pts, end, grid, blocked, BOUND, 0.004)
+    route = np.vstack([out, end])
+    assert piece_turns(route).max() <= BOUND + 1e-9  # the corner's turn is spread over pieces within the bound
+    np.testing.assert_array_equal(out[0], pts[0])
+    assert abs(out[-1][0] - 0.10) < 1e-9 and abs(out[-1][1] - 0.10) < 1e-9 and out[-1][2] < goal[2]  # on the stretch
+    samples = np.concatenate(
+        [a + np.linspace(0, 1, 9)[:, None] * (b - a) for a, b in zip(out[:-1], out[1:], strict=True)]
+    )
+    assert free(grid, blocked, samples)
+    straight = np.array([[0.10, 0.02, 0.12], [0.10, 0.06, 0.12], [0.10, 0.10, 0.12]])
+    np.testing.assert_array_equal(
+        bound_turns_onto(straight, np.array([0.10, 0.14, 0.12]), grid, blocked, BOUND, 0.004), straight
+    )
+
+
+def test_the_paper_route_rounds_the_shelfs_level_entry_onto_the_stretch():
+    # Seed 40000's box in the shelf: the palm comes in level under the top and turned 120 deg onto the final
+    # stretch before the junction was relaxed with the route.
+    pre = plan_pregrasp(sample_scene(40000, "box", layout="shelf"), PlannerConfig.paper_route())
+    assert math.degrees(path_metrics(pre.approach.palm_positions)["max_turning_angle"]) <= 45
+    route = np.vstack([pre.approach.palm_path.points, pre.pregrasp])
+    assert math.degrees(piece_turns(route).max()) <= 25 + 1e-6
+    assert not pre.waves.occupancy[tuple(pre.grid.nearest_index(pre.approach.palm_path.points).T)].any()

@@ -20,7 +20,7 @@ import numpy as np
 from fm2gym import fm2
 from fm2gym.grid import VoxelGrid
 from fm2gym.hand import HandSpec
-from fm2gym.planning.route_turns import bound_turns
+from fm2gym.planning.route_turns import bound_turns_onto
 from fm2gym.planning.types import PlannerConfig
 from fm2gym.scene import Scene
 
@@ -65,7 +65,7 @@ def palm_route(
     timings["approach_descent"] = time.perf_counter() - t0
     if cfg.route_max_turn is not None:
         t0 = time.perf_counter()
-        relaxed = bound_turns(path.points, grid, palm_waves.occupancy, cfg.route_max_turn, cfg.palm_step)
+        relaxed = bound_turns_onto(path.points, pregrasp, grid, palm_waves.occupancy, cfg.route_max_turn, cfg.palm_step)
         path = palm_waves.along(relaxed, dict(path.timings))
         timings["approach_turns"] = time.perf_counter() - t0
     return PalmRoute(grid, sdf, cspace, pre_approach, palm_waves, sleeve, path)

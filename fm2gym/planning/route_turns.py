@@ -7,7 +7,13 @@ across, where the arrival time folds into the tube's valley: docs/planner-notes.
 and FM differ"), and the palm's rows follow it. The relaxation moves each point of a sharp turn and its two
 neighbours on either side halfway toward the midpoint of its neighbours (Laplacian smoothing), only where
 the point and both its pieces stay on free cells, until the turns are within the bound or no point can
-move. A path that is within the bound already is returned as it is.
+move; each sweep first resamples the path into ``palm_step`` pieces again, since relaxation shortens the
+pieces at a turn, and a bend of many short pieces, each within the bound, turns the palm's rows (2-4 mm
+apart) by more. A path that is within the bound already is returned as it is.
+
+:func:`bound_turns_onto` relaxes the path together with the final straight stretch it meets at its goal, so
+that the corner there is rounded too where the cells allow: in the shelf the palm comes in level under the
+top and met the stretch down the approach axis at about a right angle (docs/planner-notes.md).
 
 World frame, metres, radians; numpy only.
 """
@@ -18,7 +24,7 @@ import numpy as np
 
 from fm2gym.grid import VoxelGrid
 
-__all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "piece_turns"]
+__all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "bound_turns_onto", "piece_turns"]
 
 #: The most relaxation sweeps over a path's sharp turns (each moves every point near one at most once): the
 #: bound on the pass's time, about 1 ms a path on the approach grid at a 25 deg bound (BENCHMARKS.md, "The route's
@@ -66,12 +72,11 @@ def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_tu
     pts = np.asarray(points, dtype=float)
     if len(pts) < 3 or piece_turns(pts).max(initial=0.0) <= max_turn:
         return pts
-    pts = _resample(pts, step)
     for _ in range(MAX_RELAX_SWEEPS):
+        # Each sweep on pieces ``step`` long again: relaxation shortens the pieces at a turn, and a bend of many
+        # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more.
+        pts = _resample(pts, step)
         turns = piece_turns(pts)
-        if len(turns) != len(pts) - 2:  # relaxation never folds two points onto one; resampling guards it
-            pts = _resample(pts, step)
-            continue
         sharp = np.flatnonzero(turns > max_turn) + 1
         if not len(sharp):
             break
@@ -84,3 +89,32 @@ def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_tu
         if not moved:
             break
     return pts
+
+
+def bound_turns_onto(
+    points: np.ndarray, end: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_turn: float, step: float
+) -> np.ndarray:
+    """:func:`bound_turns` of ``points`` (N, 3; m) joined by the straight piece from their last point, the
+    goal, on to ``end`` (m; it may cross ``blocked`` cells, where nothing moves), so that the turn where the
+    path meets that piece is bounded too. Returned up to where the relaxed path reaches the straight piece: the
+    goal itself where it still runs through it, else the first point on the piece (the piece on to ``end``
+    goes on from there). ``points`` as they are where no turn, the meeting's included, exceeds the bound."""
+    pts = np.asarray(points, dtype=float)
+    goal, end = pts[-1], np.asarray(end, dtype=float)
+    joined = np.vstack([pts, end[None]])
+    if len(joined) < 3 or piece_turns(joined).max(initial=0.0) <= max_turn:
+        return pts
+    relaxed = bound_turns(joined, grid, blocked, max_turn, step)
+    k = len(relaxed) - 1  # back from the end, the first point of the run that lies on the piece
+    while k > 1 and _on_piece(relaxed[k - 1], goal, end):
+        k -= 1
+    if _on_piece(goal, relaxed[k - 1], relaxed[k]):  # the path still runs through the goal
+        return np.vstack([relaxed[:k], goal[None]])
+    return relaxed[: k + 1] if k < len(relaxed) - 1 else relaxed[:-1]
+
+
+def _on_piece(p: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> bool:
+    """Whether the point ``p`` lies on the straight piece from ``a`` to ``b`` (within ``tol`` m)."""
+    ab = b - a
+    t = float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)) if ab @ ab > 0 else 0.0
+    return bool(np.linalg.norm(p - (a + t * ab)) <= tol)
