@@ -219,11 +219,13 @@ def main():
         "",
         "The same scenes planned with the route as the paper draws it (`PlannerConfig.paper_route()`): the FM2 "
         f"route's turns bounded (`route_max_turn=np.radians({BOUND_DEG})`, `fm2gym/planning/route_turns.py`: the path "
-        f"relaxed where two successive 4 mm pieces turn by more than {BOUND_DEG} deg), the stop read on the grey "
+        f"and the final straight stretch it meets relaxed where two successive 4 mm pieces turn by more than "
+        f"{BOUND_DEG} deg), the stop read on the grey "
         'level along a route that runs on toward the object (`stop="grey_level"`) and the laws\' map made from the '
         'scene\'s own solids (`laws_walls="scene"`); every '
         "scene it plans. Its sharpest turn between the approach's rows, the largest turn where the path meets the "
-        'final straight stretch (`plan.metrics["final_segment_turn_deg"]`), the largest distance of the stop '
+        'final straight stretch (`plan.metrics["final_segment_turn_deg"]`: the path\'s chord over its last two '
+        "cells against the stretch), the largest distance of the stop "
         'from the pre-grasp pose (`plan.metrics["stop_error_mm"]`) and how many stops lie more than 1 µm from it, '
         "in how many plans the laws' grey level at the leader stays the same while the hand opens (the paper route's "
         "and, on the scenes both FM2 and FM plan, the default's), in how many the switch, the palm's rows and the "
