@@ -122,6 +122,10 @@ def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tup
 
 def check_keys(obs: dict[str, np.ndarray], observation_space) -> None:
     """A ValueError where demonstrations' observations (by key) do not have the agent's Dict keys and shapes."""
+    from gymnasium import spaces
+
+    if not isinstance(observation_space, spaces.Dict):
+        raise ValueError(f"dapg: the agent's observations must be a Dict space (fm2gym's), got {observation_space}")
     want = {k: space.shape for k, space in observation_space.spaces.items()}
     have = {k: tuple(v.shape[1:]) for k, v in obs.items()}
     if have != want:

@@ -95,6 +95,8 @@ def test_demonstrations_of_other_observations_are_refused():
         check_keys({"observation": np.zeros((5, 3))}, space)
     with pytest.raises(ValueError, match=r"are not the agent's"):
         check_keys({"observation": np.zeros((5, 4)), "features": np.zeros((5, 2))}, space)
+    with pytest.raises(ValueError, match=r"dapg: the agent's observations must be a Dict space"):
+        check_keys({"observation": np.zeros((5, 3))}, spaces.Box(-1, 1, (3,)))
 
 
 def test_the_demonstrations_line_up_and_the_bc_term_decays_then_stops(tmp_path):

@@ -55,18 +55,22 @@ def test_a_reversal_is_relaxed_within_the_bound_its_ends_kept():
     assert np.linalg.norm(np.diff(out, axis=0), axis=1).max() <= 0.004 + 1e-12
 
 
-def test_relaxation_never_enters_a_blocked_cell():
+def along(out: np.ndarray) -> np.ndarray:
+    """Points along each piece of the polyline ``out`` (nine a piece)."""
+    return np.concatenate([a + np.linspace(0, 1, 9)[:, None] * (b - a) for a, b in zip(out[:-1], out[1:], strict=True)])
+
+
+@pytest.mark.parametrize("bound_deg", [25, 5, 2])
+def test_relaxation_never_enters_a_blocked_cell(bound_deg):
+    # Tight bounds take many sweeps, each resampling the path: its corner-cutting pieces must stay free too.
     grid, blocked = open_grid()
     # A corner hugging a block on its inner side: cutting the corner would run through the block.
     idx = grid.nearest_index(np.array([[0.08, 0.08, 0.1]]))[0]
     blocked[idx[0] - 3 : idx[0] + 1, idx[1] - 3 : idx[1] + 1, :] = True
     pts = np.array([[0.02, 0.095, 0.1], [0.095, 0.095, 0.1], [0.095, 0.02, 0.1]])  # turns 90 deg round the block
     assert free(grid, blocked, pts)
-    out = bound_turns(pts, grid, blocked, BOUND, 0.004)
-    samples = np.concatenate(
-        [a + np.linspace(0, 1, 9)[:, None] * (b - a) for a, b in zip(out[:-1], out[1:], strict=True)]
-    )
-    assert free(grid, blocked, samples)
+    out = bound_turns(pts, grid, blocked, math.radians(bound_deg), 0.004)
+    assert free(grid, blocked, along(out))
     assert piece_turns(out).max() < math.radians(90)  # it rounds what it can
 
 
@@ -77,10 +81,13 @@ def test_the_planner_bounds_a_sharp_route_and_keeps_it_free():
     bounded = plan_pregrasp(scene, PlannerConfig(route_max_turn=BOUND))
     turn = lambda pre: math.degrees(path_metrics(pre.approach.palm_positions)["max_turning_angle"])  # noqa: E731
     assert turn(sharp) > 90 and turn(bounded) <= 45
-    path = bounded.approach.palm_path
-    np.testing.assert_allclose(path.points[[0, -1]], sharp.approach.palm_path.points[[0, -1]])
+    path, goal = bounded.approach.palm_path, sharp.approach.palm_path.points[-1]
+    np.testing.assert_allclose(path.points[0], sharp.approach.palm_path.points[0])
+    axis = bounded.pregrasp - goal  # the path ends on the final straight stretch, from the goal to the pose
+    t = (path.points[-1] - goal) @ axis / (axis @ axis)
+    assert 0 <= t < 1 and np.linalg.norm(path.points[-1] - goal - t * axis) < 1e-4
     occupancy = bounded.waves.occupancy
-    assert not occupancy[tuple(bounded.grid.nearest_index(path.points).T)].any()
+    assert not occupancy[tuple(bounded.grid.nearest_index(along(path.points)).T)].any()
     assert bounded.timings["approach_turns"] > 0 and "approach_turns" not in sharp.timings
     np.testing.assert_array_equal(bounded.pregrasp, sharp.pregrasp)
 
@@ -96,10 +103,7 @@ def test_the_corner_onto_the_final_stretch_is_rounded_on_free_cells():
     assert piece_turns(route).max() <= BOUND + 1e-9  # the corner's turn is spread over pieces within the bound
     np.testing.assert_array_equal(out[0], pts[0])
     assert abs(out[-1][0] - 0.10) < 1e-9 and abs(out[-1][1] - 0.10) < 1e-9 and out[-1][2] < goal[2]  # on the stretch
-    samples = np.concatenate(
-        [a + np.linspace(0, 1, 9)[:, None] * (b - a) for a, b in zip(out[:-1], out[1:], strict=True)]
-    )
-    assert free(grid, blocked, samples)
+    assert free(grid, blocked, along(out))
     straight = np.array([[0.10, 0.02, 0.12], [0.10, 0.06, 0.12], [0.10, 0.10, 0.12]])
     np.testing.assert_array_equal(
         bound_turns_onto(straight, np.array([0.10, 0.14, 0.12]), grid, blocked, BOUND, 0.004), straight
@@ -113,4 +117,21 @@ def test_the_paper_route_rounds_the_shelfs_level_entry_onto_the_stretch():
     assert math.degrees(path_metrics(pre.approach.palm_positions)["max_turning_angle"]) <= 45
     route = np.vstack([pre.approach.palm_path.points, pre.pregrasp])
     assert math.degrees(piece_turns(route).max()) <= 25 + 1e-6
-    assert not pre.waves.occupancy[tuple(pre.grid.nearest_index(pre.approach.palm_path.points).T)].any()
+    assert not pre.waves.occupancy[tuple(pre.grid.nearest_index(along(pre.approach.palm_path.points)).T)].any()
+
+
+def test_a_corner_with_no_room_keeps_the_goal_and_the_stretch():
+    grid, blocked = open_grid()
+    # Blocked from just under the goal: nothing below it may move, so the path ends at the goal as before.
+    goal, end = np.array([0.10, 0.10, 0.10]), np.array([0.10, 0.10, 0.02])
+    blocked[
+        tuple(
+            grid.nearest_index(
+                np.array([[0.10, y, z] for y in np.arange(0.02, 0.20, 0.005) for z in np.arange(0.02, 0.096, 0.005)])
+            ).T
+        )
+    ] = True
+    pts = np.array([[0.10, 0.02, 0.10], [0.10, 0.06, 0.10], goal])
+    out = bound_turns_onto(pts, end, grid, blocked, BOUND, 0.004)
+    np.testing.assert_array_equal(out[-1], goal)
+    assert free(grid, blocked, along(out))

@@ -5,8 +5,10 @@ to a point above the pre-grasp pose, in the configuration space of the open hand
 by the open hand's half width and swept back along the approach by the fingers' length);
 :func:`approach_goal` the FM2 goal, the first free configuration back along the approach axis from the
 pre-grasp pose; :func:`sleeve_walls` the approach sleeve, walls around the axis that bring the path onto
-it; :func:`palm_route` all of it and the path. From the goal the route runs straight down the axis onto
-the pre-grasp pose (:mod:`fm2gym.planning.laws`). World frame, metres; FM2 times in seconds at up to
+it; :func:`palm_route` all of it and the path. From the path's end, the goal, the route runs straight down
+the axis onto the pre-grasp pose (:mod:`fm2gym.planning.laws`); with ``PlannerConfig.route_max_turn`` the
+corner there may be rounded, so that the path ends on that stretch below the goal
+(:func:`fm2gym.planning.route_turns.bound_turns_onto`). World frame, metres; FM2 times in seconds at up to
 1 m/s.
 """
 

@@ -61,7 +61,9 @@ def plan_metrics(plan: Plan, cfg: PlannerConfig) -> dict[str, float]:
 def junction_turn(fm2_pts: np.ndarray, pregrasp: np.ndarray, spacing: float) -> tuple[float, float]:
     """The final straight segment's length (m), from the FM2 path's end ``fm2_pts[-1]`` to ``pregrasp``, and
     its turn (deg) from the FM2 path's chord over its last two cells of the approach grid (``spacing`` m each;
-    finer, the chord would measure the descent's last sub-cell step, not the path)."""
+    finer, the chord would measure the descent's last sub-cell step, not the path). Where the route's turns are
+    bounded (``PlannerConfig.route_max_turn``) the path ends on the stretch past a rounded corner, and the chord
+    measures the rounding, spread over those cells."""
     seg = pregrasp - fm2_pts[-1]
     seg_len = float(np.linalg.norm(seg))
     turn = 0.0

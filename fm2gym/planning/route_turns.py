@@ -27,8 +27,9 @@ from fm2gym.grid import VoxelGrid
 __all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "bound_turns_onto", "piece_turns"]
 
 #: The most relaxation sweeps over a path's sharp turns (each moves every point near one at most once): the
-#: bound on the pass's time, about 1 ms a path on the approach grid at a 25 deg bound (BENCHMARKS.md, "The route's
-#: turns"), a few seconds at a bound of a fraction of a degree, which no path can keep.
+#: bound on the pass's time, 1-2 ms a path on the approach grid at a 25 deg bound, 20 ms in the shelf, whose corner
+#: onto the final stretch takes the most sweeps (BENCHMARKS.md, "The route's turns"), a few seconds at a bound of a
+#: fraction of a degree, which no path can keep.
 MAX_RELAX_SWEEPS = 400
 
 
@@ -41,12 +42,22 @@ def piece_turns(points: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((d[:-1] * d[1:]).sum(axis=1), -1.0, 1.0))
 
 
-def _resample(points: np.ndarray, step: float) -> np.ndarray:
-    """The polyline at equal arc steps of at most ``step`` (m), its ends kept."""
+def _resample(points: np.ndarray, step: float, grid: VoxelGrid | None = None, blocked: np.ndarray | None = None):
+    """The polyline at equal arc steps of at most ``step`` (m), its ends kept. With ``grid`` and ``blocked``:
+    None where a new piece that cuts one of the polyline's corners would cross a blocked cell (pieces along a
+    straight run of it, such as the final stretch through the obstacle, are the polyline's own)."""
     pts = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 0]]
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
     u = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / step)) + 1))
-    return np.stack([np.interp(u, arc, pts[:, k]) for k in range(pts.shape[1])], axis=1)
+    out = np.stack([np.interp(u, arc, pts[:, k]) for k in range(pts.shape[1])], axis=1)
+    if grid is None or len(pts) < 3:
+        return out
+    corners = arc[1:-1][piece_turns(pts) > 1e-9]  # where the polyline bends, by arc length
+    cut = np.unique(np.searchsorted(u, corners, side="right") - 1)  # the new pieces that span a bend
+    cut = cut[(cut >= 0) & (cut < len(out) - 1)]
+    if any(not _piece_free(grid, blocked, out[j], out[j + 1]) for j in cut):
+        return None
+    return out
 
 
 def _free(grid: VoxelGrid, blocked: np.ndarray, pts: np.ndarray) -> bool:
@@ -72,10 +83,13 @@ def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_tu
     pts = np.asarray(points, dtype=float)
     if len(pts) < 3 or piece_turns(pts).max(initial=0.0) <= max_turn:
         return pts
+    pts = pts.copy()
     for _ in range(MAX_RELAX_SWEEPS):
         # Each sweep on pieces ``step`` long again: relaxation shortens the pieces at a turn, and a bend of many
-        # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more.
-        pts = _resample(pts, step)
+        # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more. A
+        # resampling whose corner-cutting pieces would cross a blocked cell is skipped for that sweep.
+        even = _resample(pts, step, grid, blocked)
+        pts = pts if even is None else even
         turns = piece_turns(pts)
         sharp = np.flatnonzero(turns > max_turn) + 1
         if not len(sharp):
@@ -105,15 +119,19 @@ def bound_turns_onto(
     if len(joined) < 3 or piece_turns(joined).max(initial=0.0) <= max_turn:
         return pts
     relaxed = bound_turns(joined, grid, blocked, max_turn, step)
+    tol = 1e-3 * float(np.min(grid.spacing))  # a point resampling or relaxation left a hair off the piece
     k = len(relaxed) - 1  # back from the end, the first point of the run that lies on the piece
-    while k > 1 and _on_piece(relaxed[k - 1], goal, end):
+    while k > 1 and _on_piece(relaxed[k - 1], goal, end, tol):
         k -= 1
-    if _on_piece(goal, relaxed[k - 1], relaxed[k]):  # the path still runs through the goal
+    if _on_piece(goal, relaxed[k - 1], relaxed[k], tol):  # the path still runs through the goal
         return np.vstack([relaxed[:k], goal[None]])
-    return relaxed[: k + 1] if k < len(relaxed) - 1 else relaxed[:-1]
+    if k == len(relaxed) - 1 or not _free(grid, blocked, relaxed[k][None]):
+        # The relaxed path reaches the piece only at ``end``, or inside the obstacle: the path's own turns only.
+        return bound_turns(pts, grid, blocked, max_turn, step)
+    return relaxed[: k + 1]
 
 
-def _on_piece(p: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> bool:
+def _on_piece(p: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     """Whether the point ``p`` lies on the straight piece from ``a`` to ``b`` (within ``tol`` m)."""
     ab = b - a
     t = float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)) if ab @ ab > 0 else 0.0
