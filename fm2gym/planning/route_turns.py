@@ -43,21 +43,40 @@ def piece_turns(points: np.ndarray) -> np.ndarray:
 
 
 def _resample(points: np.ndarray, step: float, grid: VoxelGrid | None = None, blocked: np.ndarray | None = None):
-    """The polyline at equal arc steps of at most ``step`` (m), its ends kept. With ``grid`` and ``blocked``:
-    None where a new piece that cuts one of the polyline's corners would cross a blocked cell (pieces along a
-    straight run of it, such as the final stretch through the obstacle, are the polyline's own)."""
+    """The polyline at equal arc steps of at most ``step`` (m), its ends kept. With ``grid`` and ``blocked``, a
+    new piece that cuts one of the polyline's corners and would cross a blocked cell keeps that corner (its old
+    point put back between the piece's ends); pieces along a straight run, such as the final stretch through the
+    obstacle, are the polyline's own."""
     pts = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 0]]
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
     u = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / step)) + 1))
     out = np.stack([np.interp(u, arc, pts[:, k]) for k in range(pts.shape[1])], axis=1)
     if grid is None or len(pts) < 3:
         return out
-    corners = arc[1:-1][piece_turns(pts) > 1e-9]  # where the polyline bends, by arc length
-    cut = np.unique(np.searchsorted(u, corners, side="right") - 1)  # the new pieces that span a bend
-    cut = cut[(cut >= 0) & (cut < len(out) - 1)]
-    if any(not _piece_free(grid, blocked, out[j], out[j + 1]) for j in cut):
-        return None
-    return out
+    corner = np.flatnonzero(piece_turns(pts) > 1e-9) + 1  # the polyline's bends
+    piece = np.searchsorted(u, arc[corner], side="right") - 1  # the new piece that spans each
+    cuts = (piece < len(out) - 1) & (u[np.minimum(piece, len(u) - 1)] < arc[corner])
+    corner, piece = corner[cuts], piece[cuts]
+    if not len(corner):
+        return out
+    bad = ~_pieces_free(grid, blocked, out[piece], out[piece + 1])
+    if not bad.any():
+        return out
+    keep = np.r_[u, arc[corner[bad]]]
+    return np.concatenate([out, pts[corner[bad]]])[np.argsort(keep, kind="stable")]
+
+
+def _pieces_free(grid: VoxelGrid, blocked: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per straight piece from ``a[i]`` to ``b[i]`` (P, 3), whether it stays on free cells of the grid's span
+    (sampled every quarter cell or finer)."""
+    longest = float(np.linalg.norm(b - a, axis=1).max(initial=0.0))
+    n = int(np.ceil(longest / (0.25 * float(np.min(grid.spacing))))) + 1
+    samples = a[:, None, :] + np.linspace(0.0, 1.0, n)[None, :, None] * (b - a)[:, None, :]
+    idx = np.rint(grid.world_to_index(samples.reshape(-1, 3))).astype(int)
+    inside = np.all((idx >= 0) & (idx < np.asarray(grid.shape)), axis=1)
+    ok = inside.copy()
+    ok[inside] = ~blocked[tuple(idx[inside].T)]
+    return ok.reshape(len(a), n).all(axis=1)
 
 
 def _free(grid: VoxelGrid, blocked: np.ndarray, pts: np.ndarray) -> bool:
@@ -86,10 +105,8 @@ def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_tu
     pts = pts.copy()
     for _ in range(MAX_RELAX_SWEEPS):
         # Each sweep on pieces ``step`` long again: relaxation shortens the pieces at a turn, and a bend of many
-        # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more. A
-        # resampling whose corner-cutting pieces would cross a blocked cell is skipped for that sweep.
-        even = _resample(pts, step, grid, blocked)
-        pts = pts if even is None else even
+        # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more.
+        pts = _resample(pts, step, grid, blocked)
         turns = piece_turns(pts)
         sharp = np.flatnonzero(turns > max_turn) + 1
         if not len(sharp):
