@@ -27,9 +27,9 @@ from fm2gym.grid import VoxelGrid
 __all__ = ["MAX_RELAX_SWEEPS", "bound_turns", "bound_turns_onto", "piece_turns"]
 
 #: The most relaxation sweeps over a path's sharp turns (each moves every point near one at most once): the
-#: bound on the pass's time, 1-2 ms a path on the approach grid at a 25 deg bound, 20 ms in the shelf, whose corner
-#: onto the final stretch takes the most sweeps (BENCHMARKS.md, "The route's turns"), a few seconds at a bound of a
-#: fraction of a degree, which no path can keep.
+#: bound on the pass's time, 3-5 ms a path on the approach grid at a 25 deg bound, 39 ms in the shelf, whose corner
+#: onto the final stretch takes the most sweeps (medians, BENCHMARKS.md, "The route's turns"), a few seconds at a
+#: bound of a fraction of a degree, which no path can keep.
 MAX_RELAX_SWEEPS = 400
 
 
