@@ -98,12 +98,9 @@ def check_dapg(algo: str, value) -> None:
 def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Every (observation, action) pair of the Minari datasets in ``dataset_dir``: the observations by key
     (N, ...) and the actions (N, A); a dataset of other spaces is refused."""
-    from gymnasium import spaces
-
     from fm2gym import demos
 
-    if not isinstance(observation_space, spaces.Dict):
-        raise ValueError(f"dapg: the agent's observations must be a Dict space (fm2gym's), got {observation_space}")
+    _check_dict(observation_space)
     obs, actions = {}, []
     for dataset in demos.load_all(dataset_dir):
         if (dataset.observation_space, dataset.action_space) != (observation_space, action_space):
@@ -122,14 +119,19 @@ def demo_arrays(dataset_dir: str | Path, observation_space, action_space) -> tup
 
 def check_keys(obs: dict[str, np.ndarray], observation_space) -> None:
     """A ValueError where demonstrations' observations (by key) do not have the agent's Dict keys and shapes."""
-    from gymnasium import spaces
-
-    if not isinstance(observation_space, spaces.Dict):
-        raise ValueError(f"dapg: the agent's observations must be a Dict space (fm2gym's), got {observation_space}")
+    _check_dict(observation_space)
     want = {k: space.shape for k, space in observation_space.spaces.items()}
     have = {k: tuple(v.shape[1:]) for k, v in obs.items()}
     if have != want:
         raise ValueError(f"dapg: the demonstrations' observations {have} are not the agent's {want}")
+
+
+def _check_dict(observation_space) -> None:
+    """A ValueError unless the agent's observation space is a Dict (fm2gym's), as the demonstrations' are."""
+    from gymnasium import spaces
+
+    if not isinstance(observation_space, spaces.Dict):
+        raise ValueError(f"dapg: the agent's observations must be a Dict space (fm2gym's), got {observation_space}")
 
 
 def _normalised(env, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -72,19 +72,20 @@ def _pieces_free(grid: VoxelGrid, blocked: np.ndarray, a: np.ndarray, b: np.ndar
     longest = float(np.linalg.norm(b - a, axis=1).max(initial=0.0))
     n = int(np.ceil(longest / (0.25 * float(np.min(grid.spacing))))) + 1
     samples = a[:, None, :] + np.linspace(0.0, 1.0, n)[None, :, None] * (b - a)[:, None, :]
-    idx = np.rint(grid.world_to_index(samples.reshape(-1, 3))).astype(int)
-    inside = np.all((idx >= 0) & (idx < np.asarray(grid.shape)), axis=1)
-    ok = inside.copy()
-    ok[inside] = ~blocked[tuple(idx[inside].T)]
-    return ok.reshape(len(a), n).all(axis=1)
+    return _free_points(grid, blocked, samples.reshape(-1, 3)).reshape(len(a), n).all(axis=1)
+
+
+def _free_points(grid: VoxelGrid, blocked: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Per point (N, 3), whether it lies in the grid's span on a free cell (its nearest cell centre's)."""
+    idx = np.rint(grid.world_to_index(pts)).astype(int)
+    ok = np.all((idx >= 0) & (idx < np.asarray(grid.shape)), axis=1)
+    ok[ok] = ~blocked[tuple(idx[ok].T)]
+    return ok
 
 
 def _free(grid: VoxelGrid, blocked: np.ndarray, pts: np.ndarray) -> bool:
     """Whether every point lies in the grid's span on a free cell (its nearest cell centre's)."""
-    idx = np.rint(grid.world_to_index(pts)).astype(int)
-    if np.any(idx < 0) or np.any(idx >= np.asarray(grid.shape)):
-        return False
-    return not blocked[tuple(idx.T)].any()
+    return bool(_free_points(grid, blocked, pts).all())
 
 
 def _piece_free(grid: VoxelGrid, blocked: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
@@ -102,7 +103,6 @@ def bound_turns(points: np.ndarray, grid: VoxelGrid, blocked: np.ndarray, max_tu
     pts = np.asarray(points, dtype=float)
     if len(pts) < 3 or piece_turns(pts).max(initial=0.0) <= max_turn:
         return pts
-    pts = pts.copy()
     for _ in range(MAX_RELAX_SWEEPS):
         # Each sweep on pieces ``step`` long again: relaxation shortens the pieces at a turn, and a bend of many
         # short pieces, each within the bound, would turn the palm's rows (a piece or two apart) by more.
